@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Set-up for a fresh machine: system packages, then the pinned Python environment.
+# Safe to re-run; it installs only what is missing.
+set -euo pipefail
+VENV=${VENV:-.venv}
+
+need_apt=()
+# open3d 0.20 fails to import without libusb; the browser test needs chromium.
+dpkg -s libusb-1.0-0 >/dev/null 2>&1 || need_apt+=(libusb-1.0-0)
+dpkg -s chromium >/dev/null 2>&1 || need_apt+=(chromium)
+if [ ${#need_apt[@]} -gt 0 ]; then
+    if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
+    echo "bootstrap: installing system packages: ${need_apt[*]}"
+    $SUDO apt-get update -q
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${need_apt[@]}"
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+    python3.11 -m venv "$VENV" 2>/dev/null || python3 -m venv "$VENV"
+fi
+"$VENV/bin/python" -m pip install -q --upgrade pip
+"$VENV/bin/python" -m pip install -q -e ".[dev]"
+echo "bootstrap: environment ready in $VENV"

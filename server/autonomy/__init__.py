@@ -1,0 +1,42 @@
+"""The europa-nav engine: maps, settling, planning, tracking, control, metrics.
+
+Imports numpy, scipy, open3d and ompl only; never fastapi, viser or pybullet.
+"""
+
+from server.autonomy.errors import (
+    EuropaNavError,
+    GoalNotTraversable,
+    InvalidInput,
+    MapBuildError,
+    OutsideMap,
+    PlanningFailed,
+)
+from server.autonomy.rover_io import (
+    JOINT_NAMES,
+    GroundTruth,
+    JointCommand,
+    LidarScan,
+    RoverIO,
+    SensorFrame,
+)
+from server.autonomy.rover_spec import DEFAULT_SPEC, MotorSpec, RoverSpec
+from server.autonomy.transforms import Pose
+
+__all__ = [
+    "DEFAULT_SPEC",
+    "JOINT_NAMES",
+    "EuropaNavError",
+    "GoalNotTraversable",
+    "GroundTruth",
+    "InvalidInput",
+    "JointCommand",
+    "LidarScan",
+    "MapBuildError",
+    "MotorSpec",
+    "OutsideMap",
+    "PlanningFailed",
+    "Pose",
+    "RoverIO",
+    "RoverSpec",
+    "SensorFrame",
+]

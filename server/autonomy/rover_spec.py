@@ -1,0 +1,175 @@
+"""The rover's numbers: one frozen dataclass, read by planner, sim, console and metrics.
+
+Every rover number lives here and nowhere else (see ``shared/design/ROVER.md``). Frames:
+rover frame R has x forward, y left, z up, origin at the chassis box centre.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MotorSpec:
+    """A DC motor behind a gearbox.
+
+    Attributes:
+        resistance_ohm: Winding resistance w_j of eq. (2).
+        k_emf_vs_per_rad: Back-emf constant (equals the torque constant in SI, N m / A).
+        gear_ratio: Gear ratio N_j (motor turns per joint turn).
+    """
+
+    resistance_ohm: float
+    k_emf_vs_per_rad: float
+    gear_ratio: float
+
+    def current_a(self, joint_torque_nm: np.ndarray | float) -> np.ndarray | float:
+        """Motor current from joint torque: I = tau / (k_emf * N)."""
+        return np.asarray(joint_torque_nm) / (self.k_emf_vs_per_rad * self.gear_ratio)
+
+    def power_w(
+        self, current_a: np.ndarray | float, joint_speed_rad_s: np.ndarray | float
+    ) -> np.ndarray | float:
+        """Electrical power of eq. (2): I^2 w + I k_emf N omega (omega is the joint rate)."""
+        i = np.asarray(current_a)
+        w = np.asarray(joint_speed_rad_s)
+        return i * i * self.resistance_ohm + i * self.k_emf_vs_per_rad * self.gear_ratio * w
+
+
+@dataclass(frozen=True)
+class ThermalSpec:
+    """First-order winding thermal model (paper V: overheating ends a trial)."""
+
+    k_per_w: float = 2.0
+    time_constant_s: float = 120.0
+    ambient_c: float = 35.0
+    limit_c: float = 130.0
+
+
+@dataclass(frozen=True)
+class LidarSpec:
+    """Velodyne HDL-32E-like spinning LiDAR, mounted in R."""
+
+    beams: int = 32
+    elevation_max_deg: float = 10.67
+    elevation_min_deg: float = -30.67
+    rate_hz: float = 10.0
+    azimuth_steps: int = 1024
+    range_noise_m: float = 0.02
+    max_range_m: float = 70.0
+    mount_in_rover_m: tuple[float, float, float] = (0.30, 0.0, 0.35)
+
+    def elevations_rad(self) -> np.ndarray:
+        """Beam elevation angles, evenly spaced from max to min (rad)."""
+        return np.deg2rad(np.linspace(self.elevation_max_deg, self.elevation_min_deg, self.beams))
+
+
+@dataclass(frozen=True)
+class SurveyScannerSpec:
+    """Leica BLK360-like tripod survey scanner."""
+
+    height_m: float = 1.5
+    horizontal_fov_deg: float = 360.0
+    vertical_fov_deg: float = 300.0
+    step_deg: float = 0.25
+    range_noise_m: float = 0.004
+    max_range_m: float = 60.0
+
+
+@dataclass(frozen=True)
+class ImuSpec:
+    rate_hz: float = 100.0
+    gyro_noise_rad_s: float = 0.005
+    accel_noise_m_s2: float = 0.05
+
+
+@dataclass(frozen=True)
+class RoverSpec:
+    """Geometry, limb limits, wheel/hub shape, motors, thermal model and sensor mounts.
+
+    Limbs are numbered 1 front-left, 2 front-right, 3 rear-right, 4 rear-left; arrays
+    indexed by limb use index ``i - 1``.
+    """
+
+    # Mass (kg)
+    chassis_mass_kg: float = 72.0
+    limb_mass_kg: float = 12.0
+    # Chassis box (m), frame R at its centre
+    chassis_size_m: tuple[float, float, float] = (0.90, 0.60, 0.25)
+    # Hip mounts in R (m), limbs 1..4
+    hip_mounts_m: tuple[tuple[float, float, float], ...] = (
+        (0.35, 0.25, 0.0),
+        (0.35, -0.25, 0.0),
+        (-0.35, -0.25, 0.0),
+        (-0.35, 0.25, 0.0),
+    )
+    # Links (m)
+    upper_link_m: float = 0.45
+    lower_link_m: float = 0.45
+    steering_link_m: float = 0.15
+    # Wheel and hub (m)
+    wheel_radius_m: float = 0.125
+    wheel_width_m: float = 0.10
+    hub_radius_m: float = 0.07
+    hub_length_m: float = 0.06
+    # Nominal footprint: wheel contacts in R (x, y), limbs 1..4
+    footprint_m: tuple[tuple[float, float], ...] = (
+        (0.55, 0.45),
+        (0.55, -0.45),
+        (-0.55, -0.45),
+        (-0.55, 0.45),
+    )
+    # Limb saturation: wheel contact height in R (m). Retraction is the highest a contact
+    # can be (least negative), extension the lowest.
+    contact_z_min_retraction_m: float = -0.45
+    contact_z_max_extension_m: float = -1.05
+    contact_z_nominal_m: float = -0.75
+    conformable_feature_m: float = 0.375
+    # Drive
+    drive_speed_nominal_mps: float = 0.10
+    drive_speed_max_mps: float = 0.20
+    turn_rate_rad_s: float = 0.15
+    # Mobility modes
+    active_suspension_threshold_m: float = 0.10
+    active_suspension_cost_weight: float = 5.0
+    # Sensors
+    lidar: LidarSpec = field(default_factory=LidarSpec)
+    survey: SurveyScannerSpec = field(default_factory=SurveyScannerSpec)
+    imu: ImuSpec = field(default_factory=ImuSpec)
+    # Motors
+    drive_motor: MotorSpec = field(default_factory=lambda: MotorSpec(0.30, 0.030, 160.0))
+    limb_motor: MotorSpec = field(default_factory=lambda: MotorSpec(0.25, 0.040, 200.0))
+    steering_motor: MotorSpec = field(default_factory=lambda: MotorSpec(0.50, 0.020, 100.0))
+    thermal: ThermalSpec = field(default_factory=ThermalSpec)
+    hotel_load_w: float = 880.0
+    tip_over_limit_rad: float = math.radians(35.0)
+
+    @property
+    def total_mass_kg(self) -> float:
+        return self.chassis_mass_kg + 4 * self.limb_mass_kg
+
+    @property
+    def footprint_array(self) -> np.ndarray:
+        """Wheel contact (x, y) in R, shape (4, 2), metres."""
+        return np.asarray(self.footprint_m, dtype=float)
+
+    @property
+    def hip_array(self) -> np.ndarray:
+        """Hip mounts in R, shape (4, 3), metres."""
+        return np.asarray(self.hip_mounts_m, dtype=float)
+
+    @property
+    def wheel_diameter_m(self) -> float:
+        return 2.0 * self.wheel_radius_m
+
+    @property
+    def limb_stroke_m(self) -> float:
+        """Vertical contact travel between retraction and extension (m)."""
+        return self.contact_z_min_retraction_m - self.contact_z_max_extension_m
+
+
+DEFAULT_SPEC = RoverSpec()
+"""The default rover. Frozen, so safe to share."""

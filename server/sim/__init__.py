@@ -1,0 +1,1 @@
+"""The simulated world: terrain sites, survey scanning, the PyBullet rover, sensors, faults."""
