@@ -17,6 +17,9 @@ import pytest
 def pytest_unconfigure(config: pytest.Config) -> None:
     status = getattr(config, "_europa_exitstatus", None)
     if status is not None:
+        reporter = config.pluginmanager.get_plugin("terminalreporter")
+        if reporter is not None:
+            reporter._tw.flush()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(int(status))

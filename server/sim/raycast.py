@@ -22,8 +22,8 @@ class MeshRaycaster:
             raise ValueError("MeshRaycaster needs a non-empty mesh (got no vertices or triangles)")
         self._scene = o3d.t.geometry.RaycastingScene()
         self._scene.add_triangles(
-            o3d.core.Tensor(np.ascontiguousarray(vertices, dtype=np.float32)),
-            o3d.core.Tensor(np.ascontiguousarray(triangles, dtype=np.uint32)),
+            o3d.core.Tensor.from_numpy(np.ascontiguousarray(vertices, dtype=np.float32)),
+            o3d.core.Tensor.from_numpy(np.ascontiguousarray(triangles, dtype=np.uint32)),
         )
 
     def cast(
@@ -43,7 +43,7 @@ class MeshRaycaster:
         origins = np.asarray(origins, dtype=np.float32).reshape(-1, 3)
         d = np.asarray(directions, dtype=np.float32).reshape(-1, 3)
         d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
-        rays = o3d.core.Tensor(np.ascontiguousarray(np.hstack([origins, d])))
+        rays = o3d.core.Tensor.from_numpy(np.ascontiguousarray(np.hstack([origins, d])))
         ans = self._scene.cast_rays(rays)
         t = ans["t_hit"].numpy().astype(np.float64)
         n = ans["primitive_normals"].numpy().astype(np.float64)
@@ -54,5 +54,5 @@ class MeshRaycaster:
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Unsigned distance from each (N, 3) point to the mesh (m)."""
-        p = o3d.core.Tensor(np.ascontiguousarray(np.asarray(points, dtype=np.float32)))
+        p = o3d.core.Tensor.from_numpy(np.ascontiguousarray(np.asarray(points, dtype=np.float32)))
         return self._scene.compute_distance(p).numpy().astype(np.float64)
