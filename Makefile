@@ -4,7 +4,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml scripts/bootstrap.sh | sha1sum | cut -c1-12)
 export PYTHONPATH := $(CURDIR)
 
-.PHONY: bootstrap demo test lint typecheck pytest clean
+.PHONY: bootstrap demo test lint typecheck pytest check clean
 
 bootstrap: $(STAMP)
 
@@ -28,3 +28,9 @@ test: lint typecheck pytest
 
 clean:
 	rm -rf $(VENV)
+
+# The three checks without the bootstrap step (for an existing venv: make check VENV=...).
+check:
+	$(VENV)/bin/ruff check server tests
+	$(VENV)/bin/mypy
+	$(PY) -m pytest
