@@ -11,6 +11,7 @@ from server.autonomy.errors import (
     OutsideMap,
     PlanningFailed,
 )
+from server.autonomy.path import Mode, PathPose, PlannedPath
 from server.autonomy.rover_io import (
     JOINT_NAMES,
     GroundTruth,
@@ -32,8 +33,11 @@ __all__ = [
     "JointCommand",
     "LidarScan",
     "MapBuildError",
+    "Mode",
     "MotorSpec",
     "OutsideMap",
+    "PathPose",
+    "PlannedPath",
     "PlanningFailed",
     "Pose",
     "RoverIO",
