@@ -110,6 +110,8 @@ class RoverSpec:
     upper_link_m: float = 0.45
     lower_link_m: float = 0.45
     steering_link_m: float = 0.15
+    # Limb link cross-section, modelled as a cylinder (m); used for the LiDAR self-mask.
+    limb_link_radius_m: float = 0.04
     # Wheel and hub (m)
     wheel_radius_m: float = 0.125
     wheel_width_m: float = 0.10
