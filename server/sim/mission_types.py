@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.path import PlannedPath
 from server.autonomy.transforms import Pose
 
 MissionStatus = Literal["completed", "failed", "cancelled", "error"]
@@ -163,7 +164,7 @@ class Telemetry:
     wheel4_planned_z_m: float | None
     motor_current_max_a: float
     motor_current_mean_a: float
-    new_plan: Any | None = None
+    new_plan: PlannedPath | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -208,7 +209,7 @@ class MissionResult:
     metrics: dict[str, Any]
     events: list[dict[str, Any]] = field(default_factory=list)
     failure_class: str | None = None
-    plans: list[Any] = field(default_factory=list)
+    plans: list[PlannedPath] = field(default_factory=list)
     track: list[Pose] = field(default_factory=list)
     config: MissionConfig | None = None
     message: str = ""
