@@ -11,7 +11,10 @@ from server.autonomy.errors import (
     OutsideMap,
     PlanningFailed,
 )
+from server.autonomy.metrics import TrialMetrics, compute_trial_metrics
+from server.autonomy.navigator import Navigator, NavigatorParams, NavTick
 from server.autonomy.path import Mode, PathPose, PlannedPath
+from server.autonomy.recovery import KeepOut, RecoveryParams, apply_keep_outs
 from server.autonomy.rover_io import (
     JOINT_NAMES,
     GroundTruth,
@@ -21,9 +24,22 @@ from server.autonomy.rover_io import (
     SensorFrame,
 )
 from server.autonomy.rover_spec import DEFAULT_SPEC, MotorSpec, RoverSpec
+from server.autonomy.tracker import PathTracker, TrackerCommand, TrackerParams, TrackerState
 from server.autonomy.transforms import Pose
 
 __all__ = [
+    "KeepOut",
+    "NavTick",
+    "Navigator",
+    "NavigatorParams",
+    "PathTracker",
+    "RecoveryParams",
+    "TrackerCommand",
+    "TrackerParams",
+    "TrackerState",
+    "TrialMetrics",
+    "apply_keep_outs",
+    "compute_trial_metrics",
     "DEFAULT_SPEC",
     "JOINT_NAMES",
     "EuropaNavError",

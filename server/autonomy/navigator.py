@@ -1,0 +1,348 @@
+"""The Navigator: one mission of goals in order - plan, track, monitor, recover, replan.
+
+It is written against protocols only (RoverIO, a Localizer, a plan function, a mobility
+controller and a failure monitor), never against the simulator. One ``step()`` is one
+control tick: read the sensors, localize, check for failures, advance the tracker or the
+recovery, command the joints and step the rover by ``control_dt_s``. Planning blocks
+the tick (the rover stands still meanwhile). Frames: poses are R in G (z up); SI units.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from server.autonomy.errors import EuropaNavError, InvalidInput
+from server.autonomy.local_goal import LocalGoalParams, local_subgoals
+from server.autonomy.path import Mode, PlannedPath
+from server.autonomy.recovery import BackAway, KeepOut, RecoveryParams
+from server.autonomy.rover_io import JointCommand, RoverIO, SensorFrame
+from server.autonomy.rover_spec import RoverSpec
+from server.autonomy.tracker import PathTracker, TrackerParams
+from server.autonomy.transforms import Pose
+
+PlanFn = Callable[[Any, tuple[float, float, float], tuple[float, float], Sequence[KeepOut]],
+                  PlannedPath]
+"""plan(map, start (x, y, yaw), goal (x, y), keep_outs) -> PlannedPath; may raise
+PlanningFailed / GoalNotTraversable / OutsideMap."""
+
+RECOVERABLE = frozenset({"hub_snag", "overhang_stuck", "no_progress", "limb_saturation"})
+"""Failure kinds recovery handles (a stuck wheel or a snagged hub); others end the trial."""
+
+
+class LocalizerLike(Protocol):
+    def update(self, frame: SensorFrame) -> Any: ...  # LocalizerState
+
+    def local_map(self) -> Any: ...  # TerrainMap | None
+
+
+class MobilityLike(Protocol):
+    def update(self, frame: SensorFrame, vx_mps: float, wz_rad_s: float, mode: Mode,
+               body_z_window: tuple[float, float] | None = None, dt: float = ...
+               ) -> JointCommand: ...
+
+
+class FailureMonitorLike(Protocol):
+    def update(self, frame: SensorFrame, odom_pose: Pose) -> list[Any]: ...  # FailureEvent
+
+
+@dataclass(frozen=True)
+class NavigatorParams:
+    """Mission-level options.
+
+    Attributes:
+        map_kind: "global" (plan on the prior map) or "local" (plan on the SLAM local map).
+        control_dt_s: Control period (s).
+        goal_tolerance_m: R within this xy distance of a goal reaches it (m).
+        replan_every_m: Local-only: replan after driving this far on one plan (m).
+        off_path_replan_m: Replan when R is this far (xy) from the planned path (m).
+        max_plan_failures: Local-only: consecutive failed plans before the trial fails.
+        lost_timeout_s: Localization "lost" for this long ends the trial (s).
+        map_wait_s: Local-only: longest wait for the first local map (s).
+        tracker: Path tracker tuning.
+        recovery: Recovery tuning (recovery.enabled switches it).
+        local_goal: Sub-goal selection on the local map.
+    """
+
+    map_kind: str = "global"
+    control_dt_s: float = 0.05
+    goal_tolerance_m: float = 0.35
+    replan_every_m: float = 2.0
+    off_path_replan_m: float = 1.0
+    max_plan_failures: int = 5
+    lost_timeout_s: float = 10.0
+    map_wait_s: float = 10.0
+    tracker: TrackerParams = field(default_factory=TrackerParams)
+    recovery: RecoveryParams = field(default_factory=RecoveryParams)
+    local_goal: LocalGoalParams = field(default_factory=LocalGoalParams)
+
+    def validate(self) -> None:
+        if self.map_kind not in ("global", "local"):
+            raise InvalidInput(f"map_kind must be 'global' or 'local', got {self.map_kind!r}")
+        for name in ("control_dt_s", "goal_tolerance_m", "replan_every_m",
+                     "off_path_replan_m", "lost_timeout_s", "map_wait_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InvalidInput(f"NavigatorParams.{name} must be finite and > 0, got {v}")
+        self.tracker.validate()
+        self.recovery.validate()
+
+
+@dataclass
+class NavTick:
+    """What one step did (the mission runner records and reports it)."""
+
+    t_s: float
+    frame: SensorFrame
+    estimate: Pose
+    health: str
+    phase: str  # tracker state, or wait_map / plan / recover / done
+    goal_index: int
+    waypoint_index: int
+    nearest_index: int
+    mode: Mode
+    vx_mps: float
+    wz_rad_s: float
+    events: list[Any]
+    new_plan: PlannedPath | None
+
+
+def _kind(event: Any) -> str:
+    k = getattr(event, "kind", event)
+    return str(getattr(k, "value", k))
+
+
+def _health(state: Any) -> str:
+    h = getattr(state, "health", "ok")
+    return str(getattr(h, "value", h))
+
+
+class Navigator:
+    """Drives one mission; see the module docstring. Call step() until ``status``."""
+
+    def __init__(self, spec: RoverSpec, rover: RoverIO, localizer: LocalizerLike,
+                 plan_fn: PlanFn, mobility: MobilityLike, goals: Sequence[tuple[float, float]],
+                 global_map: Any = None, failure_monitor: FailureMonitorLike | None = None,
+                 params: NavigatorParams | None = None) -> None:
+        self.params = params or NavigatorParams()
+        self.params.validate()
+        if not goals:
+            raise InvalidInput("a mission needs at least one goal (x, y)")
+        if self.params.map_kind == "global" and global_map is None:
+            raise InvalidInput("map_kind 'global' needs a global_map; pass one or use 'local'")
+        self.spec, self.rover, self.localizer, self.plan_fn = spec, rover, localizer, plan_fn
+        self.mobility, self.monitor, self.global_map = mobility, failure_monitor, global_map
+        self.goals = [(float(g[0]), float(g[1])) for g in goals]
+        self.tracker = PathTracker(spec, self.params.tracker)
+        self.goal_index = 0
+        self.phase = "wait_map" if self.params.map_kind == "local" else "plan"
+        self.status: str | None = None  # "completed" | "failed" once finished
+        self.failure_class: str | None = None
+        self.message = ""
+        self.plans: list[PlannedPath] = []
+        self.events: list[Any] = []
+        self.keep_outs: list[KeepOut] = []
+        self.recoveries = 0
+        self.failures = 0
+        self.plan_wall_s = 0.0
+        self._track_xy: list[np.ndarray] = []
+        self._backaway: BackAway | None = None
+        self._recover_t0 = 0.0
+        self._pending_event: Any = None
+        self._plan_failures = 0
+        self._dist_since_plan = 0.0
+        self._last_xy: np.ndarray | None = None
+        self._lost_since: float | None = None
+        self._t0: float | None = None
+
+    # ----------------------------------------------------------------- helpers
+    def _fail(self, kind: str, message: str) -> None:
+        self.status, self.failure_class, self.message = "failed", kind, message
+        self.failures += 1
+        self.phase = "done"
+        self.tracker.clear()
+
+    def _planning_map(self) -> Any:
+        if self.params.map_kind == "global":
+            return self.global_map
+        return self.localizer.local_map()
+
+    def _plan(self, pose: Pose) -> PlannedPath | None:
+        """Plan from pose to the current goal (local-only: to a sub-goal); None if none."""
+        goal = self.goals[self.goal_index]
+        start = (pose.x, pose.y, pose.yaw)
+        tmap = self._planning_map()
+        if self.params.map_kind == "local":
+            targets = local_subgoals(tmap, start, goal, self.params.local_goal)
+        else:
+            targets = [goal]
+        last_err = "no reachable sub-goal on the local map"
+        for target in targets:
+            try:
+                path = self.plan_fn(tmap, start, target, tuple(self.keep_outs))
+            except EuropaNavError as exc:
+                last_err = f"{type(exc).__name__}: {exc}"
+                continue
+            self.plan_wall_s += float(path.plan_time_s)
+            if path.poses and (path.status == "exact" or
+                               (path.status == "approximate" and self.params.map_kind == "local")):
+                return path
+            last_err = f"planner returned status {path.status!r} to {target}"
+        self.message = last_err
+        return None
+
+    def _goal_reached(self, pose: Pose) -> bool:
+        g = self.goals[self.goal_index]
+        return math.hypot(pose.x - g[0], pose.y - g[1]) <= self.params.goal_tolerance_m
+
+    def _off_path(self, pose: Pose) -> bool:
+        path = self.tracker.path
+        if path is None:
+            return False
+        xy = path.positions()[:, :2]
+        return float(np.min(np.linalg.norm(xy - [pose.x, pose.y], axis=1))) > \
+            self.params.off_path_replan_m
+
+    # -------------------------------------------------------------- the tick
+    def step(self) -> NavTick:
+        """One control tick (see module docstring); a finished navigator holds still."""
+        p = self.params
+        frame = self.rover.read()
+        state = self.localizer.update(frame)
+        pose: Pose = state.world_from_rover
+        health = _health(state)
+        t = float(frame.t_s)
+        if self._t0 is None:
+            self._t0 = t
+        xy = np.array([pose.x, pose.y])
+        if self._last_xy is not None:
+            self._dist_since_plan += float(np.linalg.norm(xy - self._last_xy))
+        self._last_xy = xy
+        if not self._track_xy or np.linalg.norm(xy - self._track_xy[-1]) >= 0.05:
+            self._track_xy.append(xy)
+        events = list(self.monitor.update(frame, pose)) if self.monitor is not None else []
+        new_plan: PlannedPath | None = None
+        vx = wz = 0.0
+        mode, window = Mode.PASSIVE, None
+        wp = near = 0
+        if self.status is None:
+            self.events.extend(events)
+            if health == "lost":
+                self._lost_since = t if self._lost_since is None else self._lost_since
+                if t - self._lost_since >= p.lost_timeout_s:
+                    self._fail("localization_lost", f"localization lost for {p.lost_timeout_s} s")
+            else:
+                self._lost_since = None
+            self._handle_events(events, pose, t)
+        if self.status is None and self.phase == "wait_map":
+            if self.localizer.local_map() is not None:
+                self.phase = "plan"
+            elif t - self._t0 > p.map_wait_s:
+                self._fail("planning", "no local map after waiting "
+                           f"{p.map_wait_s} s: is the LiDAR running?")
+        if self.status is None and self.phase == "plan":
+            new_plan = self._plan(pose)
+            if new_plan is None:
+                self._plan_failures += 1
+                recovering = self._pending_event is not None
+                if recovering or p.map_kind == "global" or \
+                        self._plan_failures >= p.max_plan_failures:
+                    kind = _kind(self._pending_event) if recovering else "planning"
+                    self._fail(kind, f"no path to goal {self.goal_index}: {self.message}")
+            else:
+                if self._pending_event is not None:
+                    self.recoveries += 1
+                    self._pending_event = None
+                self._plan_failures = 0
+                self.plans.append(new_plan)
+                self.tracker.set_path(new_plan)
+                self._dist_since_plan = 0.0
+                self.phase = "track"
+        if self.status is None and self.phase == "track":
+            cmd = self.tracker.update(pose)
+            vx, wz, mode, window = cmd.vx_mps, cmd.wz_rad_s, cmd.mode, cmd.body_z_window
+            wp, near = cmd.waypoint_index, cmd.nearest_index
+            if self._goal_reached(pose) or cmd.done:
+                if self._goal_reached(pose) or (p.map_kind == "global" and
+                                                self.plans[-1].status == "exact"):
+                    self.goal_index += 1
+                    if self.goal_index >= len(self.goals):
+                        self.status, self.phase = "completed", "done"
+                        self.tracker.clear()
+                    else:
+                        self.phase = "plan"
+                else:
+                    self.phase = "plan"  # reached a sub-goal / end of a partial path
+                vx = wz = 0.0
+            elif (p.map_kind == "local" and self._dist_since_plan >= p.replan_every_m) or \
+                    self._off_path(pose):
+                self.phase = "plan"
+        if self.status is None and self.phase in ("stop", "backing"):
+            vx, wz, mode = self._recover_step(pose, t)
+        if self.status is not None:
+            vx = wz = 0.0
+        self.rover.command(self.mobility.update(frame, vx, wz, mode, window, p.control_dt_s))
+        self.rover.step(p.control_dt_s)
+        phase = self.tracker.state.value if self.phase == "track" else self.phase
+        return NavTick(t, frame, pose, health, phase, self.goal_index, wp, near, mode, vx, wz,
+                       events, new_plan)
+
+    def _handle_events(self, events: list[Any], pose: Pose, t: float) -> None:
+        if not events:
+            return
+        rp = self.params.recovery
+        for ev in events:
+            kind = _kind(ev)
+            if self.phase in ("stop", "backing") and kind in RECOVERABLE:
+                continue  # expected while backing off the snag
+            if kind not in RECOVERABLE or not rp.enabled or self.recoveries >= rp.max_recoveries:
+                why = "recovery off" if kind in RECOVERABLE and not rp.enabled else (
+                    "recovery retries exhausted" if kind in RECOVERABLE else "not recoverable")
+                self._fail(kind, f"{kind} at ({pose.x:.2f}, {pose.y:.2f}) m, t={t:.1f} s: {why}")
+                return
+            if self.phase in ("track", "plan"):
+                self._pending_event = ev
+                self.phase, self._recover_t0 = "stop", t
+                self.tracker.clear()
+                return
+
+    def _recover_step(self, pose: Pose, t: float) -> tuple[float, float, Mode]:
+        rp = self.params.recovery
+        if self.phase == "stop":
+            if t - self._recover_t0 >= rp.stop_s:
+                self.phase = "backing"
+                track = np.array(self._track_xy[:-1]) if len(self._track_xy) > 1 else \
+                    np.zeros((0, 2))
+                self._backaway = BackAway(track, pose, t, rp, self.spec.turn_rate_rad_s)
+            return 0.0, 0.0, Mode.ACTIVE
+        assert self._backaway is not None
+        vx, wz, st = self._backaway.update(pose, t)
+        if st == "failed":
+            self._fail(_kind(self._pending_event),
+                       f"recovery failed: could not back away {rp.backoff_m} m")
+        elif st == "done":
+            ev = self._pending_event
+            ex, ey = float(getattr(ev, "x", pose.x)), float(getattr(ev, "y", pose.y))
+            self.keep_outs.append(KeepOut(ex, ey, rp.keep_out_radius_m,
+                                          pose.z + rp.keep_out_height_m, _kind(ev)))
+            self.phase = "plan"
+        return vx, wz, Mode.ACTIVE
+
+    def stop_rover(self, settle_s: float = 1.0) -> None:
+        """Command a zero twist and step for settle_s so the rover comes to rest."""
+        for _ in range(max(1, int(round(settle_s / self.params.control_dt_s)))):
+            frame = self.rover.read()
+            self.localizer.update(frame)
+            self.rover.command(self.mobility.update(frame, 0.0, 0.0, Mode.ACTIVE, None,
+                                                    self.params.control_dt_s))
+            self.rover.step(self.params.control_dt_s)
+
+    def cancel(self) -> None:
+        """End the mission now (the caller then calls stop_rover)."""
+        if self.status is None:
+            self.status, self.phase, self.message = "cancelled", "done", "cancelled"
+            self.tracker.clear()

@@ -1,0 +1,244 @@
+"""Navigator logic on a kinematic unicycle rover (a RoverIO) with a snag zone.
+
+The rover, the twist-passing mobility, the truth localizer and the straight-line planner
+here are minimal real implementations of the navigator's protocols, so the mission logic
+(goal order, recovery, keep-outs, bounded retries, cancel) is tested without physics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from server.autonomy.errors import InvalidInput, PlanningFailed
+from server.autonomy.navigator import Navigator, NavigatorParams
+from server.autonomy.path import Mode, PathPose, PlannedPath
+from server.autonomy.recovery import RecoveryParams
+from server.autonomy.rover_io import JointCommand, SensorFrame
+from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.autonomy.transforms import Pose
+
+
+@dataclass
+class Event:
+    kind: str
+    t_s: float
+    x: float
+    y: float
+    detail: dict = field(default_factory=dict)
+
+
+class UnicycleRover:
+    """Kinematic rover: JointCommand.wheel_speeds_rad_s[:2] carries (vx, wz) here."""
+
+    def __init__(self, snag_zones=(), collapse_zones=()):
+        self.x = self.y = self.yaw = 0.0
+        self.t = 0.0
+        self.vx = self.wz = 0.0
+        self.snag_zones = list(snag_zones)  # (x, y, r): forward motion blocked inside
+        self.collapse_zones = list(collapse_zones)
+        self.snagged = False
+        self.collapsed = False
+
+    def read(self) -> SensorFrame:
+        return SensorFrame(t_s=self.t)
+
+    def command(self, cmd: JointCommand) -> None:
+        self.vx, self.wz = float(cmd.wheel_speeds_rad_s[0]), float(cmd.wheel_speeds_rad_s[1])
+
+    def step(self, dt: float) -> None:
+        self.yaw += self.wz * dt
+        nx = self.x + self.vx * math.cos(self.yaw) * dt
+        ny = self.y + self.vx * math.sin(self.yaw) * dt
+        blocked = any(math.hypot(nx - zx, ny - zy) < r for zx, zy, r in self.snag_zones)
+        if blocked and self.vx > 0:
+            self.snagged = True
+        else:
+            self.x, self.y = nx, ny
+        if any(math.hypot(self.x - zx, self.y - zy) < r for zx, zy, r in self.collapse_zones):
+            self.collapsed = True
+        self.t += dt
+
+    def pose(self) -> Pose:
+        return Pose.from_xyz_rpy(self.x, self.y, 0.75, 0.0, 0.0, self.yaw)
+
+
+@dataclass
+class State:
+    world_from_rover: Pose
+    health: str = "ok"
+
+
+class Truth:
+    def __init__(self, rover: UnicycleRover):
+        self.rover = rover
+
+    def update(self, frame: SensorFrame) -> State:
+        return State(self.rover.pose())
+
+    def local_map(self):
+        return None
+
+
+class TwistMobility:
+    def update(self, frame, vx_mps, wz_rad_s, mode, body_z_window=None, dt=0.05):
+        return JointCommand(wheel_speeds_rad_s=np.array([vx_mps, wz_rad_s, 0.0, 0.0]))
+
+
+class Monitor:
+    def __init__(self, rover: UnicycleRover):
+        self.rover = rover
+        self.reported = False
+
+    def update(self, frame, odom_pose):
+        out = []
+        if self.rover.snagged and not self.reported:
+            out.append(Event("hub_snag", self.rover.t, self.rover.x, self.rover.y))
+            self.reported = True
+        if not self.rover.snagged:
+            self.reported = False
+        self.rover.snagged = False
+        if self.rover.collapsed:
+            out.append(Event("collapse", self.rover.t, self.rover.x, self.rover.y))
+            self.rover.collapsed = False
+        return out
+
+
+def straight_plan(respect_keep_outs: bool = True):
+    """Straight line start->goal; detours 1.5 m sideways around a keep-out near the line."""
+    calls = []
+
+    def plan(tmap, start, goal, keep_outs):
+        calls.append(tuple(keep_outs))
+        a, b = np.array(start[:2]), np.array(goal)
+        pts = [a, b]
+        for k in keep_outs if respect_keep_outs else ():
+            c = np.array([k.x, k.y])
+            u = (b - a) / np.linalg.norm(b - a)
+            t = float(np.clip((c - a) @ u, 0, np.linalg.norm(b - a)))
+            if np.linalg.norm(a + t * u - c) < 1.0:
+                side = np.array([-u[1], u[0]])
+                pts = [a, c - 1.0 * u + 1.5 * side, c + 1.0 * u + 1.5 * side, b]
+        dense = []
+        for p0, p1 in zip(pts[:-1], pts[1:], strict=True):
+            n = max(2, int(np.linalg.norm(p1 - p0) / 0.2) + 1)
+            dense += list(np.linspace(p0, p1, n))[: -1]
+        dense.append(pts[-1])
+        poses = [PathPose(Pose(float(x), float(y), 0.75), Mode.PASSIVE, 0.6, 0.9,
+                          np.zeros((4, 3))) for x, y in dense]
+        return PlannedPath(poses, "exact", "straight", 0.0, 0.0, 0.01, 0.01)
+
+    return plan, calls
+
+
+def run(nav: Navigator, t_max: float = 2000.0):
+    ticks = []
+    while nav.status is None and nav.rover.t < t_max:
+        ticks.append(nav.step())
+    return ticks
+
+
+def make(rover, plan, **kw):
+    return Navigator(DEFAULT_SPEC, rover, Truth(rover), plan, TwistMobility(), kw.pop("goals"),
+                     global_map=object(), failure_monitor=Monitor(rover),
+                     params=NavigatorParams(**kw))
+
+
+def test_goals_in_order_complete() -> None:
+    rover = UnicycleRover()
+    plan, calls = straight_plan()
+    nav = make(rover, plan, goals=[(3.0, 0.0), (3.0, 2.0)])
+    ticks = run(nav)
+    assert nav.status == "completed" and nav.failures == 0 and nav.events == []
+    assert len(nav.plans) == 2 and len(calls) == 2
+    assert math.hypot(rover.x - 3.0, rover.y - 2.0) <= 0.35
+    goal_seq = [t.goal_index for t in ticks]
+    assert goal_seq == sorted(goal_seq)  # goals visited in order
+    assert {"steer", "drive"} <= {t.phase for t in ticks}
+
+
+def test_snag_with_recovery_backs_away_marks_keep_out_and_completes() -> None:
+    rover = UnicycleRover(snag_zones=[(3.0, 0.0, 0.3)])
+    plan, calls = straight_plan()
+    nav = make(rover, plan, goals=[(6.0, 0.0)])
+    ticks = run(nav)
+    assert nav.status == "completed", nav.message
+    assert nav.recoveries == 1 and nav.failures == 0 and len(nav.events) == 1
+    assert len(nav.keep_outs) == 1 and nav.keep_outs[0].kind == "hub_snag"
+    assert calls[-1] == tuple(nav.keep_outs)  # the replan saw the keep-out
+    phases = [t.phase for t in ticks]
+    i = phases.index("stop")
+    assert "backing" in phases[i:]
+    # While stopped the twist is zero; while backing the rover reverses.
+    assert all(t.vx_mps == 0.0 for t in ticks if t.phase == "stop")
+    assert min(t.vx_mps for t in ticks if t.phase == "backing") < 0.0
+    snag_x = nav.events[0].x
+    assert min(t.estimate.x for t in ticks[i:] if t.phase == "backing") < snag_x - 0.5
+
+
+def test_snag_without_recovery_is_a_disengagement() -> None:
+    rover = UnicycleRover(snag_zones=[(3.0, 0.0, 0.3)])
+    plan, _ = straight_plan()
+    nav = make(rover, plan, goals=[(6.0, 0.0)], recovery=RecoveryParams(enabled=False))
+    ticks = run(nav)
+    assert nav.status == "failed" and nav.failure_class == "hub_snag"
+    assert nav.failures == 1 and nav.recoveries == 0 and "recovery off" in nav.message
+    assert ticks[-1].vx_mps == 0.0 and ticks[-1].wz_rad_s == 0.0
+
+
+def test_bounded_retries_end_in_failure() -> None:
+    rover = UnicycleRover(snag_zones=[(3.0, 0.0, 0.3)])
+    plan, calls = straight_plan(respect_keep_outs=False)  # keeps driving into the snag
+    nav = make(rover, plan, goals=[(6.0, 0.0)], recovery=RecoveryParams(max_recoveries=2))
+    run(nav)
+    assert nav.status == "failed" and nav.failure_class == "hub_snag"
+    assert nav.recoveries == 2 and len(nav.events) == 3 and nav.failures == 1
+    assert "exhausted" in nav.message and len(calls) == 3
+
+
+def test_collapse_is_not_recoverable() -> None:
+    rover = UnicycleRover(collapse_zones=[(2.0, 0.0, 0.2)])
+    plan, _ = straight_plan()
+    nav = make(rover, plan, goals=[(6.0, 0.0)])
+    run(nav)
+    assert nav.status == "failed" and nav.failure_class == "collapse" and nav.recoveries == 0
+
+
+def test_planning_failure_fails_the_trial() -> None:
+    rover = UnicycleRover()
+
+    def plan(tmap, start, goal, keep_outs):
+        raise PlanningFailed("no path within 1 s")
+
+    nav = make(rover, plan, goals=[(6.0, 0.0)])
+    run(nav)
+    assert nav.status == "failed" and nav.failure_class == "planning"
+    assert "PlanningFailed" in nav.message
+
+
+def test_cancel_leaves_rover_stopped() -> None:
+    rover = UnicycleRover()
+    plan, _ = straight_plan()
+    nav = make(rover, plan, goals=[(6.0, 0.0)])
+    for _ in range(200):
+        nav.step()
+    assert rover.vx > 0
+    nav.cancel()
+    nav.stop_rover(0.2)
+    x = rover.x
+    nav.step()
+    assert nav.status == "cancelled" and rover.vx == 0.0 and rover.x == x
+
+
+def test_bad_configuration() -> None:
+    rover = UnicycleRover()
+    plan, _ = straight_plan()
+    with pytest.raises(InvalidInput, match="at least one goal"):
+        make(rover, plan, goals=[])
+    with pytest.raises(InvalidInput, match="global_map"):
+        Navigator(DEFAULT_SPEC, rover, Truth(rover), plan, TwistMobility(), [(1.0, 1.0)])
+    with pytest.raises(InvalidInput, match="map_kind"):
+        make(rover, plan, goals=[(1.0, 1.0)], map_kind="both")
