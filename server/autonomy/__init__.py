@@ -24,6 +24,7 @@ from server.autonomy.rover_io import (
     SensorFrame,
 )
 from server.autonomy.rover_spec import DEFAULT_SPEC, MotorSpec, RoverSpec
+from server.autonomy.terrain_map import FREE, OCCUPIED, UNOBSERVED, Elevation, TerrainMap
 from server.autonomy.tracker import PathTracker, TrackerCommand, TrackerParams, TrackerState
 from server.autonomy.transforms import Pose
 
@@ -41,6 +42,11 @@ __all__ = [
     "apply_keep_outs",
     "compute_trial_metrics",
     "DEFAULT_SPEC",
+    "FREE",
+    "OCCUPIED",
+    "UNOBSERVED",
+    "Elevation",
+    "TerrainMap",
     "JOINT_NAMES",
     "EuropaNavError",
     "GoalNotTraversable",
