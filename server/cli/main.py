@@ -20,6 +20,7 @@ from collections.abc import Sequence
 # Sub-command modules, in help order.
 COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.demo_cmd",
+    "server.cli.serve_cmd",
 )
 
 

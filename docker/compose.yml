@@ -1,0 +1,23 @@
+# One command serves the API and the console:
+#   ROVER_API_TOKEN=<secret> docker compose -f docker/compose.yml up
+# Reads need no token; changes (plans, missions, goals) need 'Authorization: Bearer <secret>'.
+services:
+  rover:
+    build:
+      context: ..
+      dockerfile: docker/Dockerfile
+    image: europa-nav:demo
+    environment:
+      ROVER_API_TOKEN: ${ROVER_API_TOKEN:?set ROVER_API_TOKEN; the server listens on the network}
+      ROVER_SITE: ${ROVER_SITE:-1}
+    ports:
+      - "127.0.0.1:8000:8000"
+      - "127.0.0.1:8080:8080"
+    volumes:
+      - rover-data:/app/data
+      - rover-maps:/app/maps
+    restart: unless-stopped
+
+volumes:
+  rover-data:
+  rover-maps:

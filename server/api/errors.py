@@ -1,0 +1,80 @@
+"""API-level errors (HTTP status, message) and the handlers that turn errors into JSON.
+
+Engine errors (:class:`server.autonomy.errors.EuropaNavError`) are a client's fault by
+contract (bad goal, off-map, cannot settle, ...) and become 422 with the engine's message.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from server.autonomy.errors import EuropaNavError
+
+
+class ApiError(Exception):
+    """An error with an HTTP status; ``str(self)`` is the message shown to the client."""
+
+    status_code = 400
+
+
+class NotFound(ApiError):
+    status_code = 404
+
+
+class Conflict(ApiError):
+    """The request clashes with the server's state (e.g. the rover is busy)."""
+
+    status_code = 409
+
+
+class Unavailable(ApiError):
+    """A resource is not ready yet (map still building) or a worker died; retry later."""
+
+    status_code = 503
+
+
+class Unauthorized(ApiError):
+    status_code = 401
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """Map ApiError and engine errors to ``{"detail": message}`` JSON responses."""
+
+    async def _api_error(_: Request, exc: Exception) -> JSONResponse:
+        assert isinstance(exc, ApiError)
+        headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, Unauthorized) else None
+        return JSONResponse({"detail": str(exc)}, status_code=exc.status_code, headers=headers)
+
+    async def _engine_error(_: Request, exc: Exception) -> JSONResponse:
+        return JSONResponse({"detail": f"{type(exc).__name__}: {exc}"}, status_code=422)
+
+    async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
+        assert isinstance(exc, RequestValidationError)
+        return JSONResponse(validation_body(exc.errors()), status_code=422)
+
+    app.add_exception_handler(ApiError, _api_error)
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(EuropaNavError, _engine_error)
+
+
+def validation_body(errors: Any) -> dict[str, Any]:
+    """A 422 body naming each bad field: ``{"detail": "...", "errors": [{loc, msg, type}]}``.
+
+    The offending input is described, never echoed raw: it may be NaN or inf, which strict
+    JSON cannot carry.
+    """
+    items = []
+    for e in errors:
+        loc = ".".join(str(p) for p in e.get("loc", ()))
+        msg = str(e.get("msg", "invalid"))
+        if e.get("type") == "finite_number":
+            msg += " (NaN and infinity are not accepted; send a finite number)"
+        items.append({"loc": [str(p) for p in e.get("loc", ())], "msg": msg,
+                      "type": str(e.get("type", ""))})
+        items[-1]["field"] = loc
+    summary = "; ".join(f"{i['field']}: {i['msg']}" for i in items) or "invalid request"
+    return {"detail": f"invalid request: {summary}", "errors": items}

@@ -1,0 +1,1 @@
+"""The API's routers, one resource each; all mounted under ``/api/v1``."""

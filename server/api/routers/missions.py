@@ -1,0 +1,123 @@
+"""Missions: create (run now or queue), list, get, cancel, events, report, live telemetry."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
+from fastapi.concurrency import run_in_threadpool
+
+from server.api.deps import AuthDep, ManagerDep, StoreDep
+from server.api.errors import NotFound
+from server.api.goal_list import Goal
+from server.api.mission_manager import MissionManager, MissionOptionsSpec
+from server.api.schemas import ErrorModel, MissionCreate, MissionEvent, MissionModel
+
+router = APIRouter(prefix="/missions", tags=["missions"])
+TELEMETRY_POLL_S = 0.05
+
+
+def mission_model(row: dict[str, Any]) -> MissionModel:
+    report_url = f"/api/v1/missions/{row['id']}/report" if row.get("has_report") else None
+    return MissionModel.model_validate({**row, "report_url": report_url})
+
+
+@router.post("", response_model=MissionModel, status_code=201, dependencies=[AuthDep],
+             responses={409: {"model": ErrorModel, "description": "the rover is busy"},
+                        422: {"model": ErrorModel}, 401: {"model": ErrorModel}})
+async def create_mission(req: MissionCreate, manager: ManagerDep) -> MissionModel:
+    """Start a mission on the rover (409 while another runs, unless ``enqueue``)."""
+    goals = None if req.goals is None else [Goal(g.x, g.y, g.yaw_rad) for g in req.goals]
+    spec = MissionOptionsSpec(**req.options.model_dump())
+    mid = await run_in_threadpool(manager.submit, goals, spec, req.site_id, req.enqueue)
+    return mission_model(manager.mission(mid))
+
+
+@router.get("", response_model=list[MissionModel])
+def list_missions(
+    store: StoreDep,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> list[MissionModel]:
+    """Mission history, newest first, with metrics."""
+    return [mission_model(r) for r in store.list_missions(limit, offset)]
+
+
+@router.get("/{mission_id}", response_model=MissionModel, responses={404: {"model": ErrorModel}})
+def get_mission(mission_id: int, manager: ManagerDep) -> MissionModel:
+    """A mission's status and metrics, with the latest telemetry while it runs."""
+    return mission_model(manager.mission(mission_id))
+
+
+@router.post("/{mission_id}/cancel", response_model=MissionModel, status_code=202,
+             dependencies=[AuthDep],
+             responses={404: {"model": ErrorModel}, 409: {"model": ErrorModel},
+                        401: {"model": ErrorModel}})
+def cancel_mission(mission_id: int, manager: ManagerDep) -> MissionModel:
+    """Cancel a queued or running mission (the rover is stopped; status becomes cancelled)."""
+    manager.cancel(mission_id)
+    return mission_model(manager.mission(mission_id))
+
+
+@router.get("/{mission_id}/events", response_model=list[MissionEvent],
+            responses={404: {"model": ErrorModel}})
+def mission_events(mission_id: int, manager: ManagerDep, store: StoreDep) -> list[MissionEvent]:
+    manager.mission(mission_id)
+    return [MissionEvent.model_validate(e) for e in store.events(mission_id)]
+
+
+@router.get("/{mission_id}/report", response_model=dict[str, Any],
+            responses={404: {"model": ErrorModel}})
+def mission_report(mission_id: int, manager: ManagerDep, store: StoreDep) -> dict[str, Any]:
+    """The full result of a finished mission: metrics, events, every plan and the track."""
+    manager.mission(mission_id)
+    report = store.report(mission_id)
+    if report is None:
+        raise NotFound(f"mission {mission_id} has no report yet (it has not finished, or it "
+                       "ended without a result); see GET /api/v1/missions/{mission_id}")
+    return report
+
+
+async def stream_telemetry(ws: WebSocket, manager: MissionManager, mission_id: int | None) -> None:
+    """Send each new telemetry message of ``mission_id`` (None: whatever runs) until it ends.
+
+    Messages are JSON: ``{"type": "telemetry", "mission_id", "seq", "telemetry"}`` and a last
+    ``{"type": "end", "mission_id", "status"}`` once the mission has finished.
+    """
+    await ws.accept()
+    last_seq = -1
+    try:
+        while True:
+            snap = manager.snapshot()
+            current = snap.running_id if mission_id is None else mission_id
+            live = snap.last_mission_id == current and current is not None
+            if live and snap.telemetry is not None and snap.telemetry_seq != last_seq:
+                last_seq = snap.telemetry_seq
+                await ws.send_json({"type": "telemetry", "mission_id": current,
+                                    "seq": last_seq, "telemetry": snap.telemetry})
+            if mission_id is not None and snap.running_id != mission_id \
+                    and mission_id not in snap.queued_ids:
+                row = await run_in_threadpool(manager.store.get_mission, mission_id)
+                await ws.send_json({"type": "end", "mission_id": mission_id,
+                                    "status": None if row is None else row["status"]})
+                await ws.close()
+                return
+            await asyncio.sleep(TELEMETRY_POLL_S)
+    except WebSocketDisconnect:
+        return
+
+
+@router.websocket("/{mission_id}/telemetry")
+async def mission_telemetry(ws: WebSocket, mission_id: int) -> None:
+    """Live telemetry of one mission (JSON messages; see ``stream_telemetry``)."""
+    await stream_telemetry(ws, ws.app.state.manager, mission_id)
+
+
+live_router = APIRouter(tags=["missions"])
+
+
+@live_router.websocket("/telemetry")
+async def live_telemetry(ws: WebSocket) -> None:
+    """Live telemetry of whichever mission is running (stays open across missions)."""
+    await stream_telemetry(ws, ws.app.state.manager, None)

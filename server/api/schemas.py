@@ -1,0 +1,231 @@
+"""Pydantic models of the REST API (the wire format), kept apart from engine types.
+
+Poses are named fields ``x, y, z, qw, qx, qy, qz`` (m; unit quaternion w, x, y, z) in the
+world frame G (z up). Every float a client sends must be finite: NaN and inf get a 422.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1.0e4, le=1.0e4)]
+Angle = Annotated[float, Field(allow_inf_nan=False, ge=-100.0, le=100.0)]
+Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
+PlannerName = Literal["abitstar", "bitstar", "aitstar", "eitstar", "rrtstar", "rrtconnect"]
+Modes = Literal[1, 2]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class PoseModel(BaseModel):
+    """An SE(3) pose of the rover frame R in G."""
+
+    x: float
+    y: float
+    z: float
+    qw: float = 1.0
+    qx: float = 0.0
+    qy: float = 0.0
+    qz: float = 0.0
+
+
+class PointModel(BaseModel):
+    x: float
+    y: float
+    z: float
+
+
+class StartModel(_Strict):
+    """A start pose on the map: position (m) and heading (rad, about z of G)."""
+
+    x: Coordinate
+    y: Coordinate
+    yaw_rad: Angle = 0.0
+
+
+class GoalModel(_Strict):
+    """A goal: position (m) in G; heading (rad) optional (None: any heading)."""
+
+    x: Coordinate
+    y: Coordinate
+    yaw_rad: Angle | None = None
+
+
+class PlanRequest(_Strict):
+    """Plan from a start through goals, in order, on a site's map."""
+
+    site_id: int | None = Field(default=None, description="site; default: the server's site")
+    start: StartModel | None = Field(default=None, description="default: the site's suggested start")
+    goals: list[GoalModel] = Field(..., min_length=1)
+    planner: PlannerName = "abitstar"
+    plan_time_s: Finite = Field(default=2.0, description="planner time budget (s), within the server's range")
+    modes: Modes = 2
+    stop_at_first: bool = False
+    seed: Seed = 0
+
+
+class PathPoseModel(BaseModel):
+    pose: PoseModel
+    mode: Literal["passive", "active"]
+    body_z_min_m: float | None
+    body_z_max_m: float | None
+    contacts_world: list[PointModel] = Field(default_factory=list)
+
+
+class CostSample(BaseModel):
+    t_s: float
+    cost: float | None
+
+
+class PlannedPathModel(BaseModel):
+    """A planned SE(3) path: poses with mobility mode and the safe body-height window."""
+
+    id: int | None = Field(default=None, description="stored plan id")
+    status: Literal["exact", "approximate", "failed"]
+    planner: str
+    cost: float | None
+    length_m: float | None
+    first_solution_s: float | None
+    plan_time_s: float | None
+    counters: dict[str, int] = Field(default_factory=dict)
+    history: list[CostSample] = Field(default_factory=list)
+    poses: list[PathPoseModel]
+
+
+class MissionOptions(_Strict):
+    """Autonomy options of a mission (the paper's Table I columns)."""
+
+    modes: Modes = 2
+    map_kind: Literal["global", "local"] = "global"
+    localizer: Literal["slam", "truth"] = "slam"
+    recovery: bool = True
+    planner: PlannerName = "abitstar"
+    plan_time_s: Finite = 5.0
+    max_sim_s: Annotated[float, Field(allow_inf_nan=False, gt=0.0, le=7200.0)] = 1200.0
+    seed: Seed | None = Field(default=None, description="default: the server's seed")
+
+
+class MissionCreate(_Strict):
+    """Create a mission on the server's one rover."""
+
+    site_id: int | None = Field(default=None, description="site; default: the server's site")
+    goals: list[GoalModel] | None = Field(
+        None, description="goals in order; null: the site's suggested goals")
+    options: MissionOptions = Field(default_factory=lambda: MissionOptions())
+    enqueue: bool = Field(
+        False, description="queue behind a running mission instead of answering 409")
+
+
+class TelemetryModel(BaseModel):
+    """The latest telemetry of a running mission (see server.sim.mission_types.Telemetry)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    t_s: float
+    world_from_rover: PoseModel
+    estimate: PoseModel | None = None
+    tracker_state: str = ""
+    waypoint_index: int = 0
+    goal_index: int = 0
+    mode: str = ""
+    speed_mps: float | None = None
+    distance_m: float | None = None
+    energy_kj_per_m: float | None = None
+    failures: int = 0
+    recoveries: int = 0
+    localization_health: str = ""
+    wheel4_contact_z_m: float | None = None
+    wheel4_planned_z_m: float | None = None
+    motor_current_max_a: float | None = None
+    motor_current_mean_a: float | None = None
+
+
+class MissionModel(BaseModel):
+    id: int
+    status: Literal["queued", "running", "completed", "failed", "cancelled", "error",
+                    "interrupted"]
+    site_id: int
+    created_s: float
+    started_s: float | None
+    finished_s: float | None
+    request: dict[str, Any]
+    detail: str
+    failure_class: str | None
+    metrics: dict[str, float | None]
+    has_report: bool
+    report_url: str | None = None
+    telemetry: TelemetryModel | None = None
+
+
+class MissionEvent(BaseModel):
+    wall_s: float
+    kind: str
+    data: dict[str, Any]
+
+
+class GoalListModel(BaseModel):
+    """The shared goal list (the console and every client see the same one)."""
+
+    goals: list[GoalModel]
+    version: int
+
+
+class GoalOrder(_Strict):
+    order: list[Annotated[int, Field(ge=0, le=1000)]] = Field(
+        ..., description="a permutation of the current goal indices")
+
+
+class SiteModel(BaseModel):
+    site_id: int
+    name: str
+    size_m: float
+    seed: int
+    map_state: Literal["absent", "building", "ready", "failed"]
+    map_detail: str = ""
+
+
+class MapBuildRequest(_Strict):
+    rebuild: bool = Field(default=False, description="rebuild even when a cached map exists")
+
+
+class MapMetadataModel(BaseModel):
+    site_id: int
+    state: Literal["absent", "building", "ready", "failed"]
+    detail: str = ""
+    resolution_m: float | None = None
+    shape: list[int] | None = None
+    bounds_min: PointModel | None = None
+    bounds_max: PointModel | None = None
+    metadata: dict[str, Any] = Field(default_factory=dict)
+
+
+class ElevationModel(BaseModel):
+    """Top-surface elevation: heights[i][j] at (x0 + i*res, y0 + j*res); null = unobserved."""
+
+    site_id: int
+    x0: float
+    y0: float
+    resolution_m: float
+    nx: int
+    ny: int
+    heights: list[list[float | None]]
+
+
+class HealthModel(BaseModel):
+    status: Literal["ok"]
+    version: str
+    site: int
+    rover: Literal["idle", "busy"]
+    running_mission: int | None
+    queued_missions: int
+    auth_required: bool
+    console_url: str | None
+
+
+class ErrorModel(BaseModel):
+    detail: str

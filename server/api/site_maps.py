@@ -1,0 +1,172 @@
+"""The server's sites and their maps: ids, generation, the map cache, goal validation.
+
+Maps are built on first use through the mapping part's cached
+``load_or_build_site_map`` (folders under ``settings.maps_dir``) and kept in memory; a
+per-site lock makes concurrent requests wait for one build instead of starting several.
+Frames: the world frame G, z up; a site spans x, y in [0, size_m] (m).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from server.api.goal_list import Goal
+from server.api.settings import Settings
+from server.autonomy.errors import GoalNotTraversable, InvalidInput, OutsideMap
+
+SITE_NAMES: dict[int, str] = {1: "benign", 2: "rough", 3: "ridges"}
+# Headings tried when a goal has none: the goal is reachable if any of them settles.
+_YAWS_RAD = np.linspace(-math.pi, math.pi, 8, endpoint=False)
+
+
+@dataclass
+class SiteEntry:
+    """One site's cached state: its generated Site, its map and the map's folder."""
+
+    site: Any = None
+    terrain_map: Any = None
+    map_dir: Path | None = None
+    state: str = "absent"  # absent | building | ready | failed
+    detail: str = ""
+
+
+class SiteMaps:
+    """Sites 1-3 of the server (generated from ``settings.seed`` at ``settings.site_size_m``).
+
+    Args:
+        settings: Server settings (maps_dir, seed, site_size_m).
+    """
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self._entries = {sid: SiteEntry() for sid in SITE_NAMES}
+        self._locks = {sid: threading.Lock() for sid in SITE_NAMES}
+        self._state_lock = threading.Lock()
+
+    # ---- ids and sites --------------------------------------------------------------------
+    def check_site_id(self, site_id: int) -> None:
+        if site_id not in SITE_NAMES:
+            raise InvalidInput(f"unknown site {site_id}; the sites are "
+                               + ", ".join(f"{k} ({v})" for k, v in SITE_NAMES.items()))
+
+    def state(self, site_id: int) -> tuple[str, str]:
+        """(map state, detail) of a site: absent, building, ready or failed."""
+        self.check_site_id(site_id)
+        with self._state_lock:
+            e = self._entries[site_id]
+            return e.state, e.detail
+
+    def site(self, site_id: int) -> Any:
+        """The generated Site (mesh, fragile patches, suggested mission); cached."""
+        self.check_site_id(site_id)
+        with self._locks[site_id]:
+            e = self._entries[site_id]
+            if e.site is None:
+                from server.sim.sites import generate_site
+
+                e.site = generate_site(site_id, seed=self.settings.seed,
+                                       size_m=self.settings.site_size_m)
+            return e.site
+
+    def suggested_start(self, site_id: int) -> tuple[float, float, float]:
+        """The site's suggested start (x m, y m, yaw rad)."""
+        mission = self.site(site_id).mission
+        if mission is None:
+            raise InvalidInput(f"site {site_id} has no suggested start; give a start pose")
+        x, y, yaw = mission.start
+        return float(x), float(y), float(yaw)
+
+    # ---- maps -----------------------------------------------------------------------------
+    def terrain_map(self, site_id: int, rebuild: bool = False) -> Any:
+        """The site's TerrainMap, built (or loaded from the cache) on first use (blocking)."""
+        self.check_site_id(site_id)
+        with self._locks[site_id]:
+            e = self._entries[site_id]
+            if e.terrain_map is not None and not rebuild:
+                return e.terrain_map
+            with self._state_lock:
+                e.state, e.detail = "building", ""
+            try:
+                from server.sim.site_map import load_or_build_site_map
+
+                tmap, map_dir = load_or_build_site_map(
+                    site_id, seed=self.settings.seed, size_m=self.settings.site_size_m,
+                    maps_dir=self.settings.maps_dir, rebuild=rebuild,
+                )
+            except Exception as exc:
+                with self._state_lock:
+                    e.state, e.detail = "failed", f"{type(exc).__name__}: {exc}"
+                raise
+            with self._state_lock:
+                e.terrain_map, e.map_dir, e.state, e.detail = tmap, Path(map_dir), "ready", ""
+            return tmap
+
+    def loaded_map(self, site_id: int) -> Any | None:
+        """The site's map if it is already in memory, else None (never builds)."""
+        self.check_site_id(site_id)
+        with self._state_lock:
+            return self._entries[site_id].terrain_map
+
+    def map_dir(self, site_id: int) -> Path:
+        """Folder of the site's saved map (built first if needed)."""
+        self.terrain_map(site_id)
+        with self._state_lock:
+            d = self._entries[site_id].map_dir
+        assert d is not None
+        return d
+
+    # ---- validation -----------------------------------------------------------------------
+    def check_goals(self, site_id: int, goals: list[Goal], what: str = "goal") -> None:
+        """Raise a 422-class error if a goal is off the site, off the map or cannot settle.
+
+        Raises:
+            OutsideMap: a goal lies outside [0, size_m]^2 or the map's bounds.
+            GoalNotTraversable: the rover cannot settle at the goal (reason given).
+        """
+        size = self.settings.site_size_m
+        for i, g in enumerate(goals):
+            if not (0.0 <= g.x <= size and 0.0 <= g.y <= size):
+                raise OutsideMap(f"{what} {i} at ({g.x:.2f}, {g.y:.2f}) m is off site {site_id},"
+                                 f" which spans x, y in [0, {size:g}] m; pick a point inside it")
+        tmap = self.terrain_map(site_id)
+        from server.autonomy.settle import settle
+        from server.autonomy.settle_types import SettleReason
+
+        for i, g in enumerate(goals):
+            yaws = _YAWS_RAD if g.yaw_rad is None else np.array([g.yaw_rad])
+            xs, ys = np.full(len(yaws), g.x), np.full(len(yaws), g.y)
+            res = settle(tmap, self._spec(), xs, ys, yaws)
+            if bool(np.any(res.ok)):
+                continue
+            reasons = [SettleReason(int(r)).label for r in res.reason]
+            worst = max(set(reasons), key=reasons.count)
+            where = f"{what} {i} at ({g.x:.2f}, {g.y:.2f}) m"
+            if worst == "outside_map":
+                raise OutsideMap(f"{where} is outside the map of site {site_id}; pick a point "
+                                 "on the mapped terrain")
+            heading = ("at any of 8 headings" if g.yaw_rad is None
+                       else f"at heading {g.yaw_rad:.2f} rad")
+            raise GoalNotTraversable(
+                f"the rover cannot settle at {where} {heading}: {worst.replace('_', ' ')} "
+                f"({_REASON_HINTS.get(worst, 'pick another point')})")
+
+    @staticmethod
+    def _spec() -> Any:
+        from server.autonomy.rover_spec import DEFAULT_SPEC
+
+        return DEFAULT_SPEC
+
+
+_REASON_HINTS = {
+    "unobserved": "the survey did not see that ground; pick a point on observed terrain",
+    "limb_saturation": "the ground is too uneven for the limbs' stroke; pick flatter ground",
+    "body_collision": "the chassis would hit the terrain; pick a point away from tall features",
+    "overhang": "a wheel would sit under an overhang; pick a point clear of undercut plates",
+    "too_steep": "the slope is beyond the rover's limit; pick flatter ground",
+}
