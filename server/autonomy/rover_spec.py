@@ -84,6 +84,9 @@ class ImuSpec:
     rate_hz: float = 100.0
     gyro_noise_rad_s: float = 0.005
     accel_noise_m_s2: float = 0.05
+    # Per-axis constant bias, drawn per run from N(0, sigma) with the sim's seed.
+    gyro_bias_sigma_rad_s: float = 0.002
+    accel_bias_sigma_m_s2: float = 0.02
 
 
 @dataclass(frozen=True)
@@ -148,6 +151,19 @@ class RoverSpec:
     thermal: ThermalSpec = field(default_factory=ThermalSpec)
     hotel_load_w: float = 880.0
     tip_over_limit_rad: float = math.radians(35.0)
+    # Limb mass split (kg), summing to limb_mass_kg: hip bracket, upper link, lower link,
+    # ankle, steering fork (with the hub), wheel. The force sensor sits at the steering
+    # joint, between the ankle and the fork.
+    limb_link_masses_kg: tuple[float, ...] = (1.0, 2.5, 2.5, 0.5, 2.0, 3.5)
+    # Actuator saturation (joint side): torque (N m) and speed (rad/s) limits.
+    limb_torque_limit_nm: float = 300.0
+    steer_torque_limit_nm: float = 40.0
+    wheel_torque_limit_nm: float = 80.0
+    limb_speed_limit_rad_s: float = 1.0
+    steer_speed_limit_rad_s: float = 1.5
+    wheel_speed_limit_rad_s: float = 2.0
+    # Wheel-terrain Coulomb friction coefficient (salt crust).
+    wheel_friction: float = 0.9
 
     @property
     def total_mass_kg(self) -> float:
@@ -166,6 +182,11 @@ class RoverSpec:
     @property
     def wheel_diameter_m(self) -> float:
         return 2.0 * self.wheel_radius_m
+
+    @property
+    def mass_below_force_sensor_kg(self) -> float:
+        """Mass hanging below each steering-joint force sensor: fork, hub and wheel (kg)."""
+        return float(sum(self.limb_link_masses_kg[4:]))
 
     @property
     def limb_stroke_m(self) -> float:

@@ -1,0 +1,349 @@
+"""The PyBullet rover: wheel-on-limb dynamics on a site mesh, implementing RoverIO.
+
+Physics at 240 Hz in a private DIRECT client (headless, no wall clock), deterministic for a
+given seed and command sequence. Sensors: joint encoders, applied joint torques (read in
+position/velocity control, where pybullet reports them), motor currents and winding
+temperatures (server/sim/sensors.py), a 6-axis force/torque sensor at each steering joint,
+a 100 Hz IMU, and the LiDAR (server/sim/lidar.py) at its 10 Hz rate. Ground truth
+(``truth()``) is for metrics only.
+
+Frames: world G (z up), rover R (base link, chassis centre). Units SI.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from server.autonomy.errors import InvalidInput
+from server.autonomy.limb_kinematics import LimbLookupTable
+from server.autonomy.rover_io import GroundTruth, JointCommand, LidarScan, SensorFrame
+from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
+from server.autonomy.transforms import Pose, quat_to_matrix
+from server.sim.raycast import MeshRaycaster
+from server.sim.sensors import ImuModel, MotorModel
+from server.sim.site import Site
+from server.sim.terrain_body import CollapseEvent, TerrainBody
+from server.sim.urdf import joint_name, write_rover_urdf
+
+PHYSICS_HZ = 240.0
+SOLVER_ITERATIONS = 30
+LIMB_POSITION_GAIN = 0.3
+STEER_POSITION_GAIN = 0.3
+VELOCITY_GAIN = 1.0
+FREE_WHEEL_TORQUE_NM = 0.5
+"""Drive friction while the wheels roll freely during ``settle_start`` (N m)."""
+SETTLE_S = 1.5
+"""Time given to ``settle_start`` to come to rest (s)."""
+
+
+@dataclass(frozen=True)
+class SimFaults:
+    """Injected hardware faults.
+
+    Attributes:
+        heat_scale: Multiplier on every winding's thermal resistance (> 1 overheats sooner).
+        hot_joint: (limb index 0..3, joint index 0..4) receiving ``hot_joint_scale`` as well.
+        hot_joint_scale: Extra thermal multiplier for ``hot_joint``.
+        wheel_torque_scale: Multiplier on the drive motors' torque limit (< 1: weak drives).
+    """
+
+    heat_scale: float = 1.0
+    hot_joint: tuple[int, int] | None = None
+    hot_joint_scale: float = 1.0
+    wheel_torque_scale: float = 1.0
+
+    def heat_array(self) -> np.ndarray:
+        h = np.full((4, 5), self.heat_scale)
+        if self.hot_joint is not None:
+            h[self.hot_joint] *= self.hot_joint_scale
+        return h
+
+
+def _xyzw_to_wxyz(q: tuple[float, ...]) -> np.ndarray:
+    return np.array([q[3], q[0], q[1], q[2]])
+
+
+class SimRover:
+    """A simulated rover on a site.
+
+    Args:
+        site: Terrain (mesh in G, fragile patches).
+        spec: Rover numbers.
+        start: (x, y, yaw) start in G (m, rad); None uses the site's suggested start, else
+            the site centre.
+        seed: Seed of every random choice (IMU bias and noise, LiDAR noise).
+        lidar: Simulate the LiDAR at its rate (costs time).
+        faults: Injected faults, or None.
+        settle: Place the rover at rest on the terrain at construction (``settle_start``).
+    """
+
+    def __init__(self, site: Site, spec: RoverSpec = DEFAULT_SPEC,
+                 start: tuple[float, float, float] | None = None, seed: int = 0,
+                 lidar: bool = True, faults: SimFaults | None = None, settle: bool = True) -> None:
+        if start is None:
+            start = site.mission.start if site.mission is not None else (site.size_m / 2, site.size_m / 2, 0.0)
+        if not all(math.isfinite(v) for v in start):
+            raise InvalidInput(f"start must be finite (x, y, yaw), got {start}")
+        if not (0.0 <= start[0] <= site.size_m and 0.0 <= start[1] <= site.size_m):
+            raise InvalidInput(f"start ({start[0]}, {start[1]}) lies outside the site [0, {site.size_m}] m")
+        self.site = site
+        self.spec = spec
+        self.start = (float(start[0]), float(start[1]), float(start[2]))
+        self.faults = faults or SimFaults()
+        self.rng = np.random.default_rng(seed)
+        self.dt_phys = 1.0 / PHYSICS_HZ
+        self.t_s = 0.0
+        self._steps = 0
+        self.client = int(p.connect(p.DIRECT))
+        c = self.client
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt_phys, numSolverIterations=SOLVER_ITERATIONS,
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        p.setGravity(0.0, 0.0, -9.81, physicsClientId=c)
+        self.terrain = TerrainBody(c, site, spec.wheel_friction)
+        with tempfile.TemporaryDirectory(prefix="europa_urdf_") as tmp:
+            urdf = write_rover_urdf(spec, Path(tmp))
+            self.body = int(p.loadURDF(str(urdf), [start[0], start[1], 5.0],
+                                       flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c))
+        names = {p.getJointInfo(self.body, j, physicsClientId=c)[1].decode(): j
+                 for j in range(p.getNumJoints(self.body, physicsClientId=c))}
+        self.joint_idx = np.array([[names[joint_name(i, j)] for j in range(5)] for i in range(4)])
+        self._flat_idx = self.joint_idx.reshape(-1).tolist()
+        for i in range(4):
+            for link in (self.joint_idx[i, 3], self.joint_idx[i, 4]):
+                p.changeDynamics(self.body, int(link), lateralFriction=spec.wheel_friction,
+                                 physicsClientId=c)
+            p.enableJointForceTorqueSensor(self.body, int(self.joint_idx[i, 3]), True, physicsClientId=c)
+        p.changeDynamics(self.body, -1, lateralFriction=0.6, physicsClientId=c)
+        self.table = LimbLookupTable.build(spec)
+        self.imu = ImuModel(spec, self.rng)
+        self.motors = MotorModel(spec, self.faults.heat_array())
+        self._torques = np.zeros((4, 5))
+        self._gyro = np.zeros(3)
+        self._accel = np.array([0.0, 0.0, 9.81])
+        self._imu_period = 1.0 / spec.imu.rate_hz
+        self._next_imu_t = 0.0
+        self._imu_last_v = np.zeros(3)
+        self._imu_last_t = 0.0
+        self._lidar = None
+        self._lidar_period = 1.0 / spec.lidar.rate_hz
+        self._next_lidar_t = 0.0
+        self._pending_scan: LidarScan | None = None
+        if lidar:
+            from server.sim.lidar import LidarModel
+
+            self._lidar = LidarModel(spec, site.vertices, site.triangles, seed)
+        self._hold_limbs = self.table.nominal_angles(spec)
+        self._cmd = JointCommand(limb_positions_rad=self._hold_limbs.copy())
+        self.command(self._cmd)
+        if settle:
+            self.settle_start()
+
+    # ----------------------------------------------------------------------------- placing
+    def settle_start(self, duration_s: float = SETTLE_S) -> None:
+        """Put the rover, level, limbs nominal, just above the terrain at ``start`` and let it
+        come to rest (limbs held, wheels braked) for ``duration_s`` of sim time."""
+        x, y, yaw = self.start
+        rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        contacts = (rot @ self.spec.footprint_array.T).T + np.array([x, y])
+        caster = MeshRaycaster(self.site.vertices, self.site.triangles)
+        origins = np.column_stack([contacts, np.full(4, 1e3)])
+        rng_m, _ = caster.cast(origins, np.tile([0.0, 0.0, -1.0], (4, 1)))
+        if not np.all(np.isfinite(rng_m)):
+            raise InvalidInput(f"no terrain under the start ({x:.2f}, {y:.2f}); pick a start on the site")
+        ground_z = float(np.max(1e3 - rng_m))
+        z0 = ground_z - self.spec.contact_z_nominal_m + 0.02
+        quat = p.getQuaternionFromEuler([0.0, 0.0, yaw])
+        p.resetBasePositionAndOrientation(self.body, [x, y, z0], quat, physicsClientId=self.client)
+        p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+        self._hold_limbs = self.table.nominal_angles(self.spec)
+        for i in range(4):
+            for j in range(5):
+                q = self._hold_limbs[i, j] if j < 3 else 0.0
+                p.resetJointState(self.body, int(self.joint_idx[i, j]), q, 0.0, physicsClientId=self.client)
+        # Free-rolling wheels first, so the drop does not lock stress into the wheel contacts.
+        self.command(JointCommand(limb_positions_rad=self._hold_limbs.copy()))
+        self._wheel_force_nm(FREE_WHEEL_TORQUE_NM)
+        self.step(duration_s / 2.0)
+        self.command(JointCommand(limb_positions_rad=self._hold_limbs.copy()))
+        self.step(duration_s / 2.0)
+
+    # ----------------------------------------------------------------------------- RoverIO
+    def command(self, cmd: JointCommand) -> None:
+        """Set joint targets; they hold until the next command."""
+        c, b, s = self.client, self.body, self.spec
+        steer = np.asarray(cmd.steer_angles_rad, float).reshape(4)
+        wheel = np.asarray(cmd.wheel_speeds_rad_s, float).reshape(4)
+        if not (np.all(np.isfinite(steer)) and np.all(np.isfinite(wheel))):
+            raise InvalidInput("JointCommand steer angles and wheel speeds must be finite")
+        limb_idx = self.joint_idx[:, :3].reshape(-1).tolist()
+        if cmd.limb_positions_rad is not None:
+            q = np.asarray(cmd.limb_positions_rad, float).reshape(4, 3)
+            v = (np.zeros((4, 3)) if cmd.limb_velocities_rad_s is None
+                 else np.asarray(cmd.limb_velocities_rad_s, float).reshape(4, 3))
+            self._hold_limbs = q.copy()
+            p.setJointMotorControlArray(b, limb_idx, p.POSITION_CONTROL, targetPositions=q.reshape(-1).tolist(),
+                                        targetVelocities=v.reshape(-1).tolist(),
+                                        forces=[s.limb_torque_limit_nm] * 12,
+                                        positionGains=[LIMB_POSITION_GAIN] * 12,
+                                        velocityGains=[VELOCITY_GAIN] * 12, physicsClientId=c)
+        elif cmd.limb_velocities_rad_s is not None:
+            v = np.clip(np.asarray(cmd.limb_velocities_rad_s, float).reshape(4, 3),
+                        -s.limb_speed_limit_rad_s, s.limb_speed_limit_rad_s)
+            p.setJointMotorControlArray(b, limb_idx, p.VELOCITY_CONTROL, targetVelocities=v.reshape(-1).tolist(),
+                                        forces=[s.limb_torque_limit_nm] * 12, physicsClientId=c)
+        else:
+            p.setJointMotorControlArray(b, limb_idx, p.POSITION_CONTROL,
+                                        targetPositions=self._hold_limbs.reshape(-1).tolist(),
+                                        forces=[s.limb_torque_limit_nm] * 12,
+                                        positionGains=[LIMB_POSITION_GAIN] * 12,
+                                        velocityGains=[VELOCITY_GAIN] * 12, physicsClientId=c)
+        p.setJointMotorControlArray(b, self.joint_idx[:, 3].tolist(), p.POSITION_CONTROL,
+                                    targetPositions=steer.tolist(), forces=[s.steer_torque_limit_nm] * 4,
+                                    positionGains=[STEER_POSITION_GAIN] * 4, velocityGains=[VELOCITY_GAIN] * 4,
+                                    physicsClientId=c)
+        wheel = np.clip(wheel, -s.wheel_speed_limit_rad_s, s.wheel_speed_limit_rad_s)
+        p.setJointMotorControlArray(b, self.joint_idx[:, 4].tolist(), p.VELOCITY_CONTROL,
+                                    targetVelocities=wheel.tolist(),
+                                    forces=[s.wheel_torque_limit_nm * self.faults.wheel_torque_scale] * 4,
+                                    physicsClientId=c)
+        self._cmd = cmd
+
+    def step(self, dt: float) -> None:
+        """Advance the simulation by ``dt`` seconds (rounded to whole 240 Hz steps, >= 1)."""
+        if not math.isfinite(dt) or dt < 0.0:
+            raise InvalidInput(f"step dt must be a finite time >= 0 s, got {dt}")
+        n = max(1, int(round(dt * PHYSICS_HZ)))
+        c = self.client
+        for _ in range(n):
+            p.stepSimulation(physicsClientId=c)
+            self._steps += 1
+            self.t_s = self._steps * self.dt_phys
+            states = p.getJointStates(self.body, self._flat_idx, physicsClientId=c)
+            self._torques = np.array([st[3] for st in states]).reshape(4, 5)
+            self.motors.heat(self.motors.currents_a(self._torques), self.dt_phys)
+            if self.t_s + 1e-9 >= self._next_imu_t:
+                self._sample_imu()
+                self._next_imu_t += self._imu_period
+            if self._lidar is not None and self.t_s + 1e-9 >= self._next_lidar_t:
+                self._pending_scan = self._lidar.scan(self._world_from_rover_matrix(), self.t_s)
+                self._next_lidar_t += self._lidar_period
+            if self.terrain.patches:
+                pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
+                self.terrain.check_breaks(self.body, np.asarray(pos[:2]), self.t_s)
+
+    def read(self) -> SensorFrame:
+        """Sensor frame now (no ground truth). The LiDAR sweep, if any, is handed out once."""
+        c = self.client
+        states = p.getJointStates(self.body, self._flat_idx, physicsClientId=c)
+        q = np.array([st[0] for st in states]).reshape(4, 5)
+        qd = np.array([st[1] for st in states]).reshape(4, 5)
+        tau = self._torques.copy()
+        wrench = np.zeros((4, 6))
+        for i in range(4):
+            wrench[i] = self._steer_wrench_rover(i, np.asarray(states[i * 5 + 3][2], float))
+        scan, self._pending_scan = self._pending_scan, None
+        return SensorFrame(
+            t_s=self.t_s,
+            joint_positions_rad=q,
+            joint_velocities_rad_s=qd,
+            joint_torques_nm=tau,
+            motor_currents_a=self.motors.currents_a(tau),
+            winding_temps_c=self.motors.temps_c.copy(),
+            wheel_wrenches_rover=wrench,
+            gyro_rad_s=self._gyro.copy(),
+            accel_m_s2=self._accel.copy(),
+            lidar=scan,
+        )
+
+    # ----------------------------------------------------------------------------- truth
+    def truth(self) -> GroundTruth:
+        """Ground-truth pose and wheel contacts (metrics only, never for the autonomy)."""
+        c = self.client
+        m = self._world_from_rover_matrix()
+        terrain = set(self.terrain.body_ids)
+        contacts = np.zeros((4, 3))
+        in_contact = np.zeros(4, dtype=bool)
+        for i in range(4):
+            wheel_link = int(self.joint_idx[i, 4])
+            pts = [cp[6] for cp in p.getContactPoints(bodyA=self.body, linkIndexA=wheel_link, physicsClientId=c)
+                   if cp[2] in terrain]
+            if pts:
+                contacts[i] = np.mean(np.asarray(pts, float), axis=0)
+                in_contact[i] = True
+            else:
+                centre = np.asarray(p.getLinkState(self.body, wheel_link, physicsClientId=c)[4], float)
+                contacts[i] = centre - np.array([0.0, 0.0, self.spec.wheel_radius_m])
+        return GroundTruth(t_s=self.t_s, world_from_rover=Pose.from_matrix(m), contacts_world=contacts,
+                           in_contact=in_contact)
+
+    def hub_contacts(self) -> np.ndarray:
+        """(4,) whether each fork/hub touches the terrain (truth, for tests and metrics)."""
+        terrain = set(self.terrain.body_ids)
+        out = np.zeros(4, dtype=bool)
+        for i in range(4):
+            cps = p.getContactPoints(bodyA=self.body, linkIndexA=int(self.joint_idx[i, 3]),
+                                     physicsClientId=self.client)
+            out[i] = any(cp[2] in terrain for cp in cps)
+        return out
+
+    @property
+    def collapses(self) -> list[CollapseEvent]:
+        """Fragile patches broken so far (truth)."""
+        return list(self.terrain.collapses)
+
+    def close(self) -> None:
+        """Disconnect the physics client (idempotent)."""
+        if self.client >= 0:
+            p.disconnect(physicsClientId=self.client)
+            self.client = -1
+
+    def __enter__(self) -> SimRover:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ----------------------------------------------------------------------------- internals
+    def _wheel_force_nm(self, torque_nm: float) -> None:
+        p.setJointMotorControlArray(self.body, self.joint_idx[:, 4].tolist(), p.VELOCITY_CONTROL,
+                                    targetVelocities=[0.0] * 4, forces=[torque_nm] * 4,
+                                    physicsClientId=self.client)
+
+    def _world_from_rover_matrix(self) -> np.ndarray:
+        pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        m = np.eye(4)
+        m[:3, :3] = quat_to_matrix(_xyzw_to_wxyz(orn))
+        m[:3, 3] = pos
+        return m
+
+    def _sample_imu(self) -> None:
+        c = self.client
+        v, w = p.getBaseVelocity(self.body, physicsClientId=c)
+        v = np.asarray(v, float)
+        dt = self.t_s - self._imu_last_t
+        acc = (v - self._imu_last_v) / dt if dt > 1e-9 else np.zeros(3)
+        self._imu_last_v, self._imu_last_t = v, self.t_s
+        rot = self._world_from_rover_matrix()[:3, :3]
+        self._gyro, self._accel = self.imu.measure(rot.T, np.asarray(w, float), acc)
+
+    def _steer_wrench_rover(self, limb: int, reaction: np.ndarray) -> np.ndarray:
+        """Force/torque the wheel assembly puts on the limb at the steering joint, in R.
+
+        pybullet reports the steering joint's reaction in the fork's (child) link frame as
+        the force the parent exerts on the child; the sensor reads the opposite (the load
+        on the chassis side), rotated into R.
+        """
+        c = self.client
+        fork = int(self.joint_idx[limb, 3])
+        orn = p.getLinkState(self.body, fork, physicsClientId=c)[5]
+        _, base_orn = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        rover_from_fork = quat_to_matrix(_xyzw_to_wxyz(base_orn)).T @ quat_to_matrix(_xyzw_to_wxyz(orn))
+        f = -rover_from_fork @ reaction[:3]
+        t = -rover_from_fork @ reaction[3:]
+        return np.concatenate([f, t])
