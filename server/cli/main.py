@@ -21,6 +21,7 @@ from collections.abc import Sequence
 COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.demo_cmd",
     "server.cli.serve_cmd",
+    "server.cli.mission_cmd",
 )
 
 

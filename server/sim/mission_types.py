@@ -37,7 +37,11 @@ class MissionConfig:
         planner: OMPL planner name (abitstar default).
         plan_time_s: Planner time budget per plan (s).
         max_sim_s: Simulated-time limit of the mission (s); past it the mission fails.
-        out_dir: Where the MCAP log, the JSON summary and figures go (None: nowhere).
+        out_dir: Where the MCAP log and the JSON summary go (None: nowhere); the CLI
+            adds the figures.
+        plan_stop_at_first: End each plan at the planner's first solution, which makes
+            a run independent of machine speed (same seed, same run). False uses the whole
+            plan_time_s (better paths, wall-clock dependent).
     """
 
     site_id: int
@@ -52,6 +56,7 @@ class MissionConfig:
     plan_time_s: float = 5.0
     max_sim_s: float = 1200.0
     out_dir: Path | None = None
+    plan_stop_at_first: bool = True
 
     def validate(self) -> None:
         """Raise InvalidInput naming the bad field and its allowed values."""
@@ -84,6 +89,7 @@ class MissionConfig:
             "recovery": self.recovery, "planner": self.planner,
             "plan_time_s": self.plan_time_s, "max_sim_s": self.max_sim_s,
             "out_dir": None if self.out_dir is None else str(self.out_dir),
+            "plan_stop_at_first": self.plan_stop_at_first,
         }
 
 
@@ -203,6 +209,8 @@ class MissionResult:
         config: The config that was run.
         message: Human-readable reason for failed / error status ("" when completed).
         log_path: The MCAP run log, when out_dir was given.
+        trace: Per-tick arrays for figures (truth_xyz, estimate_xyz, contacts,
+            planned_wheel4_z, ...); not part of to_dict().
     """
 
     status: str
@@ -214,6 +222,7 @@ class MissionResult:
     config: MissionConfig | None = None
     message: str = ""
     log_path: Path | None = None
+    trace: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON of ``rover mission run --json`` (metrics flattened to the top level)."""

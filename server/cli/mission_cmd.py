@@ -1,0 +1,80 @@
+"""``rover mission run``: one simulated mission with the full autonomy stack.
+
+    rover mission run --site N [--seed S] [--goal x,y ...] [--modes 1|2]
+        [--map global|local] [--localizer slam|truth] [--recovery/--no-recovery]
+        [--out DIR] [--json]
+
+No --goal uses the site's suggested goals. --out DIR gets run.mcap, summary.json and the
+Fig. 5-style figures (path.png, wheel4_height.png).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from server.autonomy.errors import InvalidInput
+from server.sim.mission_types import MissionConfig
+
+JSON_KEYS = ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
+             "recoveries", "energy_kj_per_m", "wall_s")
+
+
+def parse_goal(text: str) -> tuple[float, float]:
+    """"x,y" in metres -> (x, y)."""
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InvalidInput(f"--goal takes x,y in metres (e.g. --goal 12.5,20), got {text!r}"
+                           ) from None
+    return x, y
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("mission", help="run simulated missions")
+    sub = p.add_subparsers(dest="mission_command", required=True)
+    r = sub.add_parser("run", help="run one mission on a generated site")
+    r.add_argument("--site", type=int, required=True, choices=(1, 2, 3))
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--size", type=float, default=40.0, help="site side (m)")
+    r.add_argument("--goal", action="append", default=None, metavar="X,Y",
+                   help="goal in metres; repeat for several (default: the site's goals)")
+    r.add_argument("--modes", type=int, default=2, choices=(1, 2))
+    r.add_argument("--map", dest="map_kind", default="global", choices=("global", "local"))
+    r.add_argument("--localizer", default="slam", choices=("slam", "truth"))
+    r.add_argument("--recovery", action=argparse.BooleanOptionalAction, default=True)
+    r.add_argument("--planner", default="abitstar")
+    r.add_argument("--plan-time", type=float, default=5.0, help="planner budget per plan (s)")
+    r.add_argument("--max-sim", type=float, default=1200.0, help="sim-time limit (s)")
+    r.add_argument("--out", type=Path, default=None, help="folder for log, summary, figures")
+    r.add_argument("--json", action="store_true", help="print the full JSON result")
+    r.set_defaults(func=_run)
+
+
+def config_from_args(args: argparse.Namespace) -> MissionConfig:
+    goals = None if not args.goal else [parse_goal(g) for g in args.goal]
+    return MissionConfig(site_id=args.site, seed=args.seed, size_m=args.size, goals=goals,
+                         modes=args.modes, map_kind=args.map_kind, localizer=args.localizer,
+                         recovery=args.recovery, planner=args.planner,
+                         plan_time_s=args.plan_time, max_sim_s=args.max_sim, out_dir=args.out)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from server.sim.mission import run_mission
+
+    cfg = config_from_args(args)
+    cfg.validate()
+    result = run_mission(cfg)
+    if cfg.out_dir is not None:
+        from server.campaign.mission_figures import plot_mission
+
+        goals = [(float(g[0]), float(g[1])) for g in result.trace.get("goals", [])]
+        plot_mission(result.trace, result.plans, goals, cfg.out_dir,
+                     title=f"site {cfg.site_id} seed {cfg.seed}")
+    out = result.to_dict()
+    if args.json:
+        print(json.dumps(out, indent=2, default=str))
+    else:
+        print(json.dumps({k: out.get(k) for k in JSON_KEYS}, default=str))
+    return 0 if result.status == "completed" else 1
