@@ -22,6 +22,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.demo_cmd",
     "server.cli.serve_cmd",
     "server.cli.mission_cmd",
+    "server.cli.site_cmd",
 )
 
 

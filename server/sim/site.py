@@ -49,6 +49,9 @@ class Site:
         fragile: Fragile-crust patches.
         mission: Suggested start and goals.
         stats: Feature statistics (height histogram, nodule density, overhang count, ...).
+        heightfield_m: (nx, ny) heightfield in G (m), node (i, j) at (i, j) * resolution_m;
+            the mesh is this heightfield plus any overhang slabs. None for a loaded mesh.
+        resolution_m: Heightfield node spacing (m).
     """
 
     site_id: int
@@ -59,3 +62,5 @@ class Site:
     fragile: tuple[FragilePatch, ...] = ()
     mission: SiteMission | None = None
     stats: dict[str, object] = field(default_factory=dict)
+    heightfield_m: np.ndarray | None = None
+    resolution_m: float = 0.05
