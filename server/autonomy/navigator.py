@@ -10,6 +10,7 @@ the tick (the rover stands still meanwhile). Frames: poses are R in G (z up); SI
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -158,6 +159,9 @@ class Navigator:
         self._last_xy: np.ndarray | None = None
         self._lost_since: float | None = None
         self._t0: float | None = None
+        self.timings_s: dict[str, float] = {"localize": 0.0, "monitor": 0.0, "plan": 0.0,
+                                            "control": 0.0, "rover": 0.0}
+        self._next_map_check_s = 0.0
 
     # ----------------------------------------------------------------- helpers
     def _fail(self, kind: str, message: str) -> None:
@@ -211,8 +215,13 @@ class Navigator:
     def step(self) -> NavTick:
         """One control tick (see module docstring); a finished navigator holds still."""
         p = self.params
+        tm = self.timings_s
+        c0 = time.perf_counter()
         frame = self.rover.read()
+        c1 = time.perf_counter()
         state = self.localizer.update(frame)
+        c2 = time.perf_counter()
+        tm["localize"] += c2 - c1
         pose: Pose = state.world_from_rover
         health = _health(state)
         t = float(frame.t_s)
@@ -225,6 +234,8 @@ class Navigator:
         if not self._track_xy or np.linalg.norm(xy - self._track_xy[-1]) >= 0.05:
             self._track_xy.append(xy)
         events = list(self.monitor.update(frame, pose)) if self.monitor is not None else []
+        c3 = time.perf_counter()
+        tm["monitor"] += c3 - c2
         new_plan: PlannedPath | None = None
         vx = wz = 0.0
         mode, window = Mode.PASSIVE, None
@@ -238,14 +249,18 @@ class Navigator:
             else:
                 self._lost_since = None
             self._handle_events(events, pose, t)
-        if self.status is None and self.phase == "wait_map":
+        if self.status is None and self.phase == "wait_map" and t >= self._next_map_check_s:
+            self._next_map_check_s = t + 1.0  # building the local map costs: poll at 1 Hz
             if self.localizer.local_map() is not None:
                 self.phase = "plan"
             elif t - self._t0 > p.map_wait_s:
                 self._fail("planning", "no local map after waiting "
                            f"{p.map_wait_s} s: is the LiDAR running?")
         if self.status is None and self.phase == "plan":
+            c4 = time.perf_counter()
             new_plan = self._plan(pose)
+            tm["plan"] += time.perf_counter() - c4
+            c3 += time.perf_counter() - c4  # keep planning out of "control"
             if new_plan is None:
                 self._plan_failures += 1
                 recovering = self._pending_event is not None
@@ -286,7 +301,10 @@ class Navigator:
         if self.status is not None:
             vx = wz = 0.0
         self.rover.command(self.mobility.update(frame, vx, wz, mode, window, p.control_dt_s))
+        c5 = time.perf_counter()
+        tm["control"] += c5 - c3
         self.rover.step(p.control_dt_s)
+        tm["rover"] += time.perf_counter() - c5 + (c1 - c0)  # sim step and sensor read
         phase = self.tracker.state.value if self.phase == "track" else self.phase
         return NavTick(t, frame, pose, health, phase, self.goal_index, wp, near, mode, vx, wz,
                        events, new_plan)

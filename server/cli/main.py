@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.serve_cmd",
     "server.cli.mission_cmd",
     "server.cli.site_cmd",
+    "server.cli.bench_mission_cmd",
 )
 
 

@@ -149,7 +149,9 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
         rec = MissionRecord()
         if config.out_dir is not None:
             log = RunLog(config.out_dir / "run.mcap", seed=config.seed)
+        loop0 = time.perf_counter()
         status = _loop(config, control, on_telemetry, rover, nav, energy, rec, log)
+        loop_wall_s = time.perf_counter() - loop0
         nav.stop_rover()
     finally:
         if log is not None:
@@ -161,7 +163,11 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
                                          completed).to_dict())
     m.update({"wall_s": time.perf_counter() - wall0, "sim_s": rec.t_s[-1] if rec.t_s else 0.0,
               "goals_reached": nav.goal_index, "n_plans": len(nav.plans),
-              "keep_outs": [k.to_dict() for k in nav.keep_outs]})
+              "keep_outs": [k.to_dict() for k in nav.keep_outs],
+              "loop_wall_s": loop_wall_s, "timings_s": dict(nav.timings_s)})
+    loop_sim_s = rec.t_s[-1] - rec.t_s[0] if len(rec.t_s) > 1 else 0.0
+    m["loop_sim_s"] = loop_sim_s
+    m["realtime_factor"] = loop_sim_s / loop_wall_s if loop_wall_s > 0 else None
     result = MissionResult(
         status=status, metrics=m, events=[_event_dict(e) for e in nav.events],
         failure_class=nav.failure_class if status == "failed" else None, plans=nav.plans,

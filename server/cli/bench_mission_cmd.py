@@ -1,0 +1,111 @@
+"""Mission benchmarks under ``rover bench`` (JSON on stdout).
+
+- ``rover bench mission``: speed of the whole loop (sim, SLAM, tracker, planning) as the
+  real-time factor = simulated loop time / wall loop time, median of --repeat runs, with
+  the wall-time breakdown per part.
+- ``rover bench mission-recovery``: the same seeds with and without recovery; how many of
+  the snag events that end a no-recovery run become completed traverses with recovery.
+- ``rover bench mission-local``: global-map vs local-only mission on the same goals
+  (translational and rotational distance side by side).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from typing import Any
+
+from server.cli.bench import bench_subparsers
+from server.cli.mission_cmd import parse_goal
+
+SNAG_KINDS = ("hub_snag", "overhang_stuck", "no_progress", "limb_saturation")
+SUMMARY_KEYS = ("status", "failure_class", "distance_m", "rot_distance_m",
+                "rmse_wheel_contact_m", "failures", "recoveries", "raw_events",
+                "energy_kj_per_m", "plan_time_s", "time_to_goal_s", "sim_s", "wall_s",
+                "loop_wall_s", "loop_sim_s", "realtime_factor", "timings_s", "goals_reached")
+
+
+def _common(p: argparse.ArgumentParser, site: int) -> None:
+    p.add_argument("--site", type=int, default=site, choices=(1, 2, 3))
+    p.add_argument("--size", type=float, default=40.0)
+    p.add_argument("--goal", action="append", default=None, metavar="X,Y")
+    p.add_argument("--localizer", default="slam", choices=("slam", "truth"))
+    p.add_argument("--plan-time", type=float, default=5.0)
+    p.add_argument("--max-sim", type=float, default=900.0)
+    p.add_argument("--json", action="store_true", help="(output is always JSON)")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    group = bench_subparsers(subparsers)
+    p = group.add_parser("mission", help="real-time factor of the whole mission loop")
+    _common(p, 1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--map", dest="map_kind", default="global", choices=("global", "local"))
+    p.add_argument("--repeat", type=int, default=3)
+    p.set_defaults(func=_speed)
+    p = group.add_parser("mission-recovery", help="same seeds with and without recovery")
+    _common(p, 3)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
+    p.set_defaults(func=_recovery)
+    p = group.add_parser("mission-local", help="global-map vs local-only mission, same goals")
+    _common(p, 1)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_local)
+
+
+def _run(args: argparse.Namespace, **over: Any) -> dict[str, Any]:
+    from server.sim.mission import run_mission
+    from server.sim.mission_types import MissionConfig
+
+    goals = None if not args.goal else [parse_goal(g) for g in args.goal]
+    kw: dict[str, Any] = {"site_id": args.site, "size_m": args.size, "goals": goals,
+                          "localizer": args.localizer, "plan_time_s": args.plan_time,
+                          "max_sim_s": args.max_sim}
+    kw.update(over)
+    res = run_mission(MissionConfig(**kw)).to_dict()
+    out = {k: res.get(k) for k in SUMMARY_KEYS}
+    out["seed"], out["map_kind"], out["recovery"] = kw.get("seed", 0), \
+        kw.get("map_kind", "global"), kw.get("recovery", True)
+    out["events"] = [e["kind"] for e in res.get("events", [])]
+    return out
+
+
+def _speed(args: argparse.Namespace) -> int:
+    runs = [_run(args, seed=args.seed, map_kind=args.map_kind) for _ in range(args.repeat)]
+    rtf = [r["realtime_factor"] for r in runs if r["realtime_factor"] is not None]
+    print(json.dumps({
+        "bench": "mission", "site": args.site, "seed": args.seed, "map_kind": args.map_kind,
+        "localizer": args.localizer, "repeat": args.repeat,
+        "realtime_factor_median": statistics.median(rtf) if rtf else None,
+        "realtime_factor_runs": rtf, "runs": runs}, indent=2, default=str))
+    return 0
+
+
+def _recovery(args: argparse.Namespace) -> int:
+    pairs = []
+    for seed in args.seeds:
+        off = _run(args, seed=seed, recovery=False)
+        on = _run(args, seed=seed, recovery=True)
+        pairs.append({"seed": seed, "no_recovery": off, "recovery": on})
+    ended = [p for p in pairs if p["no_recovery"]["status"] == "failed"
+             and p["no_recovery"]["failure_class"] in SNAG_KINDS]
+    saved = [p for p in ended if p["recovery"]["status"] == "completed"]
+    print(json.dumps({
+        "bench": "mission-recovery", "site": args.site, "seeds": args.seeds,
+        "snag_ended_without_recovery": len(ended), "completed_with_recovery": len(saved),
+        "fraction_saved": len(saved) / len(ended) if ended else None,
+        "pairs": pairs}, indent=2, default=str))
+    return 0
+
+
+def _local(args: argparse.Namespace) -> int:
+    g = _run(args, seed=args.seed, map_kind="global")
+    loc = _run(args, seed=args.seed, map_kind="local")
+    print(json.dumps({
+        "bench": "mission-local", "site": args.site, "seed": args.seed,
+        "global": g, "local": loc,
+        "rot_distance_ratio_local_over_global":
+            (loc["rot_distance_m"] / g["rot_distance_m"]) if g["rot_distance_m"] else None,
+    }, indent=2, default=str))
+    return 0
