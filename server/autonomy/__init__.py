@@ -4,8 +4,10 @@ Imports numpy, scipy, open3d and ompl only; never fastapi, viser or pybullet.
 """
 
 from server.autonomy.errors import (
+    CampaignStoreMismatch,
     EuropaNavError,
     GoalNotTraversable,
+    InvalidCampaignSpec,
     InvalidInput,
     MapBuildError,
     OutsideMap,
@@ -47,10 +49,12 @@ __all__ = [
     "UNOBSERVED",
     "Elevation",
     "TerrainMap",
+    "CampaignStoreMismatch",
     "JOINT_NAMES",
     "EuropaNavError",
     "GoalNotTraversable",
     "GroundTruth",
+    "InvalidCampaignSpec",
     "InvalidInput",
     "JointCommand",
     "LidarScan",

@@ -25,3 +25,11 @@ class MapBuildError(EuropaNavError):
 
 class PlanningFailed(EuropaNavError):
     """No path was found within the time given."""
+
+
+class InvalidCampaignSpec(InvalidInput):
+    """A campaign spec (YAML/JSON or built-in name) is malformed or names unknown things."""
+
+
+class CampaignStoreMismatch(EuropaNavError):
+    """An output folder already holds results of a different campaign."""

@@ -1,0 +1,95 @@
+"""Built-in campaign specs: ``table1`` (the paper's 38 trials) and ``smoke`` (3 short trials).
+
+``table1`` has exactly the cells and trial counts of the paper's Table I:
+
+========  =================  =================  =================  ================
+site      global single 1m   global single 2m   global multi 1m    local single 1m
+========  =================  =================  =================  ================
+1         2                  2                  0                  2
+2         9                  3                  0                  0
+3         13                 0                  7                  0
+========  =================  =================  =================  ================
+
+The paper gave the planner 45-120 s per plan on the robot; here each plan gets
+``plan_time_s`` (s) so the 38 trials fit the 45 min budget on two cores.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+
+from server.campaign.spec import CampaignSpec, parse_spec
+
+
+def table1_spec() -> CampaignSpec:
+    """The paper's Table I campaign: 3 sites, 38 trials, recovery on (our system)."""
+    return parse_spec(
+        {
+            "name": "table1",
+            "seed": 2021,
+            "description": "Paper Table I: 38 trials over 3 sites (global/local, 1/2 modes).",
+            "defaults": {
+                "size_m": 40.0,
+                "localizer": "slam",
+                "planner": "abitstar",
+                "plan_time_s": 5.0,
+                "max_sim_s": 900.0,
+                "wall_timeout_s": 900.0,
+                "recovery": True,
+            },
+            "sites": [
+                {"name": "site1", "site_id": 1},
+                {"name": "site2", "site_id": 2},
+                {"name": "site3", "site_id": 3},
+            ],
+            "cells": [
+                {"site": "site1", "map": "global", "goals": "single", "modes": 1, "trials": 2},
+                {"site": "site1", "map": "global", "goals": "single", "modes": 2, "trials": 2},
+                {"site": "site1", "map": "local", "goals": "single", "modes": 1, "trials": 2},
+                {"site": "site2", "map": "global", "goals": "single", "modes": 1, "trials": 9},
+                {"site": "site2", "map": "global", "goals": "single", "modes": 2, "trials": 3},
+                {"site": "site3", "map": "global", "goals": "single", "modes": 1, "trials": 13},
+                {"site": "site3", "map": "global", "goals": "multi", "modes": 1, "trials": 7},
+            ],
+        },
+        "table1 (built-in)",
+    )
+
+
+def smoke_spec() -> CampaignSpec:
+    """Three short trials on a small benign site, for CI: finishes in a couple of minutes."""
+    return parse_spec(
+        {
+            "name": "smoke",
+            "seed": 1,
+            "description": "CI smoke: 3 short single-goal trials on a 16 m benign site.",
+            "defaults": {
+                "size_m": 16.0,
+                "localizer": "truth",
+                "planner": "abitstar",
+                "plan_time_s": 1.0,
+                "max_sim_s": 240.0,
+                "wall_timeout_s": 240.0,
+                "recovery": True,
+            },
+            "sites": [{"name": "site1", "site_id": 1}],
+            "cells": [
+                {
+                    "site": "site1",
+                    "map": "global",
+                    "goals": "single",
+                    "modes": 1,
+                    "recovery": [True, False],
+                    "trials": 1,
+                },
+                {"site": "site1", "map": "global", "goals": "single", "modes": 2, "trials": 1},
+            ],
+        },
+        "smoke (built-in)",
+    )
+
+
+BUILTIN_SPECS: Mapping[str, Callable[[], CampaignSpec]] = MappingProxyType(
+    {"table1": table1_spec, "smoke": smoke_spec}
+)

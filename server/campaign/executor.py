@@ -1,0 +1,146 @@
+"""Run one trial in a fresh child process and turn whatever happens into a TrialRecord.
+
+Each trial gets its own process (multiprocessing 'spawn' by default, or 'forkserver'; never
+'fork': pybullet and ompl hold threads and GL/C++ state that a fork copies badly). The child
+redirects its stdout/stderr to a log file, runs the trial function, sends the JSON-checked
+result back through a pipe and leaves with ``os._exit(0)``, skipping the interpreter exit where
+ompl/open3d/pybullet can crash. A child that raises, dies (segfault, OOM kill) or passes its
+wall-clock limit becomes an "error" record; nothing here raises for a bad trial.
+
+Both backends use this: the local pool calls it from its worker threads, Ray calls it inside
+a Ray task, so a trial's result does not depend on the backend.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import sys
+import tempfile
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any
+
+from server.autonomy.errors import InvalidInput
+from server.campaign.trials import TrialConfig, TrialRecord
+
+TrialFn = Callable[[TrialConfig], dict[str, Any]]
+START_METHODS = ("spawn", "forkserver")
+LOG_TAIL_CHARS = 4000
+_POLL_S = 0.5
+
+
+def _child_main(conn: Connection, trial_fn: TrialFn, trial: TrialConfig, log_path: str) -> None:
+    """Child process body: run the trial, send ("ok", result) or ("error", text), _exit(0)."""
+    try:
+        fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        os.close(fd)
+        try:
+            result = trial_fn(trial)
+            if not isinstance(result, dict):
+                raise TypeError(f"trial function returned {type(result).__name__}, not a dict")
+            payload: tuple[str, Any] = ("ok", json.loads(json.dumps(result)))
+        except BaseException:  # noqa: BLE001 - every failure of a trial is data
+            payload = ("error", traceback.format_exc())
+        conn.send(payload)
+        conn.close()
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
+
+
+def _tail(path: Path) -> str:
+    try:
+        with path.open("rb") as f:
+            f.seek(0, os.SEEK_END)
+            size = f.tell()
+            f.seek(max(0, size - LOG_TAIL_CHARS))
+            return f.read().decode("utf-8", errors="replace")
+    except OSError:
+        return ""
+
+
+def _stop(proc: Any) -> None:
+    if proc.is_alive():
+        proc.kill()
+    proc.join(timeout=10.0)
+
+
+def execute_trial(
+    trial_fn: TrialFn,
+    trial: TrialConfig,
+    start_method: str = "spawn",
+    backend: str = "pool",
+    cancel: threading.Event | None = None,
+) -> TrialRecord:
+    """Run ``trial_fn(trial)`` in a child process; never raises for a failing trial.
+
+    Args:
+        trial_fn: Module-level (picklable) function TrialConfig -> JSON-able dict.
+        trial: The trial to run.
+        start_method: "spawn" or "forkserver".
+        backend: Label stored with the record ("pool" or "ray").
+        cancel: When set, the child is killed and the record says "cancelled".
+
+    Returns:
+        A TrialRecord with state "done" or "error".
+    """
+    if start_method not in START_METHODS:
+        raise InvalidInput(f"start method must be one of {START_METHODS}, got {start_method!r}")
+    ctx = mp.get_context(start_method)
+    with tempfile.TemporaryDirectory(prefix="europa-trial-") as tmp:
+        log_path = Path(tmp) / "trial.log"
+        recv_conn, send_conn = ctx.Pipe(duplex=False)
+        proc = ctx.Process(  # type: ignore[attr-defined]
+            target=_child_main,
+            args=(send_conn, trial_fn, trial, str(log_path)),
+            name=f"trial-{trial.trial_id}",
+        )
+        t0 = time.monotonic()
+        proc.start()
+        send_conn.close()
+        payload: tuple[str, Any] | None = None
+        reason = ""
+        try:
+            deadline = t0 + trial.wall_timeout_s
+            while True:
+                if cancel is not None and cancel.is_set():
+                    reason = "cancelled before it finished"
+                    break
+                remaining = deadline - time.monotonic()
+                if remaining <= 0.0:
+                    reason = f"timed out after the wall-clock limit of {trial.wall_timeout_s:g} s"
+                    break
+                ready = wait([recv_conn, proc.sentinel], timeout=min(remaining, _POLL_S))
+                if recv_conn in ready or (ready and recv_conn.poll()):
+                    try:
+                        payload = recv_conn.recv()
+                    except EOFError:
+                        payload = None
+                    break
+            wall_s = time.monotonic() - t0
+        finally:
+            if payload is not None:
+                proc.join(timeout=10.0)
+            _stop(proc)
+            recv_conn.close()
+        log_tail = _tail(log_path)
+    if payload is None:
+        if not reason:
+            code = proc.exitcode
+            reason = f"the trial process died without a result (exit code {code})"
+            if code is not None and code < 0:
+                reason += f", killed by signal {-code}"
+        return TrialRecord(trial, "error", None, reason, log_tail, wall_s, backend)
+    kind, body = payload
+    if kind == "ok":
+        return TrialRecord(trial, "done", body, None, log_tail, wall_s, backend)
+    return TrialRecord(trial, "error", None, str(body), log_tail, wall_s, backend)

@@ -1,0 +1,162 @@
+"""Expanding a campaign spec into trials, each with its own deterministic seed.
+
+A trial's seed is derived from (campaign seed, site name, replicate index k) through
+``numpy.random.SeedSequence``. Trial k of every cell on one site therefore shares its seed
+(common random numbers): the global- and local-map cells, one- and two-mode cells and the
+recovery on/off cells see the same seeded site and noise, so their differences come from the
+configuration, not from the draw. Adding or scaling cells never changes an existing trial's seed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zlib
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from server.autonomy.errors import InvalidCampaignSpec
+from server.campaign.spec import CampaignSpec, CellSpec, GoalCount, MapKind
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """One trial: a MissionConfig's fields plus the trial's identity in the campaign.
+
+    Attributes:
+        trial_id: "<cell>/<k>", unique in the campaign and stable across reruns.
+        cell: Cell key, e.g. "site1.global.single.m1.rec".
+        replicate: k, the trial's index within its cell.
+        seed: Mission seed (uint32) derived from the campaign seed, site and k.
+        site_name, site_id, size_m: The site (size in m).
+        goals: Explicit goals [(x, y) in G, m], or None for the site's suggested goals.
+        goal_count: "single" (the first goal only) or "multi" (all goals in order).
+        modes, map_kind, localizer, recovery, planner, plan_time_s, max_sim_s: As MissionConfig.
+        wall_timeout_s: Wall-clock limit (s) after which the runner kills the trial.
+    """
+
+    trial_id: str
+    cell: str
+    replicate: int
+    seed: int
+    site_name: str
+    site_id: int
+    size_m: float
+    goals: tuple[tuple[float, float], ...] | None
+    goal_count: GoalCount
+    modes: int
+    map_kind: MapKind
+    localizer: str
+    recovery: bool
+    planner: str
+    plan_time_s: float
+    max_sim_s: float
+    wall_timeout_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict (goals as lists)."""
+        d = asdict(self)
+        d["goals"] = None if self.goals is None else [list(g) for g in self.goals]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrialConfig:
+        goals = d.get("goals")
+        return cls(**{**d, "goals": None if goals is None else tuple(tuple(g) for g in goals)})
+
+    def fingerprint(self) -> str:
+        """Hash of everything that decides the trial's outcome (used to detect stale stores)."""
+        d = self.to_dict()
+        d.pop("wall_timeout_s")
+        return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def trial_seed(campaign_seed: int, site_name: str, replicate: int) -> int:
+    """Mission seed for trial ``replicate`` on ``site_name`` (uint32, deterministic)."""
+    if replicate < 0:
+        raise InvalidCampaignSpec(f"replicate index must be >= 0, got {replicate}")
+    seq = np.random.SeedSequence([int(campaign_seed), zlib.crc32(site_name.encode()), replicate])
+    return int(seq.generate_state(1, dtype=np.uint32)[0])
+
+
+def cell_key(cell: CellSpec, recovery: bool) -> str:
+    """Stable cell key from its site and configuration (or its explicit name)."""
+    base = cell.name or f"{cell.site}.{cell.map}.{cell.goals}.m{cell.modes}"
+    return f"{base}.{'rec' if recovery else 'norec'}"
+
+
+def _recovery_values(cell: CellSpec, default: bool) -> list[bool]:
+    if cell.recovery is None:
+        return [default]
+    if isinstance(cell.recovery, bool):
+        return [cell.recovery]
+    return list(cell.recovery)
+
+
+def expand_trials(spec: CampaignSpec) -> list[TrialConfig]:
+    """All trials of ``spec`` in cell order; raises InvalidCampaignSpec on duplicate cells."""
+    d = spec.defaults
+    trials: list[TrialConfig] = []
+    seen: set[str] = set()
+    for cell in spec.cells:
+        site = spec.site(cell.site)
+        for recovery in _recovery_values(cell, d.recovery):
+            key = cell_key(cell, recovery)
+            if key in seen:
+                raise InvalidCampaignSpec(
+                    f"two cells resolve to {key!r}: give one of them a distinct 'name'"
+                )
+            seen.add(key)
+            for k in range(cell.trials):
+                goals = None
+                if site.goal_sets is not None:
+                    chosen = site.goal_sets[k % len(site.goal_sets)]
+                    goals = tuple(chosen[:1] if cell.goals == "single" else chosen)
+                trials.append(
+                    TrialConfig(
+                        trial_id=f"{key}/{k}",
+                        cell=key,
+                        replicate=k,
+                        seed=trial_seed(spec.seed, site.name, k),
+                        site_name=site.name,
+                        site_id=site.site_id,
+                        size_m=site.size_m if site.size_m is not None else d.size_m,
+                        goals=goals,
+                        goal_count=cell.goals,
+                        modes=cell.modes,
+                        map_kind=cell.map,
+                        localizer=cell.localizer or d.localizer,
+                        recovery=recovery,
+                        planner=cell.planner or d.planner,
+                        plan_time_s=cell.plan_time_s or d.plan_time_s,
+                        max_sim_s=cell.max_sim_s or d.max_sim_s,
+                        wall_timeout_s=cell.wall_timeout_s or d.wall_timeout_s,
+                    )
+                )
+    return trials
+
+
+@dataclass
+class TrialRecord:
+    """The outcome of running one trial.
+
+    Attributes:
+        trial: The trial's configuration.
+        state: "done" (the trial function returned a result) or "error" (it raised, its
+            process died, or it passed its wall-clock limit).
+        result: The trial function's JSON-able dict (MissionResult.to_dict()), or None.
+        error: What went wrong for state "error" (traceback or exit code), else None.
+        log_tail: The last part of the trial process's stdout/stderr.
+        wall_s: Wall-clock time of the trial (s), process start to result.
+        backend: "pool" or "ray".
+    """
+
+    trial: TrialConfig
+    state: str
+    result: dict[str, Any] | None
+    error: str | None
+    log_tail: str
+    wall_s: float
+    backend: str

@@ -1,0 +1,137 @@
+"""The campaign runner: resume, crash isolation, timeouts and determinism (local pool)."""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+
+from server.autonomy.errors import CampaignStoreMismatch, InvalidInput
+from server.campaign.pool_backend import PoolBackend
+from server.campaign.runner import run_campaign
+from server.campaign.spec import CampaignSpec, parse_spec
+from server.campaign.store import CampaignStore
+from tests.campaign import trial_fns
+
+
+def _spec(trials: int = 2, wall_timeout_s: float = 60.0, seed: int = 3) -> CampaignSpec:
+    return parse_spec(
+        {
+            "name": "unit",
+            "seed": seed,
+            "defaults": {"size_m": 12.0, "wall_timeout_s": wall_timeout_s},
+            "sites": [{"name": "a", "site_id": 1}, {"name": "b", "site_id": 3}],
+            "cells": [
+                {"site": "a", "modes": 1, "trials": trials},
+                {"site": "b", "map": "local", "recovery": [True, False], "trials": trials},
+            ],
+        }
+    )
+
+
+def _results(out) -> dict[str, dict]:
+    with CampaignStore(out) as store:
+        return {r.trial.trial_id: r.result for r in store.records() if r.result is not None}
+
+
+def _strip(result: dict) -> dict:
+    return {k: v for k, v in result.items() if k != "pid"}
+
+
+def test_runs_every_trial_in_its_own_process_and_resumes(tmp_path) -> None:
+    spec = _spec(trials=2)
+    err = io.StringIO()
+    first = run_campaign(spec, tmp_path, trial_fns.random_walk_trial, PoolBackend(2), stream=err)
+    assert (first.total, first.ran, first.skipped, first.errors) == (6, 6, 0, 0)
+    assert "6/6" in err.getvalue() and "ETA" in err.getvalue()
+    results = _results(tmp_path)
+    assert len(results) == 6
+    assert len({r["pid"] for r in results.values()}) == 6  # a fresh process per trial
+    again = run_campaign(spec, tmp_path, trial_fns.random_walk_trial, PoolBackend(2), progress=False)
+    assert (again.ran, again.skipped) == (0, 6)
+    # more trials per cell: only the new ones run, the old ones keep their results
+    bigger = run_campaign(
+        spec.scaled(2.0), tmp_path, trial_fns.random_walk_trial, PoolBackend(2), progress=False
+    )
+    assert (bigger.total, bigger.ran, bigger.skipped) == (12, 6, 6)
+    assert all(_results(tmp_path)[k] == v for k, v in results.items())
+
+
+def test_same_seeds_give_the_same_results_whatever_the_worker_count(tmp_path) -> None:
+    spec = _spec(trials=2)
+    run_campaign(spec, tmp_path / "one", trial_fns.random_walk_trial, PoolBackend(1), progress=False)
+    run_campaign(spec, tmp_path / "two", trial_fns.random_walk_trial, PoolBackend(2), progress=False)
+    one, two = _results(tmp_path / "one"), _results(tmp_path / "two")
+    assert set(one) == set(two)
+    assert all(_strip(one[k]) == _strip(two[k]) for k in one)
+    # a different campaign seed changes the draws
+    run_campaign(
+        _spec(trials=2, seed=4), tmp_path / "other", trial_fns.random_walk_trial, PoolBackend(2),
+        progress=False,
+    )
+    other = _results(tmp_path / "other")
+    assert all(other[k]["distance_m"] != one[k]["distance_m"] for k in one)
+
+
+def test_exceptions_and_dead_workers_are_recorded_and_the_campaign_goes_on(tmp_path) -> None:
+    spec = _spec(trials=2)
+    s = run_campaign(spec, tmp_path / "raise", trial_fns.raising_trial, PoolBackend(2),
+                     progress=False)
+    assert (s.ran, s.errors) == (6, 3)
+    with CampaignStore(tmp_path / "raise") as store:
+        errs = [r for r in store.records() if r.state == "error"]
+    assert {r.trial.replicate for r in errs} == {1}
+    assert all("planner exploded" in (r.error or "") for r in errs)
+
+    s = run_campaign(spec, tmp_path / "segv", trial_fns.segfault_trial, PoolBackend(2),
+                     progress=False)
+    assert (s.ran, s.errors) == (6, 3)
+    with CampaignStore(tmp_path / "segv") as store:
+        errs = [r for r in store.records() if r.state == "error"]
+    assert all("signal 11" in (r.error or "") for r in errs)
+    assert all("about to crash" in r.log_tail for r in errs)
+
+    # a rerun skips errors unless asked; with retry_errors only the errored trials rerun
+    assert run_campaign(spec, tmp_path / "segv", trial_fns.random_walk_trial, progress=False).ran == 0
+    s = run_campaign(spec, tmp_path / "segv", trial_fns.random_walk_trial, PoolBackend(2),
+                     retry_errors=True, progress=False)
+    assert (s.ran, s.errors) == (3, 0)
+    assert len(_results(tmp_path / "segv")) == 6
+
+
+def test_a_hanging_trial_is_killed_at_its_wall_limit(tmp_path) -> None:
+    spec = parse_spec(
+        {
+            "name": "hang",
+            "defaults": {"wall_timeout_s": 4.0},
+            "sites": [{"name": "a", "site_id": 1}],
+            "cells": [{"site": "a", "trials": 2}],
+        }
+    )
+    s = run_campaign(spec, tmp_path, trial_fns.hanging_trial, PoolBackend(2), progress=False)
+    by_k = {r.trial.replicate: r for r in s.records}
+    assert (s.ran, s.errors) == (2, 1)
+    assert "timed out" in (by_k[0].error or "") and 3.9 < by_k[0].wall_s < 12.0
+    assert by_k[1].state == "done"
+
+
+def test_a_result_that_is_not_a_dict_is_an_error(tmp_path) -> None:
+    s = run_campaign(_spec(trials=1), tmp_path, trial_fns.not_a_dict_trial, PoolBackend(2),
+                     progress=False)
+    assert s.errors == 3
+    assert "not a dict" in (s.records[0].error or "")
+
+
+def test_a_folder_of_another_campaign_is_refused(tmp_path) -> None:
+    run_campaign(_spec(trials=1), tmp_path, trial_fns.random_walk_trial, PoolBackend(2),
+                 progress=False)
+    with pytest.raises(CampaignStoreMismatch, match="different configuration"):
+        run_campaign(_spec(trials=1, seed=99), tmp_path, trial_fns.random_walk_trial,
+                     progress=False)
+
+
+def test_bad_backend_arguments() -> None:
+    with pytest.raises(InvalidInput, match="workers"):
+        PoolBackend(0)
+    with pytest.raises(InvalidInput, match="start method"):
+        PoolBackend(1, start_method="fork")

@@ -1,0 +1,170 @@
+"""Campaign specs: validation, the built-ins, scaling and trial expansion."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+
+import pytest
+
+from server.autonomy.errors import InvalidCampaignSpec
+from server.campaign.builtin import BUILTIN_SPECS
+from server.campaign.spec import load_spec, parse_spec
+from server.campaign.trials import TrialConfig, expand_trials, trial_seed
+
+
+def _minimal(**over: object) -> dict[str, object]:
+    d: dict[str, object] = {
+        "name": "t",
+        "sites": [{"name": "a", "site_id": 1, "size_m": 12}],
+        "cells": [{"site": "a", "trials": 2}],
+    }
+    d.update(over)
+    return d
+
+
+def test_table1_matches_the_paper_cells() -> None:
+    spec = load_spec("table1")
+    trials = expand_trials(spec)
+    assert len(trials) == 38
+    cells = Counter((t.site_id, t.map_kind, t.goal_count, t.modes) for t in trials)
+    assert cells == {
+        (1, "global", "single", 1): 2,
+        (1, "global", "single", 2): 2,
+        (1, "local", "single", 1): 2,
+        (2, "global", "single", 1): 9,
+        (2, "global", "single", 2): 3,
+        (3, "global", "single", 1): 13,
+        (3, "global", "multi", 1): 7,
+    }
+    assert Counter(t.site_id for t in trials) == {1: 6, 2: 12, 3: 20}
+    assert all(t.recovery for t in trials)
+
+
+def test_smoke_has_three_short_trials_with_recovery_on_and_off() -> None:
+    trials = expand_trials(load_spec("smoke"))
+    assert len(trials) == 3
+    assert {t.recovery for t in trials} == {True, False}
+    assert all(t.size_m <= 16.0 and t.max_sim_s <= 300.0 for t in trials)
+
+
+def test_yaml_and_json_files_load(tmp_path) -> None:
+    y = tmp_path / "c.yaml"
+    y.write_text("name: c\nsites: [{name: a, site_id: 2}]\ncells: [{site: a, modes: 2, trials: 3}]\n")
+    j = tmp_path / "c.json"
+    j.write_text(json.dumps(_minimal()))
+    assert len(expand_trials(load_spec(y))) == 3
+    assert expand_trials(load_spec(y))[0].modes == 2
+    assert len(expand_trials(load_spec(j))) == 2
+
+
+@pytest.mark.parametrize(
+    ("data", "needle"),
+    [
+        (_minimal(cells=[{"site": "nowhere", "trials": 1}]), "names site 'nowhere'"),
+        (_minimal(cells=[{"site": "a", "trials": 1, "modes": 3}]), "cells.0.modes"),
+        (_minimal(cells=[{"site": "a", "trials": 1, "map": "orbital"}]), "cells.0.map"),
+        (_minimal(cells=[{"site": "a", "trials": -1}]), "cells.0.trials"),
+        (_minimal(cells=[{"site": "a", "trials": 0}]), "no trials"),
+        (_minimal(cells=[{"site": "a", "trials": 1, "colour": "red"}]), "colour"),
+        (_minimal(sites=[{"name": "a", "site_id": 4}]), "sites.0.site_id"),
+        (_minimal(sites=[{"name": "a", "site_id": 1, "size_m": 500}]), "sites.0.size_m"),
+        (_minimal(sites=[{"name": "a", "site_id": 1}, {"name": "a", "site_id": 2}]), "unique"),
+        (
+            _minimal(
+                sites=[{"name": "a", "site_id": 1, "goal_sets": [[[1, 2]]]}],
+                cells=[{"site": "a", "goals": "multi", "trials": 1}],
+            ),
+            "fewer than 2 goals",
+        ),
+        (_minimal(cells=[{"site": "a", "trials": 1, "recovery": []}]), "recovery list"),
+        (_minimal(sites=[]), "sites"),
+        ([1, 2], "mapping"),
+    ],
+)
+def test_bad_specs_say_what_is_wrong(data: object, needle: str) -> None:
+    with pytest.raises(InvalidCampaignSpec, match="(?s)" + needle.replace(".", r"\.")):
+        parse_spec(data, "test")
+
+
+def test_unknown_file_or_name_and_unparsable_file(tmp_path) -> None:
+    with pytest.raises(InvalidCampaignSpec, match="neither a file nor a built-in"):
+        load_spec("table9")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: [unclosed\n")
+    with pytest.raises(InvalidCampaignSpec, match="does not parse"):
+        load_spec(bad)
+
+
+def test_duplicate_cells_need_names() -> None:
+    cells = [{"site": "a", "trials": 1}, {"site": "a", "trials": 1}]
+    with pytest.raises(InvalidCampaignSpec, match="distinct 'name'"):
+        expand_trials(parse_spec(_minimal(cells=cells)))
+    cells[1]["name"] = "again"
+    assert len(expand_trials(parse_spec(_minimal(cells=cells)))) == 2
+
+
+def test_seeds_are_deterministic_shared_across_cells_and_stable_under_scaling() -> None:
+    spec = load_spec("table1")
+    a = expand_trials(spec)
+    b = expand_trials(load_spec("table1"))
+    assert [t.seed for t in a] == [t.seed for t in b]
+    # trial k of every cell on one site has the same seed; different sites and k differ
+    site3 = [t for t in a if t.site_id == 3]
+    by_k = {t.replicate: t.seed for t in site3 if t.goal_count == "single"}
+    assert all(t.seed == by_k[t.replicate] for t in site3)
+    assert len(set(by_k.values())) == len(by_k)
+    assert trial_seed(spec.seed, "site1", 0) != trial_seed(spec.seed, "site2", 0)
+    assert trial_seed(spec.seed, "site1", 0) != trial_seed(spec.seed + 1, "site1", 0)
+    big = {t.trial_id: t.seed for t in expand_trials(spec.scaled(2.0))}
+    assert len(big) == 76
+    assert all(big[t.trial_id] == t.seed for t in a)
+
+
+def test_scaling_keeps_one_trial_per_cell_and_rejects_bad_factors() -> None:
+    spec = load_spec("table1")
+    small = expand_trials(spec.scaled(0.1))
+    assert Counter(t.cell for t in small) == {
+        "site1.global.single.m1.rec": 1,
+        "site1.global.single.m2.rec": 1,
+        "site1.local.single.m1.rec": 1,
+        "site2.global.single.m1.rec": 1,
+        "site2.global.single.m2.rec": 1,
+        "site3.global.single.m1.rec": 1,
+        "site3.global.multi.m1.rec": 1,
+    }
+    with pytest.raises(InvalidCampaignSpec, match="trials-scale"):
+        spec.scaled(0.0)
+
+
+def test_goal_sets_cycle_and_single_takes_the_first_goal() -> None:
+    spec = parse_spec(
+        _minimal(
+            sites=[{"name": "a", "site_id": 1, "goal_sets": [[[1, 2], [3, 4]], [[5, 6], [7, 8]]]}],
+            cells=[
+                {"site": "a", "goals": "single", "trials": 3},
+                {"site": "a", "goals": "multi", "trials": 2, "recovery": [True, False]},
+            ],
+        )
+    )
+    trials = expand_trials(spec)
+    single = [t.goals for t in trials if t.goal_count == "single"]
+    assert single == [((1.0, 2.0),), ((5.0, 6.0),), ((1.0, 2.0),)]
+    multi = [t for t in trials if t.goal_count == "multi"]
+    assert [t.recovery for t in multi] == [True, True, False, False]
+    assert multi[1].goals == ((5.0, 6.0), (7.0, 8.0))
+
+
+def test_trial_config_round_trips_and_fingerprint_ignores_wall_timeout() -> None:
+    t = expand_trials(load_spec("smoke"))[0]
+    back = TrialConfig.from_dict(json.loads(json.dumps(t.to_dict())))
+    assert back == t
+    d = t.to_dict()
+    d["wall_timeout_s"] = 1.0
+    assert TrialConfig.from_dict(d).fingerprint() == t.fingerprint()
+    d["plan_time_s"] = 99.0
+    assert TrialConfig.from_dict(d).fingerprint() != t.fingerprint()
+
+
+def test_builtins_are_listed() -> None:
+    assert set(BUILTIN_SPECS) == {"table1", "smoke"}
