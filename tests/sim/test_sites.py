@@ -202,7 +202,7 @@ def test_default_40m_site_is_deterministic_and_sized():
     np.testing.assert_array_equal(a.vertices, b.vertices)
     assert a.vertices.shape == (801 * 801, 3) and a.triangles.shape == (2 * 800 * 800, 3)
     assert a.vertices[:, :2].min() == 0.0 and a.vertices[:, :2].max() == pytest.approx(40.0)
-    assert 0.45 <= a.stats["nodule_density_per_m2"] <= 0.65
+    assert 0.6 <= a.stats["nodule_density_per_m2"] <= 0.8
     hist = a.stats["height_histogram"]
     assert sum(hist["counts"]) == 801 * 801 and len(hist["bin_edges_m"]) == len(hist["counts"]) + 1
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import edt
 from scipy import ndimage
 
 from server.sim.sites.fields import SiteGrid, smooth_noise
@@ -105,9 +106,10 @@ def crust_plates(rng: np.random.Generator, grid: SiteGrid, p: CrustParams) -> Cr
     dy = labels[:, 1:] != labels[:, :-1]
     crack[1:, :] |= dx
     crack[:, 1:] |= dy
-    crack_d = ndimage.distance_transform_edt(~crack).astype(np.float32) * res if crack.any() else (
-        np.full((n, n), np.float32(grid.size_m))
-    )
+    if crack.any():
+        crack_d = edt.edt(~crack, anisotropy=(res, res), black_border=False, parallel=2)
+    else:
+        crack_d = np.full((n, n), np.float32(grid.size_m))
     # Per-plate offset, tilt and rim height.
     n_seeds = len(seeds)
     offset = rng.normal(0.0, p.offset_m, n_seeds)
@@ -121,11 +123,11 @@ def crust_plates(rng: np.random.Generator, grid: SiteGrid, p: CrustParams) -> Cr
     rim = rim_h[labels] * rim_var * np.exp(-(((d - p.crack_width_m) / p.rim_width_m) ** 2))
     groove = np.where(d < p.crack_width_m, p.crack_depth_m * (1.0 - d / p.crack_width_m), 0.0)
     heights = plate + rim - groove
-    used = np.unique(labels)
+    n_used = int(np.count_nonzero(np.bincount(labels.ravel(), minlength=n_seeds)))
     return CrustLayer(
         heights_m=heights,
         plate_id=labels.astype(np.int32),
         crack_distance_m=crack_d,
-        n_plates=int(used.size),
+        n_plates=n_used,
         rim_max_m=float(rim.max()),
     )

@@ -92,7 +92,7 @@ SITE_PROFILES: dict[int, SiteProfile] = {
             crack_depth_m=0.06, tilt=0.02, offset_m=0.03, warp_m=0.3,
         ),
         nodules=NoduleParams(
-            density_per_m2=0.55, height_m=(0.2, 0.45), radius_m=(0.25, 0.55),
+            density_per_m2=0.7, height_m=(0.2, 0.45), radius_m=(0.25, 0.55),
             pinnacle_fraction=0.25, pinnacle_height_m=(0.35, 0.6), pinnacle_radius_m=(0.12, 0.22),
             cluster_fraction=0.6, cluster_sigma_m=0.9,
         ),
@@ -115,10 +115,10 @@ SITE_PROFILES: dict[int, SiteProfile] = {
             cluster_fraction=0.3,
         ),
         ridges=RidgeParams(
-            density_per_m2=1.0 / 45.0, length_m=(4.0, 11.0), height_m=(0.32, 0.75),
-            half_width_m=(0.3, 0.6), back_m=(0.3, 1.0),
+            density_per_m2=1.0 / 32.0, length_m=(3.0, 10.0), height_m=(0.32, 0.75),
+            half_width_m=(0.22, 0.5), back_m=(0.25, 0.9),
         ),
-        slabs=SlabParams(),
+        slabs=SlabParams(per_ridge=1.2, length_m=(0.8, 2.0)),
         drivable_relief_m=0.15,
         fragile_per_100m2=0.2,
     ),

@@ -127,27 +127,33 @@ def rasterise_ridges(grid: SiteGrid, rs: RidgeSamples, crest_noise: np.ndarray) 
     idx = grid.to_index(rs.xy_m)
     sample_img = np.full(grid.shape, -1, dtype=np.int64)
     sample_img[idx[:, 0], idx[:, 1]] = np.arange(len(rs.height_m))
-    near = ndimage.distance_transform_edt(sample_img < 0, return_distances=False, return_indices=True)
-    k = sample_img[near[0], near[1]]
+    dist_px, near = ndimage.distance_transform_edt(sample_img < 0, return_indices=True)
+    # Only nodes within reach of a ridge (crest half-width + back slope) need the profile.
+    reach_m = float(np.max(rs.half_width_m + rs.back_m)) + 2 * res
+    ni, nj = np.nonzero(dist_px * res <= reach_m)
+    k = sample_img[near[0, ni, nj], near[1, ni, nj]]
     del near
-    x = (np.arange(n) * res)[:, None]
-    y = (np.arange(n) * res)[None, :]
-    dx = x - rs.xy_m[k, 0]
-    dy = y - rs.xy_m[k, 1]
+    dx = ni * res - rs.xy_m[k, 0]
+    dy = nj * res - rs.xy_m[k, 1]
     d = np.hypot(dx, dy)
     u = dx * rs.normal[k, 0] + dy * rs.normal[k, 1]
     w = rs.half_width_m[k]
-    h = rs.height_m[k] * (1.0 + 0.03 * np.clip(crest_noise, -2.0, 2.0))
+    h = rs.height_m[k] * (1.0 + 0.03 * np.clip(crest_noise[ni, nj], -2.0, 2.0))
     core = d <= w
     back = (~core) & (u < 0.0)
     slope = 1.0 - smoothstep((d - w) / rs.back_m[k])
-    heights = np.where(core, h, np.where(back, h * slope, 0.0))
+    prof = np.where(core, h, np.where(back, h * slope, 0.0))
+    heights = np.zeros(grid.shape)
+    heights[ni, nj] = prof
     on = heights > 0.0
-    ridge_id = np.where(on, rs.ridge[k], -1).astype(np.int32)
+    ridge_id = np.full(grid.shape, -1, dtype=np.int32)
+    ridge_id[ni, nj] = np.where(prof > 0.0, rs.ridge[k], -1)
+    distance = dist_px * res
+    distance[ni, nj] = d
     crest = np.zeros(rs.n_ridges)
     if on.any():
         crest = np.asarray(
             ndimage.maximum(heights, labels=ridge_id + 1, index=np.arange(1, rs.n_ridges + 1)),
             dtype=np.float64,
         )
-    return RidgeLayer(heights, ridge_id, d, crest)
+    return RidgeLayer(heights, ridge_id, distance, crest)

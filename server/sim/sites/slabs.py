@@ -81,15 +81,22 @@ def slab_mesh(slab: Slab) -> tuple[np.ndarray, np.ndarray]:
 
 
 def merge_meshes(parts: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
-    """Concatenate meshes into one (vertex indices offset)."""
-    verts, tris, offset = [], [], 0
+    """Concatenate meshes into one (vertex indices offset) -> (float64 (V, 3), int32 (T, 3))."""
+    n_v = sum(len(v) for v, _ in parts)
+    n_t = sum(len(t) for _, t in parts)
+    if n_v >= np.iinfo(np.int32).max:
+        raise InvalidInput(f"merged mesh has {n_v} vertices, too many for int32 indices")
+    verts = np.empty((n_v, 3), dtype=np.float64)
+    tris = np.empty((n_t, 3), dtype=np.int32)
+    ov = ot = 0
     for v, t in parts:
-        verts.append(np.asarray(v, dtype=np.float64))
-        tris.append(np.asarray(t, dtype=np.int64) + offset)
-        offset += len(v)
-    if not verts:
-        return np.zeros((0, 3)), np.zeros((0, 3), np.int32)
-    return np.concatenate(verts), np.concatenate(tris).astype(np.int32)
+        verts[ov : ov + len(v)] = v
+        tris[ot : ot + len(t)] = t
+        if ov:
+            tris[ot : ot + len(t)] += ov
+        ov += len(v)
+        ot += len(t)
+    return verts, tris
 
 
 def ledge_polygon(

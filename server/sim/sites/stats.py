@@ -40,8 +40,9 @@ def height_histogram(heights_m: np.ndarray, bins: int = 20) -> dict[str, list[fl
 
 
 def roughness_m(grid: SiteGrid, heights_m: np.ndarray, scale_m: float = 1.0) -> float:
-    """RMS height deviation from the terrain smoothed at ``scale_m`` (sub-metre roughness)."""
-    smooth = ndimage.gaussian_filter(heights_m.astype(np.float32), scale_m / grid.resolution_m)
+    """RMS height deviation from the ``scale_m`` box-averaged terrain (sub-metre roughness)."""
+    width = 2 * int(round(0.5 * scale_m / grid.resolution_m)) + 1
+    smooth = ndimage.uniform_filter(heights_m.astype(np.float32), width, mode="nearest")
     return float(np.sqrt(np.mean((heights_m - smooth) ** 2)))
 
 
@@ -63,10 +64,12 @@ def measure_overhangs(grid: SiteGrid, heights_m: np.ndarray, slabs: list[Slab]) 
     res = grid.resolution_m
     verts, tris = merge_meshes([slab_mesh(s) for s in slabs])
     caster = MeshRaycaster(verts, tris)
-    lo = np.clip(np.floor(verts[:, :2].min(axis=0) / res).astype(int), 0, grid.n - 1)
-    hi = np.clip(np.ceil(verts[:, :2].max(axis=0) / res).astype(int), 0, grid.n - 1)
-    ii2, jj2 = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1), indexing="ij")
-    ii, jj = ii2.ravel(), jj2.ravel()
+    boxes = np.zeros(grid.shape, dtype=bool)  # nodes under any plate's bounding box
+    for s in slabs:
+        lo = np.clip(np.floor(s.polygon_xy_m.min(axis=0) / res).astype(int), 0, grid.n - 1)
+        hi = np.clip(np.ceil(s.polygon_xy_m.max(axis=0) / res).astype(int), 0, grid.n - 1)
+        boxes[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1] = True
+    ii, jj = np.nonzero(boxes)
     origins = np.column_stack([ii * res, jj * res, heights_m[ii, jj] + 1e-3])
     up = np.tile([0.0, 0.0, 1.0], (len(ii), 1))
     gap, _ = caster.cast(origins, up, max_range_m=5.0)

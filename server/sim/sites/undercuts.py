@@ -52,7 +52,7 @@ def place_undercuts(
         idx = np.nonzero(rs.ridge == r)[0]
         if idx.size < 10:
             continue
-        for _ in range(min(int(rng.poisson(p.per_ridge)), 2)):
+        for _ in range(min(int(rng.poisson(p.per_ridge)), 3)):
             k = int(idx[int(rng.integers(int(0.2 * idx.size), int(0.8 * idx.size) + 1))])
             n = rs.normal[k]
             t = np.array([-n[1], n[0]])
