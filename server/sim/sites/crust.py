@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import edt
+import numpy as np
 from scipy import ndimage
 
 from server.sim.sites.fields import SiteGrid, smooth_noise

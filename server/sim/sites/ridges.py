@@ -119,7 +119,6 @@ class RidgeLayer:
 
 def rasterise_ridges(grid: SiteGrid, rs: RidgeSamples, crest_noise: np.ndarray) -> RidgeLayer:
     """Rasterise ridge samples onto the grid (vertical face, flat crest, sloping back)."""
-    n = grid.n
     res = grid.resolution_m
     if rs.n_ridges == 0:
         zero = np.zeros(grid.shape)
