@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.mission_cmd",
     "server.cli.site_cmd",
     "server.cli.bench_mission_cmd",
+    "server.cli.bench_api_cmd",
 )
 
 
