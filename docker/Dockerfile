@@ -10,8 +10,7 @@ ENV VENV=/opt/venv \
     ROVER_HOST=0.0.0.0 \
     ROVER_PORT=8000 \
     ROVER_CONSOLE_PORT=8080 \
-    ROVER_DB_PATH=/app/data/rover.sqlite3 \
-    ROVER_MAPS_DIR=/app/maps
+    ROVER_DB_PATH=/app/data/rover.sqlite3
 
 WORKDIR /app
 COPY pyproject.toml README.md Makefile ./

@@ -168,9 +168,9 @@ class MissionManager:
             start = self.site_maps.suggested_start(site_id)
         self.site_maps.check_goals(site_id, [Goal(*start)], what="start")
         job = PlanJob(
-            map_dir=str(self.site_maps.map_dir(site_id)), start=start,
-            goals=tuple(g.as_tuple() for g in goals), planner=planner, time_s=plan_time_s,
-            modes=modes, stop_at_first=stop_at_first, seed=seed,
+            site_id=site_id, seed=self.settings.seed, size_m=self.settings.site_size_m,
+            start=start, goals=tuple(g.as_tuple() for g in goals), planner=planner,
+            time_s=plan_time_s, modes=modes, stop_at_first=stop_at_first, plan_seed=seed,
         )
         path = dict(json_safe(self._planner.plan(job)))
         request = {"site_id": site_id, "start": list(start), "goals": [list(g.as_tuple())
@@ -214,6 +214,9 @@ class MissionManager:
             "planner": options.planner, "plan_time_s": options.plan_time_s,
             "max_sim_s": options.max_sim_s,
         }
+        from server.sim.mission_types import MissionConfig
+
+        MissionConfig(**config).validate()  # the navigator's own checks, as 422s
         with self._lock:
             if self._closed:
                 raise Conflict("the server is shutting down; no new missions")

@@ -42,14 +42,9 @@ def _child_main(config: dict[str, Any], control_conn: Connection, data_conn: Con
             data_conn.send(msg)
 
     try:
-        import server.sim.mission as mission_module
         from server.api.store import json_safe
+        from server.sim.mission import run_mission
         from server.sim.mission_types import MissionConfig, MissionControl
-
-        # run_mission lands with the navigator part; until then a mission ends in "error".
-        run_mission = getattr(mission_module, "run_mission", None)
-        if run_mission is None:
-            raise RuntimeError("server.sim.mission.run_mission is not in this build yet")
 
         control = MissionControl()
 

@@ -26,29 +26,32 @@ class PlanJob:
     """One planning request for the worker.
 
     Attributes:
-        map_dir: Folder of a saved TerrainMap (``TerrainMap.save``).
+        site_id, seed, size_m: The site whose cached map to plan on
+            (``server.sim.site_map.load_or_build_site_map``).
         start: (x m, y m, yaw rad) in G.
         goals: (x, y) or (x, y, yaw) per goal, in order.
         planner, time_s, modes, stop_at_first, seed: ``Planner.plan`` arguments.
     """
 
-    map_dir: str
+    site_id: int
+    seed: int
+    size_m: float
     start: tuple[float, float, float]
     goals: tuple[tuple[float, ...], ...]
     planner: str
     time_s: float
     modes: int
     stop_at_first: bool
-    seed: int
+    plan_seed: int
 
 
 def _worker_main(conn: Connection) -> None:
     """Serve PlanJobs until "stop" or EOF; answer ("ok", path dict) or ("error", exc)."""
-    maps: dict[str, Any] = {}
+    maps: dict[tuple[int, int, float], Any] = {}
     try:
         from server.autonomy.planner import Planner
         from server.autonomy.rover_spec import DEFAULT_SPEC
-        from server.autonomy.terrain_map import TerrainMap
+        from server.sim.site_map import load_or_build_site_map
 
         while True:
             try:
@@ -58,13 +61,14 @@ def _worker_main(conn: Connection) -> None:
             if job == "stop":
                 break
             try:
-                if job.map_dir not in maps:
+                key = (job.site_id, job.seed, job.size_m)
+                if key not in maps:
                     maps.clear()  # keep one map in memory
-                    maps[job.map_dir] = TerrainMap.load(job.map_dir)
-                path = Planner(maps[job.map_dir], DEFAULT_SPEC).plan(
+                    maps[key] = load_or_build_site_map(job.site_id, job.seed, job.size_m)
+                path = Planner(maps[key], DEFAULT_SPEC).plan(
                     start=job.start, goals=list(job.goals), planner=job.planner,
                     time_s=job.time_s, modes=job.modes, stop_at_first=job.stop_at_first,
-                    seed=job.seed,
+                    seed=job.plan_seed,
                 )
                 conn.send(("ok", path.to_dict()))
             except Exception as exc:

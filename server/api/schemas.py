@@ -189,10 +189,6 @@ class SiteModel(BaseModel):
     map_detail: str = ""
 
 
-class MapBuildRequest(_Strict):
-    rebuild: bool = Field(default=False, description="rebuild even when a cached map exists")
-
-
 class MapMetadataModel(BaseModel):
     site_id: int
     state: Literal["absent", "building", "ready", "failed"]

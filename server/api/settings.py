@@ -29,7 +29,6 @@ class Settings(BaseSettings):
         site_size_m: Side of the generated site (m); tests use small sites.
         seed: Seed of the server's site and missions unless a request gives one.
         db_path: SQLite file holding missions, plans, metrics and events.
-        maps_dir: Folder of built site maps (the mapping cache).
         web_dir: Folder of the static landing page served at ``/``.
         api_token: When set, every mutating call needs ``Authorization: Bearer <token>``.
         cors_origins: Origins allowed by CORS; empty (closed) by default.
@@ -48,7 +47,6 @@ class Settings(BaseSettings):
     site_size_m: float = Field(default=40.0, gt=0.0, allow_inf_nan=False)
     seed: int = 0
     db_path: Path = _REPO_ROOT / "data" / "rover.sqlite3"
-    maps_dir: Path = _REPO_ROOT / "maps"
     web_dir: Path = _REPO_ROOT / "web"
     api_token: SecretStr | None = None
     cors_origins: list[str] = Field(default_factory=list)

@@ -1,8 +1,9 @@
 """The server's sites and their maps: ids, generation, the map cache, goal validation.
 
 Maps are built on first use through the mapping part's cached
-``load_or_build_site_map`` (folders under ``settings.maps_dir``) and kept in memory; a
-per-site lock makes concurrent requests wait for one build instead of starting several.
+``server.sim.site_map.load_or_build_site_map`` (the same cache the mission and planning
+workers read) and kept in memory; a per-site lock makes concurrent requests wait for one
+build instead of starting several.
 Frames: the world frame G, z up; a site spans x, y in [0, size_m] (m).
 """
 
@@ -11,7 +12,6 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,11 +27,10 @@ _YAWS_RAD = np.linspace(-math.pi, math.pi, 8, endpoint=False)
 
 @dataclass
 class SiteEntry:
-    """One site's cached state: its generated Site, its map and the map's folder."""
+    """One site's cached state: its generated Site and its map."""
 
     site: Any = None
     terrain_map: Any = None
-    map_dir: Path | None = None
     state: str = "absent"  # absent | building | ready | failed
     detail: str = ""
 
@@ -40,7 +39,7 @@ class SiteMaps:
     """Sites 1-3 of the server (generated from ``settings.seed`` at ``settings.site_size_m``).
 
     Args:
-        settings: Server settings (maps_dir, seed, site_size_m).
+        settings: Server settings (seed, site_size_m).
     """
 
     def __init__(self, settings: Settings) -> None:
@@ -83,28 +82,26 @@ class SiteMaps:
         return float(x), float(y), float(yaw)
 
     # ---- maps -----------------------------------------------------------------------------
-    def terrain_map(self, site_id: int, rebuild: bool = False) -> Any:
+    def terrain_map(self, site_id: int) -> Any:
         """The site's TerrainMap, built (or loaded from the cache) on first use (blocking)."""
         self.check_site_id(site_id)
         with self._locks[site_id]:
             e = self._entries[site_id]
-            if e.terrain_map is not None and not rebuild:
+            if e.terrain_map is not None:
                 return e.terrain_map
             with self._state_lock:
                 e.state, e.detail = "building", ""
             try:
                 from server.sim.site_map import load_or_build_site_map
 
-                tmap, map_dir = load_or_build_site_map(
-                    site_id, seed=self.settings.seed, size_m=self.settings.site_size_m,
-                    maps_dir=self.settings.maps_dir, rebuild=rebuild,
-                )
+                tmap = load_or_build_site_map(site_id, self.settings.seed,
+                                              self.settings.site_size_m)
             except Exception as exc:
                 with self._state_lock:
                     e.state, e.detail = "failed", f"{type(exc).__name__}: {exc}"
                 raise
             with self._state_lock:
-                e.terrain_map, e.map_dir, e.state, e.detail = tmap, Path(map_dir), "ready", ""
+                e.terrain_map, e.state, e.detail = tmap, "ready", ""
             return tmap
 
     def loaded_map(self, site_id: int) -> Any | None:
@@ -112,14 +109,6 @@ class SiteMaps:
         self.check_site_id(site_id)
         with self._state_lock:
             return self._entries[site_id].terrain_map
-
-    def map_dir(self, site_id: int) -> Path:
-        """Folder of the site's saved map (built first if needed)."""
-        self.terrain_map(site_id)
-        with self._state_lock:
-            d = self._entries[site_id].map_dir
-        assert d is not None
-        return d
 
     # ---- validation -----------------------------------------------------------------------
     def check_goals(self, site_id: int, goals: list[Goal], what: str = "goal") -> None:

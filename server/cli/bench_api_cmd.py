@@ -114,7 +114,7 @@ def _run(args: argparse.Namespace) -> int:
     port = _free_port()
     with tempfile.TemporaryDirectory(prefix="rover-bench-api-") as tmp:
         env = {**os.environ, "PYTHONPATH": str(ROOT), "ROVER_DB_PATH": f"{tmp}/db.sqlite3",
-               "ROVER_SITE_SIZE_M": str(args.size_m), "ROVER_MAPS_DIR": f"{tmp}/maps"}
+               "ROVER_SITE_SIZE_M": str(args.size_m)}
         env.pop("ROVER_API_TOKEN", None)
         proc = subprocess.Popen(
             [sys.executable, "-m", "server.cli.main", "serve", "--port", str(port),

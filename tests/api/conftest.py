@@ -19,18 +19,11 @@ SITE_SIZE_M = 12.0
 TOKEN = "test-token-4f2a"
 
 
-@pytest.fixture(scope="session")
-def maps_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One map cache for the whole session, so each small site is built once."""
-    return tmp_path_factory.mktemp("maps")
-
-
 @pytest.fixture
-def settings(tmp_path: Path, maps_dir: Path, monkeypatch: pytest.MonkeyPatch) -> Settings:
+def settings(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Settings:
     for var in ("ROVER_API_TOKEN", "ROVER_HOST", "ROVER_SITE", "ROVER_DB_PATH"):
         monkeypatch.delenv(var, raising=False)
-    return Settings(db_path=tmp_path / "rover.sqlite3", maps_dir=maps_dir,
-                    site_size_m=SITE_SIZE_M, max_goals=4, plan_time_min_s=0.2,
+    return Settings(db_path=tmp_path / "rover.sqlite3", site_size_m=SITE_SIZE_M, max_goals=4, plan_time_min_s=0.2,
                     plan_time_max_s=10.0, _env_file=None)  # type: ignore[call-arg]
 
 
@@ -42,7 +35,6 @@ def client(settings: Settings) -> Iterator[TestClient]:
 
 @pytest.fixture
 def token_client(settings: Settings) -> Iterator[TestClient]:
-    s = settings.model_copy(update={"api_token": TOKEN})
     s = Settings.model_validate({**settings.model_dump(), "api_token": TOKEN})
     with TestClient(create_app(s)) as c:
         yield c

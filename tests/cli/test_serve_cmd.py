@@ -41,8 +41,7 @@ def test_public_bind_without_token_is_refused(monkeypatch: pytest.MonkeyPatch,
 
 def test_serve_process_answers_and_exits_cleanly(tmp_path: Path) -> None:
     port = _free_port()
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "ROVER_DB_PATH": str(tmp_path / "db.sqlite3"),
-           "ROVER_MAPS_DIR": str(tmp_path / "maps"), "ROVER_API_TOKEN": "tok"}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "ROVER_DB_PATH": str(tmp_path / "db.sqlite3"), "ROVER_API_TOKEN": "tok"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "server.cli.main", "serve", "--port", str(port), "--no-prebuild",
          "--site", "2"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

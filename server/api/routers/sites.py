@@ -6,14 +6,13 @@ import math
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Body, Query
+from fastapi import APIRouter, Query
 from fastapi.concurrency import run_in_threadpool
 
 from server.api.deps import AuthDep, SettingsDep, SiteMapsDep
 from server.api.schemas import (
     ElevationModel,
     GoalModel,
-    MapBuildRequest,
     MapMetadataModel,
     PointModel,
     SiteModel,
@@ -84,12 +83,10 @@ def map_metadata(site_id: int, site_maps: SiteMapsDep) -> MapMetadataModel:
 @router.post("/{site_id}/map", response_model=MapMetadataModel, dependencies=[AuthDep])
 async def build_map(
     site_id: int, site_maps: SiteMapsDep,
-    body: Annotated[MapBuildRequest | None, Body()] = None,
 ) -> MapMetadataModel:
     """Build the site's map (or load it from the cache); returns when it is ready."""
     site_maps.check_site_id(site_id)
-    rebuild = bool(body and body.rebuild)
-    await run_in_threadpool(site_maps.terrain_map, site_id, rebuild)
+    await run_in_threadpool(site_maps.terrain_map, site_id)
     return _metadata(site_maps, site_id)
 
 
