@@ -205,7 +205,7 @@ class MissionManager:
                 raise InvalidInput("goals is empty: give at least one goal, or null for the "
                                    "site's suggested goals")
             self._check_goals(site_id, goals)
-        config = {
+        config: dict[str, Any] = {
             "site_id": site_id, "seed": self.settings.seed if options.seed is None
             else options.seed, "size_m": self.settings.site_size_m,
             "goals": None if goals is None else [[g.x, g.y] for g in goals],
