@@ -25,6 +25,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.site_cmd",
     "server.cli.bench_mission_cmd",
     "server.cli.bench_api_cmd",
+    "server.cli.campaign_cmd",
 )
 
 

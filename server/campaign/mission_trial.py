@@ -1,0 +1,87 @@
+"""The real trial function: one TrialConfig -> ``run_mission`` -> a JSON-able result dict.
+
+The dict is ``MissionResult.to_dict()`` (status and the paper IV metrics at the top level,
+raw events, failure class) plus a ``figure`` entry with what the report's Fig. 4/5 need:
+the start pose, the goals, the last plans and the trace downsampled to at most
+``TRACE_SAMPLES`` samples. Runs inside the runner's child process.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from server.campaign.trials import TrialConfig
+
+TRACE_SAMPLES = 1500
+"""Most trace samples kept per trial for the figures."""
+MAX_PLANS = 8
+"""Most plans (the last ones) kept per trial for the figures."""
+
+
+def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
+    """The goals to pass to run_mission (x, y in G, m).
+
+    Explicit goal sets are used as given; otherwise a "single" trial takes the first of the
+    site's suggested goals (the site is generated from the trial's seed, as run_mission does)
+    and a "multi" trial passes None (all suggested goals, in order).
+    """
+    if trial.goals is not None:
+        return [tuple(g) for g in trial.goals]  # type: ignore[misc]
+    if trial.goal_count == "multi":
+        return None
+    from server.sim.sites import generate_site
+
+    site = generate_site(trial.site_id, trial.seed, trial.size_m)
+    if site.mission is None or not site.mission.goals:
+        from server.autonomy.errors import InvalidInput
+
+        raise InvalidInput(f"site {trial.site_id} seed {trial.seed} suggests no goal: give goal_sets")
+    x, y = site.mission.goals[0]
+    return [(float(x), float(y))]
+
+
+def mission_config(trial: TrialConfig) -> Any:
+    """The MissionConfig of a trial (imports the simulator)."""
+    from server.sim.mission import MissionConfig
+
+    return MissionConfig(
+        site_id=trial.site_id, seed=trial.seed, size_m=trial.size_m, goals=resolve_goals(trial),
+        modes=trial.modes, map_kind=trial.map_kind, localizer=trial.localizer,
+        recovery=trial.recovery, planner=trial.planner, plan_time_s=trial.plan_time_s,
+        max_sim_s=trial.max_sim_s, out_dir=None,
+    )
+
+
+def _downsample(trace: dict[str, Any], n: int) -> dict[str, Any]:
+    lengths = {len(np.asarray(v)) for k, v in trace.items() if k != "goals"}
+    m = max(lengths) if lengths else 0
+    idx = np.unique(np.linspace(0, m - 1, min(m, n)).round().astype(int)) if m else np.zeros(0, int)
+    out: dict[str, Any] = {}
+    for k, v in trace.items():
+        a = np.asarray(v)
+        out[k] = (a if k == "goals" or len(a) != m else a[idx]).tolist()
+    return out
+
+
+def figure_payload(result: Any) -> dict[str, Any]:
+    """What the report's figures need from one MissionResult (JSON-able)."""
+    trace = dict(result.trace or {})
+    cfg = result.config
+    return {
+        "trace": _downsample(trace, TRACE_SAMPLES),
+        "plans": [p.to_dict() for p in result.plans[-MAX_PLANS:]],
+        "goals": np.asarray(trace.get("goals", cfg.goals or []), dtype=float).reshape(-1, 2).tolist(),
+        "start_xyz": np.asarray(trace.get("truth_xyz", np.zeros((0, 3))))[:1].tolist(),
+    }
+
+
+def run_trial(trial: TrialConfig) -> dict[str, Any]:
+    """Run one trial with the real simulator; the runner's default trial function."""
+    from server.sim.mission import run_mission
+
+    result = run_mission(mission_config(trial))
+    out = result.to_dict()
+    out["figure"] = figure_payload(result)
+    return out

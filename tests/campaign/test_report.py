@@ -1,0 +1,132 @@
+"""The report: Table I numbers (ours beside the paper's), recovery side by side, failure classes."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import pytest
+
+from server.autonomy.errors import InvalidInput
+from server.campaign.aggregate import CellStats, site_average_rate, weighted_average_rate
+from server.campaign.paper_table import PAPER_CELLS, failure_class
+from server.campaign.pool_backend import PoolBackend
+from server.campaign.report import write_report
+from server.campaign.runner import run_campaign
+from server.campaign.spec import parse_spec
+from server.campaign.store import CampaignStore
+from tests.campaign import trial_fns
+
+SPEC = parse_spec(
+    {
+        "name": "rep",
+        "seed": 5,
+        "defaults": {"size_m": 12.0},
+        "sites": [{"name": "s1", "site_id": 1}, {"name": "s3", "site_id": 3}],
+        "cells": [
+            {"site": "s1", "modes": 1, "trials": 2},
+            {"site": "s1", "map": "local", "trials": 1},
+            {"site": "s3", "modes": 1, "recovery": [True, False], "trials": 4},
+            {"site": "s3", "goals": "multi", "modes": 2, "trials": 1},
+        ],
+    }
+)
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep")
+    run_campaign(SPEC, out, trial_fns.raising_trial, PoolBackend(2), progress=False)
+    files = write_report(out)
+    with CampaignStore(out) as store:
+        records = store.records()
+    return out, files, records
+
+
+def _table(out) -> list[dict[str, str]]:
+    with (out / "table1.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+def _entry(rows, recovery: str, site: str, column: str, metric: str) -> dict[str, str]:
+    (hit,) = [r for r in rows if (r["recovery"], r["site"], r["column"], r["metric"])
+              == (recovery, site, column, metric)]
+    return hit
+
+
+def test_table1_numbers_are_the_trials_sums_and_means(campaign) -> None:
+    out, files, records = campaign
+    ok = [r for r in records if r.state == "done" and r.trial.site_name == "s3"
+          and r.trial.cell == "s3.global.single.m1.norec"]
+    assert len(ok) == 2  # replicates 1 and 3 raised: left out
+    rows = _table(out)
+    e = lambda m: _entry(rows, "False", "s3", "global single 1-mode", m)  # noqa: E731
+    dist = sum(r.result["distance_m"] for r in ok)
+    fails = sum(r.result["failures"] for r in ok)
+    assert float(e("trials")["ours"]) == 2
+    assert float(e("distance_m")["ours"]) == pytest.approx(dist)
+    assert float(e("rot_distance_m")["ours"]) == pytest.approx(sum(r.result["rot_distance_m"] for r in ok))
+    assert float(e("failures")["ours"]) == fails
+    assert float(e("rate_per_10m")["ours"]) == pytest.approx(10.0 * fails / dist)
+    assert float(e("energy_kj_per_m")["ours"]) == pytest.approx(
+        sum(r.result["energy_kj_per_m"] for r in ok) / 2)
+    # the paper's value sits beside ours
+    assert float(e("distance_m")["paper"]) == pytest.approx(131.4)
+    assert float(_entry(rows, "True", "s1", "global single 1-mode", "energy_kj_per_m")["paper"]) == 23.3
+    # a configuration the paper did not run has no paper value
+    assert _entry(rows, "True", "s3", "global multi 2-mode", "trials")["paper"] == ""
+    assert files.missing == []
+
+
+def test_markdown_has_both_recovery_tables_side_by_side_rates_and_errors(campaign) -> None:
+    out, files, records = campaign
+    md = files.markdown.read_text()
+    assert "## Table I, recovery ON" in md and "## Table I, recovery OFF" in md
+    assert "| s1 | Dist. [m] |" in md and "(33.5)" in md and "(0.64)" in md
+    assert "Disengagements /10 m, recovery ON | Disengagements /10 m, recovery OFF" in md
+    with (out / "recovery.csv").open() as f:
+        rec = {(r["site"], r["configuration"]): r for r in csv.DictReader(f)}
+    both = rec[("s3", "global single 1-mode")]
+    assert (both["trials_on"], both["trials_off"]) == ("2", "2")
+    assert math.isfinite(float(both["rate_on_per_10m"]))
+    assert math.isfinite(float(both["rate_off_per_10m"]))
+    errors = [r for r in records if r.state == "error"]
+    assert errors and all(f"- {r.trial.trial_id}: RuntimeError" in md for r in errors)
+    assert (out / "fig4_sites.png").stat().st_size > 10_000
+
+
+def test_failures_are_broken_down_by_the_paper_classes(campaign) -> None:
+    out, _, records = campaign
+    with (out / "failures.csv").open() as f:
+        frows = list(csv.DictReader(f))
+    failed_off = sum(r.result["failures"] for r in records
+                     if r.state == "done" and not r.trial.recovery)
+    (snag,) = [r for r in frows if (r["recovery"], r["site"], r["class"]) == ("False", "all", "hub snag")]
+    assert int(snag["disengagements"]) == failed_off
+    assert snag["paper_all_sites"] == "12"
+    assert {r["class"] for r in frows} == {"hub snag", "overhang/vertical", "collapse",
+                                           "overheating", "other"}
+
+
+def test_failure_kinds_map_to_the_paper_classes() -> None:
+    assert failure_class("hub_snag") == "hub snag"
+    assert failure_class("overhang_stuck") == "overhang/vertical"
+    assert failure_class("collapse") == "collapse"
+    assert failure_class("overheating") == "overheating"
+    for other in ("tip_over", "limb_saturation", "no_progress", None):
+        assert failure_class(other) == "other"
+
+
+def test_the_paper_averaging_conventions_reproduce_its_printed_averages() -> None:
+    def cells(site: int) -> list[CellStats]:
+        return [CellStats(trials=p.trials, distance_m=p.distance_m or 0.0, failures=p.failures or 0)
+                for (s, _), p in PAPER_CELLS.items() if s == site]
+
+    assert site_average_rate(cells(2)) == pytest.approx(0.93, abs=0.01)
+    assert site_average_rate(cells(3)) == pytest.approx(0.59, abs=0.01)
+    assert weighted_average_rate(cells(1) + cells(2) + cells(3)) == pytest.approx(0.64, abs=0.01)
+
+
+def test_report_of_an_empty_folder_says_what_to_do(tmp_path) -> None:
+    with pytest.raises(InvalidInput, match="rover campaign run"):
+        write_report(tmp_path)
