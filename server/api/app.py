@@ -15,9 +15,10 @@ from fastapi import APIRouter, FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.staticfiles import StaticFiles
 
+from server.api.campaign_jobs import CampaignJobs
 from server.api.errors import install_error_handlers
 from server.api.mission_manager import MissionManager
-from server.api.routers import goals, health, missions, plans, sites
+from server.api.routers import campaigns, goals, health, missions, plans, sites
 from server.api.settings import Settings
 from server.api.site_maps import SiteMaps
 from server.api.store import Store
@@ -52,13 +53,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.store = store
     app.state.manager = manager
+    app.state.campaigns = CampaignJobs(settings, store)
     install_error_handlers(app)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST", "PUT", "DELETE"],
                            allow_headers=["Authorization", "Content-Type"])
     api = APIRouter(prefix=API_PREFIX)
-    for module in (health, sites, plans, goals, missions):
+    for module in (health, sites, plans, goals, missions, campaigns):
         api.include_router(module.router)
     api.include_router(missions.live_router)
     app.include_router(api)

@@ -223,5 +223,33 @@ class HealthModel(BaseModel):
     console_url: str | None
 
 
+class CampaignCreate(_Strict):
+    """Start a campaign: a built-in spec name or a full spec object (see server.campaign)."""
+
+    spec: Literal["smoke", "table1"] | dict[str, Any] = "smoke"
+    trials_scale: Annotated[float, Field(allow_inf_nan=False, gt=0.0, le=1.0)] = 1.0
+    workers: Annotated[int, Field(ge=1, le=8)] = 2
+
+
+class CampaignModel(BaseModel):
+    id: int
+    state: Literal["created", "running", "finished", "failed", "interrupted"]
+    name: str
+    created_s: float
+    finished_s: float | None
+    total: int
+    done: int = 0
+    errors: int = 0
+    detail: str = ""
+    report_url: str | None = None
+
+
+class CampaignReport(BaseModel):
+    id: int
+    state: str
+    markdown: str
+    files: list[str]
+
+
 class ErrorModel(BaseModel):
     detail: str

@@ -30,6 +30,7 @@ class Settings(BaseSettings):
         seed: Seed of the server's site and missions unless a request gives one.
         db_path: SQLite file holding missions, plans, metrics and events.
         web_dir: Folder of the static landing page served at ``/``.
+        campaigns_dir: Folder of campaign outputs started through the API (one per id).
         api_token: When set, every mutating call needs ``Authorization: Bearer <token>``.
         cors_origins: Origins allowed by CORS; empty (closed) by default.
         max_goals: Most goals one plan or mission may have.
@@ -48,6 +49,7 @@ class Settings(BaseSettings):
     seed: int = 0
     db_path: Path = _REPO_ROOT / "data" / "rover.sqlite3"
     web_dir: Path = _REPO_ROOT / "web"
+    campaigns_dir: Path = _REPO_ROOT / "data" / "campaigns"
     api_token: SecretStr | None = None
     cors_origins: list[str] = Field(default_factory=list)
     max_goals: int = Field(default=10, ge=1, le=100)

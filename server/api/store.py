@@ -55,6 +55,16 @@ CREATE TABLE IF NOT EXISTS events (
     kind TEXT NOT NULL,
     data_json TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS campaigns (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    state TEXT NOT NULL,
+    created_s REAL NOT NULL,
+    finished_s REAL,
+    spec_json TEXT NOT NULL,
+    total INTEGER NOT NULL,
+    out_dir TEXT,
+    detail TEXT NOT NULL DEFAULT ''
+);
 CREATE INDEX IF NOT EXISTS events_by_mission ON events(mission_id);
 CREATE INDEX IF NOT EXISTS plans_by_mission ON plans(mission_id);
 """
@@ -125,6 +135,9 @@ class Store:
                     "INSERT INTO events (mission_id, wall_s, kind, data_json) VALUES (?,?,?,?)",
                     (mid, now, "interrupted", _dumps({"reason": "server restart"})),
                 )
+            c.execute("UPDATE campaigns SET state='interrupted', finished_s=?, detail=? "
+                      "WHERE state='running'",
+                      (now, "the server stopped while it ran; start it again to resume"))
         return ids
 
     def close(self) -> None:
@@ -272,6 +285,39 @@ class Store:
             "has_report": bool(row["has_report"]),
             "metrics": metrics,
         }
+
+    # ---- campaigns ------------------------------------------------------------------------
+    def create_campaign(self, spec: dict[str, Any], total: int) -> int:
+        with self._tx() as c:
+            cur = c.execute("INSERT INTO campaigns (state, created_s, spec_json, total) "
+                            "VALUES ('created', ?, ?, ?)", (time.time(), _dumps(spec), total))
+            return int(cur.lastrowid or 0)
+
+    def update_campaign(self, cid: int, state: str, out_dir: str | None = None,
+                        detail: str = "") -> None:
+        finished = time.time() if state in ("finished", "failed") else None
+        with self._tx() as c:
+            c.execute("UPDATE campaigns SET state=?, out_dir=COALESCE(?, out_dir), detail=?, "
+                      "finished_s=COALESCE(?, finished_s) WHERE id=?",
+                      (state, out_dir, detail, finished, cid))
+
+    def get_campaign(self, cid: int) -> dict[str, Any] | None:
+        with self._lock:
+            row = self._conn.execute("SELECT * FROM campaigns WHERE id=?", (cid,)).fetchone()
+        return None if row is None else self._campaign_dict(row)
+
+    def list_campaigns(self) -> list[dict[str, Any]]:
+        with self._lock:
+            rows = self._conn.execute("SELECT * FROM campaigns ORDER BY id DESC").fetchall()
+        return [self._campaign_dict(r) for r in rows]
+
+    @staticmethod
+    def _campaign_dict(row: sqlite3.Row) -> dict[str, Any]:
+        spec = json.loads(row["spec_json"])
+        return {"id": int(row["id"]), "state": row["state"], "name": spec.get("name", ""),
+                "created_s": row["created_s"], "finished_s": row["finished_s"],
+                "total": int(row["total"]), "out_dir": row["out_dir"], "detail": row["detail"],
+                "spec": spec}
 
     # ---- plans ----------------------------------------------------------------------------
     def save_plan(self, request: dict[str, Any], path: dict[str, Any],

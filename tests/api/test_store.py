@@ -71,3 +71,17 @@ def test_json_safe_replaces_non_finite() -> None:
 
     assert json_safe({"a": [1.0, math.nan, np.float32(2.5)], "b": np.array([np.inf, 1.0])}) \
         == {"a": [1.0, None, 2.5], "b": [None, 1.0]}
+
+
+def test_running_campaign_is_interrupted_by_a_restart(tmp_path: Path) -> None:
+    s = Store(tmp_path / "r.sqlite3")
+    a = s.create_campaign({"name": "smoke"}, total=3)
+    s.update_campaign(a, "running", out_dir=str(tmp_path / "c1"))
+    b = s.create_campaign({"name": "table1"}, total=38)
+    s.update_campaign(b, "finished", detail="38 trials")
+    s.close()
+    s2 = Store(tmp_path / "r.sqlite3")
+    ca, cb = s2.get_campaign(a), s2.get_campaign(b)
+    assert ca is not None and ca["state"] == "interrupted" and ca["out_dir"].endswith("c1")
+    assert cb is not None and cb["state"] == "finished" and cb["finished_s"] is not None
+    assert [c["name"] for c in s2.list_campaigns()] == ["table1", "smoke"]
