@@ -1,0 +1,67 @@
+"""Tuning of the LiDAR localizer, in one frozen dataclass (SI units)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SlamConfig:
+    """Parameters of SlamLocalizer. Defaults were tuned on sites 1-3 (docs/benchmarks.md).
+
+    Attributes:
+        min_range_m, max_range_m: LiDAR returns outside this range are dropped.
+        odom_downsample_m: Voxel size of the scan used for odometry.
+        odom_voxel_m: Voxel size of odometry's Gaussian voxel map (VGICP target).
+        odom_max_correspondence_m: VGICP correspondence cut-off.
+        odom_map_horizon: Keyframe insertions a voxel survives unobserved in the odometry map.
+        keyframe_distance_m, keyframe_angle_rad: A scan becomes a keyframe past either.
+        odom_min_fitness: Odometry with fewer inliers than this is a failure.
+        global_downsample_m: Voxel size of the global-map target and of registered clouds.
+        global_every_keyframes: Register to the global map every this many keyframes.
+        global_window_keyframes: Keyframe clouds merged into the cloud registered.
+        global_max_correspondence_m: Correspondence cut-off of tracking registrations.
+        accept_fitness: A global registration needs at least this inlier fraction ...
+        accept_rmse_m: ... and at most this inlier RMSE ...
+        max_correction_m, max_correction_rad: ... and must move the pose by less than this.
+        global_sigma_xyz_m, global_sigma_rot_rad: Prior noise of an accepted registration.
+        odom_sigma_per_m, odom_sigma_rot_per_rad: Odometry edge noise per metre / radian
+            of motion (plus a floor).
+        lost_after_rejections: This many rejected global registrations in a row = LOST.
+        reloc_search_m, reloc_search_rad: Start-up relocalization searches this far around
+            the initial guess (hypotheses on a grid), and reports failure beyond it.
+        loop_radius_m, loop_min_separation: Loop-closure candidates: keyframes this close in
+            position and at least this many keyframes apart.
+        local_map_keyframes: Keyframes in the rolling-window local TerrainMap.
+        local_map_resolution_m: Its voxel size.
+    """
+
+    min_range_m: float = 1.0
+    max_range_m: float = 30.0
+    odom_downsample_m: float = 0.25
+    odom_voxel_m: float = 0.5
+    odom_max_correspondence_m: float = 1.0
+    odom_map_horizon: int = 40
+    keyframe_distance_m: float = 0.5
+    keyframe_angle_rad: float = math.radians(5.0)
+    odom_min_fitness: float = 0.3
+    global_downsample_m: float = 0.15
+    global_every_keyframes: int = 1
+    global_window_keyframes: int = 3
+    global_max_correspondence_m: float = 0.5
+    accept_fitness: float = 0.7
+    accept_rmse_m: float = 0.05
+    max_correction_m: float = 0.5
+    max_correction_rad: float = math.radians(5.0)
+    global_sigma_xyz_m: float = 0.02
+    global_sigma_rot_rad: float = math.radians(0.3)
+    odom_sigma_per_m: float = 0.01
+    odom_sigma_rot_per_rad: float = 0.01
+    lost_after_rejections: int = 5
+    reloc_search_m: float = 1.5
+    reloc_search_rad: float = math.radians(15.0)
+    loop_radius_m: float = 2.0
+    loop_min_separation: int = 20
+    local_map_keyframes: int = 30
+    local_map_resolution_m: float = 0.1
