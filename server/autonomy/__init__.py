@@ -13,6 +13,8 @@ from server.autonomy.errors import (
     OutsideMap,
     PlanningFailed,
 )
+from server.autonomy.localization.state import Localizer, LocalizerHealth, LocalizerState
+from server.autonomy.localization.truth import TruthLocalizer
 from server.autonomy.metrics import TrialMetrics, compute_trial_metrics
 from server.autonomy.navigator import Navigator, NavigatorParams, NavTick
 from server.autonomy.path import Mode, PathPose, PlannedPath
@@ -31,6 +33,10 @@ from server.autonomy.tracker import PathTracker, TrackerCommand, TrackerParams, 
 from server.autonomy.transforms import Pose
 
 __all__ = [
+    "Localizer",
+    "LocalizerHealth",
+    "LocalizerState",
+    "TruthLocalizer",
     "KeepOut",
     "NavTick",
     "Navigator",

@@ -2,28 +2,34 @@
 
 Libraries (chosen by measurement, docs/benchmarks.md): small_gicp for GICP/VGICP
 registration, GTSAM iSAM2 for the pose graph, the mapping package's ray integrator for the
-local TerrainMap.
+local TerrainMap. Public names load lazily, so importing the protocol types does not load
+GTSAM or small_gicp.
 """
 
-from server.autonomy.localization.config import SlamConfig
-from server.autonomy.localization.global_registration import GlobalFix, GlobalRegistrar
-from server.autonomy.localization.odometry import OdometryStep, ScanOdometry, scan_to_rover
-from server.autonomy.localization.pose_graph import PoseGraph
-from server.autonomy.localization.slam import SlamLocalizer
-from server.autonomy.localization.state import Localizer, LocalizerHealth, LocalizerState
-from server.autonomy.localization.truth import TruthLocalizer
+from __future__ import annotations
 
-__all__ = [
-    "GlobalFix",
-    "GlobalRegistrar",
-    "Localizer",
-    "LocalizerHealth",
-    "LocalizerState",
-    "OdometryStep",
-    "PoseGraph",
-    "ScanOdometry",
-    "SlamConfig",
-    "SlamLocalizer",
-    "TruthLocalizer",
-    "scan_to_rover",
-]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "GlobalFix": "server.autonomy.localization.global_registration",
+    "GlobalRegistrar": "server.autonomy.localization.global_registration",
+    "Localizer": "server.autonomy.localization.state",
+    "LocalizerHealth": "server.autonomy.localization.state",
+    "LocalizerState": "server.autonomy.localization.state",
+    "OdometryStep": "server.autonomy.localization.odometry",
+    "PoseGraph": "server.autonomy.localization.pose_graph",
+    "ScanOdometry": "server.autonomy.localization.odometry",
+    "SlamConfig": "server.autonomy.localization.config",
+    "SlamLocalizer": "server.autonomy.localization.slam",
+    "TruthLocalizer": "server.autonomy.localization.truth",
+    "scan_to_rover": "server.autonomy.localization.odometry",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -48,9 +48,8 @@ def scan_to_rover(points_lidar: np.ndarray, mount_in_rover_m: tuple[float, float
     p = np.asarray(points_lidar, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
         raise InvalidInput(f"LiDAR points must be (N, 3) in the LiDAR frame, got {p.shape}")
-    p = p[np.all(np.isfinite(p), axis=1)]
-    r = np.linalg.norm(p, axis=1)
-    keep = (r >= min_range_m) & (r <= max_range_m)
+    r2 = np.einsum("ij,ij->i", p, p)
+    keep = (r2 >= min_range_m * min_range_m) & (r2 <= max_range_m * max_range_m)  # NaN: False
     return p[keep] + np.asarray(mount_in_rover_m, dtype=np.float64)
 
 

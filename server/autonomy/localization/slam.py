@@ -228,7 +228,7 @@ class SlamLocalizer:
     # -- output -------------------------------------------------------------------------
     def _emit(self, t_s: float) -> LocalizerState:
         if self._odom is None or self._lost_reason:
-            health, detail = LocalizerHealth.LOST, self._lost_reason or "not started"
+            health, detail = LocalizerHealth.LOST, self._lost_reason or "waiting for the first LiDAR scan"
             pose = self._state.world_from_rover if self._odom is None else \
                 Pose.from_matrix(self._map_from_odom @ self._odom_pose)
         else:

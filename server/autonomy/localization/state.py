@@ -7,7 +7,7 @@ integrates, drifting from G), R rover. ``world_from_rover`` is the best estimate
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from server.autonomy.rover_io import SensorFrame
@@ -17,7 +17,7 @@ if TYPE_CHECKING:
     from server.autonomy.terrain_map import TerrainMap
 
 
-class LocalizerHealth(str, Enum):
+class LocalizerHealth(StrEnum):
     """How far the estimate can be trusted.
 
     OK: registration is consistent and well constrained. DEGRADED: odometry only (no recent

@@ -1,0 +1,78 @@
+import numpy as np
+import pytest
+
+from server.autonomy.errors import InvalidInput
+from server.autonomy.localization import Localizer, LocalizerHealth, SlamLocalizer
+from server.autonomy.rover_io import SensorFrame
+from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.autonomy.transforms import Pose, rpy_to_matrix
+from server.sim.kinematic_drive import s_curve_path
+
+
+def _guess(pose: np.ndarray, dist_m: float, yaw_deg: float) -> Pose:
+    g = pose.copy()
+    g[:2, 3] += dist_m * np.array([np.cos(2.0), np.sin(2.0)])
+    g[:3, :3] = rpy_to_matrix(0.0, 0.0, np.radians(yaw_deg)) @ pose[:3, :3]
+    return Pose.from_matrix(g)
+
+
+def _run(terrain, global_map, guess_m: float, guess_deg: float, seconds: float):
+    path = s_curve_path((4.0, 6.0), 0.4, 8.0, amplitude_m=1.0)
+    loc = None
+    errs, states = [], []
+    for s in terrain.drive.drive(path, speed_mps=0.2, max_seconds=seconds):
+        if loc is None:
+            loc = SlamLocalizer(DEFAULT_SPEC, global_map, _guess(s.world_from_rover, guess_m,
+                                                                 guess_deg))
+        st = loc.update(s.frame)
+        states.append(st)
+        errs.append(np.linalg.norm(st.world_from_rover.position - s.world_from_rover[:3, 3]))
+    return loc, np.array(errs), states, s
+
+
+def test_tracks_with_the_global_map_from_a_rough_guess(terrain) -> None:
+    loc, errs, states, last = _run(terrain, terrain.global_map, 1.0, 10.0, 12.0)
+    assert isinstance(loc, Localizer)
+    ate = float(np.sqrt(np.mean(errs**2)))
+    print(f"slam: {last.distance_m:.2f} m, ATE {ate:.3f} m, max {errs.max():.3f} m, "
+          f"{states[-1].stats}")
+    assert last.distance_m > 2.3
+    assert ate < 0.05 and errs.max() < 0.1
+    assert all(s.health is not LocalizerHealth.LOST for s in states)
+    assert states[-1].health is LocalizerHealth.OK
+    assert states[-1].fitness > 0.8 and 0.0 < states[-1].inlier_rmse_m < 0.05
+    assert states[-1].stats["global_accepted"] >= states[-1].stats["keyframes"] - 1
+    # Keyframe poses come out of the pose graph, close to the drive.
+    assert len(loc.keyframe_poses()) == states[-1].stats["keyframes"]
+
+
+def test_is_lost_rather_than_wrong_from_5m_90deg(terrain) -> None:
+    _, errs, states, _ = _run(terrain, terrain.global_map, 5.0, 90.0, 1.5)
+    assert all(s.health is LocalizerHealth.LOST for s in states)
+    assert "relocalization failed" in states[-1].detail
+    assert errs.min() > 1.0  # it reports the guess it was given, flagged LOST
+
+
+def test_odometry_only_without_a_global_map(terrain) -> None:
+    _, errs, states, last = _run(terrain, None, 0.0, 0.0, 12.0)
+    assert states[-1].health is LocalizerHealth.OK
+    assert states[-1].detail == "odometry only"
+    assert errs[-1] < 0.02 * last.distance_m
+    assert states[-1].fitness > 0.5 and states[-1].inlier_rmse_m < 0.05
+
+
+def test_frames_without_a_sweep_and_bad_inputs(terrain) -> None:
+    pose = terrain.drive.pose_at(8.0, 8.0, 0.0)
+    loc = SlamLocalizer(DEFAULT_SPEC, None, Pose.from_matrix(pose))
+    st = loc.update(SensorFrame(t_s=0.0))
+    assert st.health is LocalizerHealth.LOST and "first LiDAR scan" in st.detail
+    frame = SensorFrame(t_s=0.1, lidar=terrain.drive.lidar.scan(pose, 0.1))
+    st = loc.update(frame)
+    assert st.health is LocalizerHealth.OK
+    assert np.allclose(st.world_from_rover.position, pose[:3, 3], atol=1e-6)
+    st2 = loc.update(SensorFrame(t_s=0.15))
+    assert st2.world_from_rover == st.world_from_rover and st2.t_s == pytest.approx(0.15)
+    with pytest.raises(InvalidInput, match="back in time"):
+        loc.update(SensorFrame(t_s=0.05))
+    with pytest.raises(InvalidInput, match="Pose"):
+        SlamLocalizer(DEFAULT_SPEC, None, pose)  # type: ignore[arg-type]
