@@ -164,6 +164,9 @@ class RoverSpec:
     wheel_speed_limit_rad_s: float = 2.0
     # Wheel-terrain Coulomb friction coefficient (salt crust).
     wheel_friction: float = 0.9
+    # Planning: steepest chassis tilt (roll or pitch plane angle) a settled pose may have,
+    # kept well inside the tip-over limit.
+    planning_max_tilt_rad: float = math.radians(25.0)
 
     @property
     def total_mass_kg(self) -> float:

@@ -1,0 +1,9 @@
+"""Sampling-based rover path planning on settled poses (paper II-C), OMPL 1.7.0."""
+
+from server.autonomy.planner.motion import MotionChecker, MotionConfig
+from server.autonomy.planner.ompl_problem import PLANNER_CLASSES
+from server.autonomy.planner.planner import Planner
+
+PLANNER_NAMES: tuple[str, ...] = tuple(PLANNER_CLASSES)
+
+__all__ = ["PLANNER_CLASSES", "PLANNER_NAMES", "MotionChecker", "MotionConfig", "Planner"]

@@ -1,0 +1,98 @@
+"""Start and goal checks: inside the map, settleable, with a helpful error when not.
+
+A start or goal outside the map raises ``OutsideMap``. One that cannot settle raises
+``GoalNotTraversable`` naming the reason and the nearest settleable point within
+``search_radius_m`` (1 m) if there is one. A goal without a yaw gets the settleable yaw
+closest to the direction of arrival.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from server.autonomy.errors import GoalNotTraversable, OutsideMap
+from server.autonomy.planner.sampler import StateValidity
+from server.autonomy.settle_types import MODE_ACTIVE, SettleReason
+from server.autonomy.transforms import wrap_angle
+
+
+def check_inside(validity: StateValidity, label: str, x: float, y: float) -> None:
+    """Raise OutsideMap if (x, y) is outside the map's horizontal extent."""
+    lk = validity.settler.lookup
+    if not bool(lk.inside_xy(np.array([x]), np.array([y]))[0]):
+        raise OutsideMap(
+            f"{label} ({x:.2f}, {y:.2f}) is outside the map, which spans x "
+            f"[{lk.bounds_min[0]:.2f}, {lk.bounds_max[0]:.2f}] and y "
+            f"[{lk.bounds_min[1]:.2f}, {lk.bounds_max[1]:.2f}] m; give a point inside it"
+        )
+
+
+def _why(validity: StateValidity, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> str:
+    res = validity.settler.settle(x, y, yaw)
+    reasons = [SettleReason(int(r)).label for r in res.reason]
+    if validity.modes == 1:
+        reasons = [
+            "active_suspension_needed (modes=1)" if r == "ok" and m == MODE_ACTIVE else r
+            for r, m in zip(reasons, res.mode.tolist(), strict=True)
+        ]
+    uniq = sorted(set(reasons))
+    return "/".join(uniq)
+
+
+def nearest_settleable(
+    validity: StateValidity, x: float, y: float, search_radius_m: float = 1.0, yaws: int = 8
+) -> tuple[float, float, float] | None:
+    """The nearest (x, y, yaw) within ``search_radius_m`` that settles, or None."""
+    step = 0.1
+    g = np.arange(-search_radius_m, search_radius_m + 1e-9, step)
+    gx, gy = np.meshgrid(g, g, indexing="ij")
+    r = np.hypot(gx, gy).ravel()
+    keep = r <= search_radius_m + 1e-9
+    dx, dy, r = gx.ravel()[keep], gy.ravel()[keep], r[keep]
+    a = np.linspace(-np.pi, np.pi, yaws, endpoint=False)
+    px = np.repeat(x + dx, yaws)
+    py = np.repeat(y + dy, yaws)
+    pa = np.tile(a, dx.size)
+    ok = validity.verdicts(px, py, pa)
+    if not ok.any():
+        return None
+    dist = np.repeat(r, yaws)
+    i = int(np.flatnonzero(ok)[np.argmin(dist[ok])])
+    return float(px[i]), float(py[i]), float(pa[i])
+
+
+def settle_endpoint(
+    validity: StateValidity,
+    label: str,
+    x: float,
+    y: float,
+    yaw: float | None,
+    heading_hint: float,
+) -> float:
+    """Check an endpoint and return its yaw (the given one, or the best settleable one).
+
+    Raises:
+        OutsideMap: (x, y) is outside the map.
+        GoalNotTraversable: no allowed settle at (x, y) (at the given yaw, or at any yaw).
+    """
+    check_inside(validity, label, x, y)
+    if yaw is not None:
+        cands = np.array([float(yaw)])
+    else:
+        offsets = np.linspace(-np.pi, np.pi, 24, endpoint=False)
+        order = np.argsort(np.abs(offsets))
+        cands = np.asarray(wrap_angle(heading_hint + offsets[order]), dtype=float)
+    xs = np.full(cands.size, float(x))
+    ys = np.full(cands.size, float(y))
+    ok = validity.verdicts(xs, ys, cands)
+    if ok.any():
+        return float(cands[int(np.flatnonzero(ok)[0])])
+    why = _why(validity, xs, ys, cands)
+    near = nearest_settleable(validity, x, y)
+    at = "at that yaw" if yaw is not None else "at any yaw"
+    hint = (
+        f"; the nearest settleable pose within 1 m is ({near[0]:.2f}, {near[1]:.2f}, yaw {near[2]:.2f})"
+        if near is not None
+        else "; no pose within 1 m settles either, pick another place"
+    )
+    raise GoalNotTraversable(f"{label} ({x:.2f}, {y:.2f}) cannot be settled {at}: {why}{hint}")

@@ -1,0 +1,171 @@
+"""Motion validation and mode-weighted cost between two SE(2) states (paper II-C).
+
+A motion from x0 = (x0, y0, yaw0) to x1 = (x1, y1, yaw1) is driven as the path tracker
+drives it: turn on the spot at x0 until the rover faces x1 (checked at an angular
+resolution), drive the straight line x0 -> x1 (projected onto the surface by settling
+poses every ``linear_resolution_m``), then turn on the spot at x1 to yaw1. All poses of
+the motion are settled in one batch; the motion is valid when every pose settles, the
+mode is allowed, no wheel rises more than ``RoverSpec.conformable_feature_m`` between
+two poses and no wheel drives under an overhang (``server.autonomy.hazards``).
+
+Cost: each straight segment's 3-D chassis length and each turn's wheel-1 arc length
+(paper IV-A rotational distance), weighted by mode (1 passive,
+``RoverSpec.active_suspension_cost_weight`` active). Euclidean (x, y) distance never
+exceeds this, so it is an admissible heuristic.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from server.autonomy.hazards import OverhangConfig, overhang_steps
+from server.autonomy.settle import Settler
+from server.autonomy.settle_types import MODE_ACTIVE, SettleReason, SettleResult
+from server.autonomy.transforms import wrap_angle
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    """Discretisation of motion checks.
+
+    Attributes:
+        linear_resolution_m: Spacing of settled poses along a straight line (m).
+        angular_resolution_rad: Spacing of settled yaws while turning on the spot (rad).
+        cache_size: Motions remembered (validity and cost) so planners asking twice pay once.
+    """
+
+    linear_resolution_m: float = 0.05
+    angular_resolution_rad: float = 0.10
+    cache_size: int = 200_000
+
+
+@dataclass
+class MotionPoses:
+    """The discretised poses of one motion, in driving order.
+
+    Attributes:
+        x, y, yaw: (K,) pose coordinates (m, m, rad) in G.
+        kind: (K,) 0 = turn at x0, 1 = straight, 2 = turn at x1.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    kind: np.ndarray
+
+
+@dataclass
+class MotionCheck:
+    """Outcome of one motion: validity, cost and the settled poses."""
+
+    valid: bool
+    cost: float
+    poses: MotionPoses
+    result: SettleResult
+    failure: str = ""
+
+
+def turn_yaws(yaw_from: float, yaw_to: float, resolution_rad: float) -> np.ndarray:
+    """Yaws from ``yaw_from`` to ``yaw_to`` the short way round, both ends included."""
+    delta = float(wrap_angle(yaw_to - yaw_from))
+    n = max(1, int(np.ceil(abs(delta) / resolution_rad)))
+    return yaw_from + delta * np.linspace(0.0, 1.0, n + 1)
+
+
+class MotionChecker:
+    """Validates motions and computes their cost on one map, with a bounded cache.
+
+    Args:
+        settler: The map's Settler (its spec gives the footprint and weights).
+        modes: 2 to allow active-suspension poses, 1 for passive only.
+        config: Discretisation settings.
+    """
+
+    def __init__(self, settler: Settler, modes: int = 2, config: MotionConfig | None = None) -> None:
+        self.settler = settler
+        self.spec = settler.spec
+        self.modes = int(modes)
+        self.config = config or MotionConfig()
+        self.overhang = OverhangConfig()
+        self.turn_arm_m = float(np.linalg.norm(self.spec.footprint_array[0]))
+        self._cache: OrderedDict[tuple[float, ...], tuple[bool, float]] = OrderedDict()
+        self.motions_checked = 0
+
+    def weights(self, mode: np.ndarray) -> np.ndarray:
+        """Cost weight per mode code."""
+        return np.where(mode == MODE_ACTIVE, self.spec.active_suspension_cost_weight, 1.0)
+
+    def discretise(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> MotionPoses:
+        """Poses of the motion s0 -> s1: turn, straight, turn (see module docstring)."""
+        x0, y0, a0 = s0
+        x1, y1, a1 = s1
+        dist = float(np.hypot(x1 - x0, y1 - y0))
+        cfg = self.config
+        if dist < 1e-6:
+            yaws = turn_yaws(a0, a1, cfg.angular_resolution_rad)
+            k = yaws.size
+            return MotionPoses(np.full(k, x0), np.full(k, y0), yaws, np.zeros(k, dtype=np.int8))
+        heading = float(np.arctan2(y1 - y0, x1 - x0))
+        t0 = turn_yaws(a0, heading, cfg.angular_resolution_rad)[:-1]
+        n = max(1, int(np.ceil(dist / cfg.linear_resolution_m)))
+        f = np.linspace(0.0, 1.0, n + 1)
+        t2 = turn_yaws(heading, a1, cfg.angular_resolution_rad)[1:]
+        x = np.concatenate([np.full(t0.size, x0), x0 + (x1 - x0) * f, np.full(t2.size, x1)])
+        y = np.concatenate([np.full(t0.size, y0), y0 + (y1 - y0) * f, np.full(t2.size, y1)])
+        yaw = np.concatenate([t0, np.full(f.size, heading), t2])
+        kind = np.concatenate([np.zeros(t0.size), np.ones(f.size), np.full(t2.size, 2)]).astype(np.int8)
+        return MotionPoses(x, y, yaw, kind)
+
+    def check(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> MotionCheck:
+        """Settle every pose of the motion and decide validity and cost (not cached)."""
+        self.motions_checked += 1
+        poses = self.discretise(s0, s1)
+        res = self.settler.settle(poses.x, poses.y, poses.yaw)
+        mode = res.mode
+        if not res.ok.all():
+            bad = int(np.flatnonzero(~res.ok)[0])
+            return MotionCheck(False, np.inf, poses, res, f"pose {bad}: {_reason(res, bad)}")
+        if self.modes == 1 and (mode == MODE_ACTIVE).any():
+            return MotionCheck(False, np.inf, poses, res, "active-suspension pose with modes=1")
+        c = res.contacts_world
+        rise = np.diff(c[..., 2], axis=0)
+        if rise.size and rise.max() > self.spec.conformable_feature_m:
+            return MotionCheck(False, np.inf, poses, res, "wheel rise above the conformable feature height")
+        straight = poses.kind == 1
+        if straight.sum() >= 2:
+            flags = overhang_steps(self.settler.lookup, c[straight], self.spec.wheel_radius_m, self.overhang)
+            if flags.any():
+                return MotionCheck(False, np.inf, poses, res, "overhang: a wheel would drive under it")
+        return MotionCheck(True, self.cost_of(poses, res), poses, res)
+
+    def cost_of(self, poses: MotionPoses, res: SettleResult) -> float:
+        """Mode-weighted straight length plus turn arc length of a settled motion."""
+        w = self.weights(res.mode)
+        p = res.world_from_rover[:, :3, 3]
+        seg_w = 0.5 * (w[1:] + w[:-1])
+        same_xy = np.hypot(np.diff(poses.x), np.diff(poses.y)) < 1e-9
+        lin = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        arc = np.abs(wrap_angle(np.diff(poses.yaw))) * self.turn_arm_m
+        seg = np.where(same_xy, arc, lin)
+        return float((seg_w * seg).sum())
+
+    def evaluate(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> tuple[bool, float]:
+        """(valid, cost) of a motion, from the cache when it was checked before."""
+        key = (*s0, *s1)
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
+        chk = self.check(s0, s1)
+        out = (chk.valid, chk.cost)
+        self._cache[key] = out
+        if len(self._cache) > self.config.cache_size:
+            self._cache.popitem(last=False)
+        return out
+
+
+def _reason(res: SettleResult, i: int) -> str:
+    return SettleReason(int(res.reason[i])).label

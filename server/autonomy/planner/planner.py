@@ -1,0 +1,234 @@
+"""``Planner``: OMPL (ABIT* by default) over settled rover poses, goal after goal.
+
+``Planner(map, spec).plan(start, goals, ...)`` checks the start and goals, then plans each
+leg (start -> goal 1 -> goal 2 ...) with its own OMPL problem for ``time_s`` seconds (or
+until the first solution with ``stop_at_first``) and joins the legs into one
+``PlannedPath`` of settled SE(3) poses with modes and body-height windows.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from server.autonomy.errors import InvalidInput
+from server.autonomy.path import PathPose, PlannedPath, polyline_length_m
+from server.autonomy.planner.endpoints import settle_endpoint
+from server.autonomy.planner.motion import MotionChecker, MotionConfig
+from server.autonomy.planner.ompl_problem import PLANNER_CLASSES, build_leg_problem
+from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
+from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
+from server.autonomy.settle import SettleConfig, Settler
+from server.autonomy.settle_types import MODE_BY_CODE
+from server.autonomy.transforms import Pose
+
+
+@dataclass
+class LegOutcome:
+    """One solved leg: OMPL states, status, timings and history (leg-relative times)."""
+
+    states: list[tuple[float, float, float]]
+    exact: bool
+    first_solution_s: float | None
+    plan_time_s: float
+    history: list[tuple[float, float]]
+
+
+class Planner:
+    """Plans rover paths on one TerrainMap.
+
+    Args:
+        terrain_map: The TerrainMap (G frame, z up).
+        spec: Rover numbers.
+        motion_config: Motion discretisation (5 cm lines, 0.1 rad turns by default).
+        waypoint_spacing_m: Spacing of the returned path poses along straight segments (m);
+            segment ends are always kept.
+    """
+
+    def __init__(
+        self,
+        terrain_map: Any,
+        spec: RoverSpec = DEFAULT_SPEC,
+        motion_config: MotionConfig | None = None,
+        settle_config: SettleConfig | None = None,
+        waypoint_spacing_m: float = 0.25,
+    ) -> None:
+        self.map = terrain_map
+        self.spec = spec
+        self.settler = Settler(terrain_map, spec, settle_config)
+        self.motion_config = motion_config or MotionConfig()
+        self.waypoint_spacing_m = float(waypoint_spacing_m)
+        lk = self.settler.lookup
+        self.bounds_xy = ((float(lk.bounds_min[0]), float(lk.bounds_min[1])),
+                          (float(lk.bounds_max[0]), float(lk.bounds_max[1])))
+
+    def plan(
+        self,
+        start: Sequence[float],
+        goals: Sequence[Sequence[float]],
+        planner: str = "abitstar",
+        time_s: float = 5.0,
+        modes: int = 2,
+        stop_at_first: bool = False,
+        seed: int = 0,
+        allow_partial: bool = False,
+    ) -> PlannedPath:
+        """Plan start (x, y, yaw) -> goals [(x, y[, yaw]), ...], leg by leg.
+
+        Args:
+            start: (x, y, yaw) in G (m, m, rad).
+            goals: Goals in order; a goal without a yaw takes the settleable yaw closest to
+                the direction of arrival.
+            planner: One of PLANNER_CLASSES (abitstar, bitstar, aitstar, eitstar, rrtstar, rrtconnect).
+            time_s: Planning time per leg (s).
+            modes: 2 = passive and active suspension; 1 = passive only.
+            stop_at_first: End each leg at its first solution.
+            seed: Seeds OMPL's RNG and the numpy sampler.
+            allow_partial: On failure return the best approximate path (status "approximate").
+
+        Raises:
+            InvalidInput: bad planner name, time, modes or goal list.
+            OutsideMap: start or a goal outside the map.
+            GoalNotTraversable: start or a goal cannot be settled.
+        """
+        if planner not in PLANNER_CLASSES:
+            raise InvalidInput(f"unknown planner {planner!r}; choose one of {sorted(PLANNER_CLASSES)}")
+        if not (np.isfinite(time_s) and time_s > 0):
+            raise InvalidInput(f"time_s must be a positive number of seconds, got {time_s}")
+        if modes not in (1, 2):
+            raise InvalidInput(f"modes must be 1 (passive only) or 2 (passive + active), got {modes}")
+        if len(start) != 3:
+            raise InvalidInput(f"start must be (x, y, yaw), got {tuple(start)}")
+        if not goals or any(len(g) not in (2, 3) for g in goals):
+            raise InvalidInput("goals must be a non-empty list of (x, y) or (x, y, yaw)")
+        from ompl import util as ou
+
+        ou.setLogLevel(ou.LOG_NONE)
+        ou.RNG.setSeed(int(seed) + 1)
+        validity = StateValidity(self.settler, modes)
+        checker = MotionChecker(self.settler, modes, self.motion_config)
+        sampler = SurfaceSampler(self.map, validity, np.random.default_rng(seed),
+                                 perturb_m=self.settler.lookup.resolution_m, bounds_xy=self.bounds_xy)
+        settles0 = self.settler.settles
+        sx, sy, syaw = (float(v) for v in start)
+        endpoints = [(sx, sy, settle_endpoint(validity, "start", sx, sy, syaw, syaw))]
+        for i, g in enumerate(goals):
+            gx, gy = float(g[0]), float(g[1])
+            px, py, _ = endpoints[-1]
+            hint = float(np.arctan2(gy - py, gx - px))
+            gyaw = float(g[2]) if len(g) == 3 else None
+            endpoints.append((gx, gy, settle_endpoint(validity, f"goal {i + 1}", gx, gy, gyaw, hint)))
+
+        legs: list[LegOutcome] = []
+        for a, b in zip(endpoints[:-1], endpoints[1:], strict=True):
+            leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
+                                  sampler, validity, checker)
+            legs.append(leg)
+            if not leg.exact:
+                break
+        return self._assemble(legs, len(endpoints) - 1, planner, checker, sampler,
+                              self.settler.settles - settles0, allow_partial)
+
+    def _solve_leg(
+        self, start: tuple[float, float, float], goal: tuple[float, float, float], planner: str,
+        time_s: float, stop_at_first: bool, allow_partial: bool, sampler: SurfaceSampler,
+        validity: StateValidity, checker: MotionChecker,
+    ) -> LegOutcome:
+        from ompl import base as ob
+
+        problem = build_leg_problem(self.bounds_xy, start, goal, sampler, validity, checker)
+        history: list[tuple[float, float]] = []
+        t0 = time.perf_counter()
+
+        def on_solution(_planner: Any, _states: Any, cost: Any) -> None:
+            history.append((time.perf_counter() - t0, float(cost.value())))
+
+        callback = ob.ReportIntermediateSolutionFn(on_solution)
+        problem.pdef.setIntermediateSolutionCallback(callback)
+        ompl_planner = problem.make_planner(planner)
+        if allow_partial and hasattr(ompl_planner, "setConsiderApproximateSolutions"):
+            ompl_planner.setConsiderApproximateSolutions(True)
+        ptc = ob.timedPlannerTerminationCondition(float(time_s))
+        if stop_at_first:
+            ptc = ob.plannerOrTerminationCondition(ptc, ob.exactSolnPlannerTerminationCondition(problem.pdef))
+        t0 = time.perf_counter()
+        ompl_planner.solve(ptc)
+        elapsed = time.perf_counter() - t0
+        exact = bool(problem.pdef.hasExactSolution())
+        states: list[tuple[float, float, float]] = []
+        if problem.pdef.hasSolution():
+            path = problem.pdef.getSolutionPath()
+            states = [(s.getX(), s.getY(), s.getYaw()) for s in (path.getState(i) for i in range(path.getStateCount()))]
+        if exact and not history:
+            history.append((elapsed, _states_cost(states, checker)))
+        first = history[0][0] if (exact and history) else None
+        problem.pdef.clearSolutionPaths()
+        return LegOutcome(states, exact, first, elapsed, history)
+
+    def _assemble(
+        self, legs: list[LegOutcome], n_legs: int, planner: str, checker: MotionChecker,
+        sampler: SurfaceSampler, settles: int, allow_partial: bool,
+    ) -> PlannedPath:
+        exact = len(legs) == n_legs and all(leg.exact for leg in legs)
+        counters = {"states_sampled": sampler.states_sampled, "settles": settles}
+        plan_time = float(sum(leg.plan_time_s for leg in legs))
+        history: list[tuple[float, float]] = []
+        t_off, c_off = 0.0, 0.0
+        for leg in legs:
+            history += [(t_off + t, c_off + c) for t, c in leg.history]
+            t_off += leg.plan_time_s
+            c_off += leg.history[-1][1] if leg.history else 0.0
+        first = float(sum(leg.first_solution_s or 0.0 for leg in legs)) if exact else None
+        if not exact and not (allow_partial and any(leg.states for leg in legs)):
+            counters["motions_checked"] = checker.motions_checked
+            return PlannedPath([], "failed", planner, float("inf"), 0.0, None, plan_time, counters, history)
+        poses: list[PathPose] = []
+        cost = 0.0
+        states = [s for leg in legs for s in leg.states]
+        for i, leg in enumerate(legs):
+            last_leg = i == len(legs) - 1
+            for j, (a, b) in enumerate(zip(leg.states[:-1], leg.states[1:], strict=True)):
+                final = last_leg and j == len(leg.states) - 2
+                cost += self._append_motion(poses, checker, a, b, final)
+        counters["motions_checked"] = checker.motions_checked
+        if not poses and states:
+            cost += self._append_motion(poses, checker, states[0], states[0], True)
+        length = polyline_length_m(np.array([[p.pose.x, p.pose.y, p.pose.z] for p in poses]))
+        status = "exact" if exact else "approximate"
+        return PlannedPath(poses, status, planner, cost, length, first, plan_time, counters, history)
+
+    def _append_motion(
+        self, out: list[PathPose], checker: MotionChecker, a: tuple[float, float, float],
+        b: tuple[float, float, float], final: bool,
+    ) -> float:
+        """Append the straight (and, for the final motion, the last turn) poses; return its cost."""
+        chk = checker.check(a, b)
+        straight = np.flatnonzero(chk.poses.kind == 1)
+        if straight.size == 0:
+            straight = np.array([0])
+        step = max(1, int(round(self.waypoint_spacing_m / checker.config.linear_resolution_m)))
+        keep = list(straight[::step])
+        if keep[-1] != straight[-1]:
+            keep.append(int(straight[-1]))
+        if out:
+            keep = keep[1:]  # the segment's first pose is the previous segment's last
+        if final and chk.poses.kind[-1] == 2:
+            keep.append(int(chk.poses.kind.size - 1))
+        res = chk.result
+        for k in keep:
+            out.append(PathPose(
+                pose=Pose.from_matrix(res.world_from_rover[k]),
+                mode=MODE_BY_CODE[int(res.mode[k])],
+                body_z_min_m=float(res.body_z_min_m[k]),
+                body_z_max_m=float(res.body_z_max_m[k]),
+                contacts_world=res.contacts_world[k],
+            ))
+        return chk.cost if chk.valid else float("inf")
+
+
+def _states_cost(states: list[tuple[float, float, float]], checker: MotionChecker) -> float:
+    return float(sum(checker.evaluate(a, b)[1] for a, b in zip(states[:-1], states[1:], strict=True)))

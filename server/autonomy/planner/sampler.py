@@ -1,0 +1,132 @@
+"""Surface state sampling and the state-validity cache (paper II-C, "Planning considerations").
+
+Sampling indexes the map's surface point cloud at random, perturbs the point by a small
+random offset (so samples are not stuck on the cloud's discretisation) and draws a yaw
+about gravity. Candidates are settled in batches (settling is vectorised); the valid
+ones are queued and handed to the planner one by one, and every settled candidate's
+verdict goes into the validity cache so the planner's validity check is free for them.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any
+
+import numpy as np
+
+from server.autonomy.settle import Settler
+from server.autonomy.settle_types import MODE_ACTIVE
+
+
+class StateValidity:
+    """Valid = settles and the mode is allowed (modes=1: active poses are invalid). Cached."""
+
+    def __init__(self, settler: Settler, modes: int, cache_size: int = 500_000) -> None:
+        self.settler = settler
+        self.modes = int(modes)
+        self.cache_size = cache_size
+        self._cache: OrderedDict[tuple[float, float, float], bool] = OrderedDict()
+
+    def verdicts(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """(N,) validity of a batch of poses (settles them all, fills the cache)."""
+        res = self.settler.settle(x, y, yaw)
+        ok = res.ok.copy()
+        if self.modes == 1:
+            ok &= res.mode != MODE_ACTIVE
+        for xi, yi, ai, v in zip(x.tolist(), y.tolist(), yaw.tolist(), ok.tolist(), strict=True):
+            self.remember((xi, yi, ai), v)
+        return ok
+
+    def remember(self, key: tuple[float, float, float], valid: bool) -> None:
+        self._cache[key] = valid
+        if len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
+
+    def __call__(self, x: float, y: float, yaw: float) -> bool:
+        hit = self._cache.get((x, y, yaw))
+        if hit is not None:
+            return hit
+        return bool(self.verdicts(np.array([x]), np.array([y]), np.array([yaw]))[0])
+
+
+class SurfaceSampler:
+    """Draws valid SE(2) states from the surface cloud, in settled batches.
+
+    Args:
+        terrain_map: Map with ``surface_points`` (N, 3) in G; if it has none, (x, y) are drawn
+            uniformly over the map's extent instead.
+        validity: The StateValidity of this planning problem.
+        rng: numpy Generator (seeded by the caller).
+        perturb_m: Std-dev of the horizontal perturbation of a surface point (m).
+        batch: Candidates settled per batch.
+        bounds_xy: ((xmin, ymin), (xmax, ymax)) of the state space (m).
+    """
+
+    def __init__(
+        self,
+        terrain_map: Any,
+        validity: StateValidity,
+        rng: np.random.Generator,
+        perturb_m: float,
+        bounds_xy: tuple[tuple[float, float], tuple[float, float]],
+        batch: int = 256,
+    ) -> None:
+        self.validity = validity
+        self.rng = rng
+        self.perturb_m = float(perturb_m)
+        self.batch = int(batch)
+        (self.xmin, self.ymin), (self.xmax, self.ymax) = bounds_xy
+        pts = np.asarray(getattr(terrain_map, "surface_points", np.zeros((0, 3))), dtype=float)
+        inside = (
+            (pts[:, 0] >= self.xmin) & (pts[:, 0] <= self.xmax)
+            & (pts[:, 1] >= self.ymin) & (pts[:, 1] <= self.ymax)
+        ) if len(pts) else np.zeros(0, dtype=bool)
+        self.points_xy = pts[inside, :2] if len(pts) else np.zeros((0, 2))
+        self._queue: list[tuple[float, float, float]] = []
+        self.states_sampled = 0
+
+    def candidates(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """n raw candidates (x, y, yaw): perturbed surface points and random yaws."""
+        if len(self.points_xy):
+            idx = self.rng.integers(0, len(self.points_xy), size=n)
+            xy = self.points_xy[idx] + self.rng.normal(0.0, self.perturb_m, size=(n, 2))
+        else:
+            xy = np.stack([self.rng.uniform(self.xmin, self.xmax, n),
+                           self.rng.uniform(self.ymin, self.ymax, n)], axis=1)
+        x = np.clip(xy[:, 0], self.xmin, self.xmax)
+        y = np.clip(xy[:, 1], self.ymin, self.ymax)
+        yaw = self.rng.uniform(-np.pi, np.pi, size=n)
+        self.states_sampled += n
+        return x, y, yaw
+
+    def next_valid(self, max_batches: int = 50) -> tuple[float, float, float] | None:
+        """The next valid sampled state, or None if ``max_batches`` batches held none."""
+        for _ in range(max_batches):
+            if self._queue:
+                return self._queue.pop()
+            x, y, yaw = self.candidates(self.batch)
+            ok = self.validity.verdicts(x, y, yaw)
+            self._queue = list(zip(x[ok].tolist(), y[ok].tolist(), yaw[ok].tolist(), strict=True))
+            self._queue.reverse()
+        return self._queue.pop() if self._queue else None
+
+    def near(self, x: float, y: float, radius_m: float) -> tuple[float, float, float]:
+        """A raw state uniform in a disc of ``radius_m`` about (x, y), random yaw."""
+        r = radius_m * np.sqrt(self.rng.uniform())
+        a = self.rng.uniform(-np.pi, np.pi)
+        self.states_sampled += 1
+        return (
+            float(np.clip(x + r * np.cos(a), self.xmin, self.xmax)),
+            float(np.clip(y + r * np.sin(a), self.ymin, self.ymax)),
+            float(self.rng.uniform(-np.pi, np.pi)),
+        )
+
+    def gaussian(self, x: float, y: float, std_m: float) -> tuple[float, float, float]:
+        """A raw state normally distributed about (x, y), random yaw."""
+        dx, dy = self.rng.normal(0.0, std_m, size=2)
+        self.states_sampled += 1
+        return (
+            float(np.clip(x + dx, self.xmin, self.xmax)),
+            float(np.clip(y + dy, self.ymin, self.ymax)),
+            float(self.rng.uniform(-np.pi, np.pi)),
+        )

@@ -1,0 +1,123 @@
+"""Fast batched queries on a TerrainMap's voxel grids, tuned for settling.
+
+``TerrainMap`` already answers ``distance`` and ``observed``; settling asks millions of
+these per second, so this class keeps flat, contiguous copies of the grids and a column
+"top surface" height grid (the highest occupied voxel of each (i, j) column, max-filtered
+over the wheel radius) from which each wheel's sphere trace starts.
+
+All points are in the map frame G (m); voxel (i, j, k) has its centre at
+``origin + (i, j, k) * resolution_m``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.ndimage import maximum_filter
+
+UNOBSERVED_STATE = 0
+OCCUPIED_STATE = 2
+
+
+class SdfLookup:
+    """Trilinear signed distance and nearest-voxel state lookups on one map.
+
+    Args:
+        terrain_map: A TerrainMap (fields ``sdf``, ``state``, ``origin``, ``resolution_m``,
+            ``truncation_m``), see INTERFACES.md.
+        top_filter_radius_m: Radius (m) of the horizontal max filter applied to the column
+            top heights (use the wheel radius so a wheel sphere starts above everything under it).
+    """
+
+    def __init__(self, terrain_map: Any, top_filter_radius_m: float) -> None:
+        sdf = np.asarray(terrain_map.sdf, dtype=np.float32)
+        self.shape = np.array(sdf.shape, dtype=np.int64)
+        self.resolution_m = float(terrain_map.resolution_m)
+        self.origin = np.asarray(terrain_map.origin, dtype=float).reshape(3)
+        self.truncation_m = float(terrain_map.truncation_m)
+        self._sdf_flat = np.ascontiguousarray(sdf).ravel()
+        state = np.asarray(terrain_map.state, dtype=np.uint8)
+        self._state_flat = np.ascontiguousarray(state).ravel()
+        nx, ny, nz = (int(s) for s in self.shape)
+        self._strides = np.array([ny * nz, nz, 1], dtype=np.int64)
+        sx, sy, sz = (int(v) for v in self._strides)
+        # Corner offsets ordered (x, y, z) bits with x the most significant.
+        self._corner_offsets = np.array(
+            [ix * sx + iy * sy + iz * sz for ix in (0, 1) for iy in (0, 1) for iz in (0, 1)],
+            dtype=np.int64,
+        )
+        self.bounds_min = self.origin - 0.5 * self.resolution_m
+        self.bounds_max = self.origin + (self.shape - 0.5) * self.resolution_m
+        # Column top: z of the upper face of the highest occupied voxel; NaN if none.
+        occ = state == OCCUPIED_STATE
+        has = occ.any(axis=2)
+        k_top = nz - 1 - np.argmax(occ[:, :, ::-1], axis=2)
+        top = self.origin[2] + (k_top + 0.5) * self.resolution_m
+        top = np.where(has, top, np.nan)
+        size = 2 * int(np.ceil(top_filter_radius_m / self.resolution_m)) + 1
+        filled = np.where(has, top, -np.inf)
+        top_f = maximum_filter(filled, size=size, mode="nearest")
+        self.column_top_z = np.where(np.isfinite(top_f), top_f, np.nan)
+
+    def inside_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """True where (x, y) lies inside the map's horizontal extent."""
+        return (
+            (x >= self.bounds_min[0]) & (x <= self.bounds_max[0])
+            & (y >= self.bounds_min[1]) & (y <= self.bounds_max[1])
+        )
+
+    def top_z(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Filtered column-top height (m) at (x, y); NaN over empty columns or outside."""
+        i = np.floor((x - self.bounds_min[0]) / self.resolution_m).astype(np.int64)
+        j = np.floor((y - self.bounds_min[1]) / self.resolution_m).astype(np.int64)
+        ok = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
+        out = np.full(np.shape(x), np.nan)
+        out[ok] = self.column_top_z[i[ok], j[ok]]
+        return out
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Trilinear signed distance (m) at (..., 3) points; +truncation outside the grid."""
+        p = np.asarray(points, dtype=float)
+        flat = p.reshape(-1, 3)
+        g = (flat - self.origin) * (1.0 / self.resolution_m)
+        i0 = g.astype(np.int64)  # truncation == floor for the non-negative part we keep
+        inside = np.all((g >= 0.0) & (i0 <= self.shape - 2), axis=1)
+        out = np.full(len(flat), self.truncation_m)
+        if not inside.all():
+            g, i0 = g[inside], i0[inside]
+        f = (g - i0).astype(np.float32)
+        base = i0 @ self._strides
+        corners = self._sdf_flat[base[:, None] + self._corner_offsets[None, :]]  # (M, 8)
+        fx, fy, fz = f[:, 0:1], f[:, 1:2], f[:, 2:3]
+        c = corners[:, 0:4] * (1 - fx) + corners[:, 4:8] * fx  # x interpolated, order (y,z)
+        c2 = c[:, 0:2] * (1 - fy) + c[:, 2:4] * fy  # y interpolated, order (z)
+        val = c2[:, 0] * (1 - fz[:, 0]) + c2[:, 1] * fz[:, 0]
+        if inside.all():
+            out[:] = val
+        else:
+            out[inside] = val
+        return out.reshape(p.shape[:-1])
+
+    def gradient(self, points: np.ndarray, step_m: float | None = None) -> np.ndarray:
+        """Central-difference gradient of the trilinear distance (not normalised), (..., 3)."""
+        h = self.resolution_m * 0.5 if step_m is None else float(step_m)
+        p = np.asarray(points, dtype=float)
+        offsets = np.eye(3) * h
+        plus = self.distance(p[..., None, :] + offsets)
+        minus = self.distance(p[..., None, :] - offsets)
+        return (plus - minus) / (2.0 * h)
+
+    def state(self, points: np.ndarray) -> np.ndarray:
+        """Nearest-voxel state (uint8) at (..., 3) points; UNOBSERVED outside the grid."""
+        p = np.asarray(points, dtype=float)
+        flat = p.reshape(-1, 3)
+        idx = np.rint((flat - self.origin) / self.resolution_m).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < self.shape), axis=1)
+        out = np.full(len(flat), UNOBSERVED_STATE, dtype=np.uint8)
+        out[inside] = self._state_flat[idx[inside] @ self._strides]
+        return out.reshape(p.shape[:-1])
+
+    def observed(self, points: np.ndarray) -> np.ndarray:
+        """True where the nearest voxel is inside the grid and not UNOBSERVED."""
+        return self.state(points) != UNOBSERVED_STATE
