@@ -2,8 +2,8 @@
 
 ``TerrainMap`` already answers ``distance`` and ``observed``; settling asks millions of
 these per second, so this class keeps flat, contiguous copies of the grids and a column
-"top surface" height grid (the highest occupied voxel of each (i, j) column, max-filtered
-over the wheel radius) from which each wheel's sphere trace starts.
+grid of the resting height of a wheel sphere on the column tops (the highest occupied
+voxel of each (i, j) column), from which each wheel's sphere trace starts.
 
 All points are in the map frame G (m); voxel (i, j, k) has its centre at
 ``origin + (i, j, k) * resolution_m``.
@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.ndimage import maximum_filter
+from scipy.ndimage import grey_dilation, maximum_filter
 
 UNOBSERVED_STATE = 0
 OCCUPIED_STATE = 2
@@ -26,8 +26,8 @@ class SdfLookup:
     Args:
         terrain_map: A TerrainMap (fields ``sdf``, ``state``, ``origin``, ``resolution_m``,
             ``truncation_m``), see INTERFACES.md.
-        top_filter_radius_m: Radius (m) of the horizontal max filter applied to the column
-            top heights (use the wheel radius so a wheel sphere starts above everything under it).
+        top_filter_radius_m: Radius (m) of the sphere whose resting height over the column
+            tops is precomputed (the wheel radius), from which wheel traces start.
     """
 
     def __init__(self, terrain_map: Any, top_filter_radius_m: float) -> None:
@@ -49,16 +49,24 @@ class SdfLookup:
         )
         self.bounds_min = self.origin - 0.5 * self.resolution_m
         self.bounds_max = self.origin + (self.shape - 0.5) * self.resolution_m
-        # Column top: z of the upper face of the highest occupied voxel; NaN if none.
+        # Column top: z of the upper face of the highest occupied voxel; -inf if none.
         occ = state == OCCUPIED_STATE
         has = occ.any(axis=2)
         k_top = nz - 1 - np.argmax(occ[:, :, ::-1], axis=2)
-        top = self.origin[2] + (k_top + 0.5) * self.resolution_m
-        top = np.where(has, top, np.nan)
-        size = 2 * int(np.ceil(top_filter_radius_m / self.resolution_m)) + 1
-        filled = np.where(has, top, -np.inf)
-        top_f = maximum_filter(filled, size=size, mode="nearest")
-        self.column_top_z = np.where(np.isfinite(top_f), top_f, np.nan)
+        top = np.where(has, self.origin[2] + (k_top + 0.5) * self.resolution_m, -np.inf)
+        # Resting height of a sphere's centre above the columns: grey dilation of the
+        # column tops with a spherical cap (an estimate; the ESDF trace refines it).
+        r = float(top_filter_radius_m)
+        k = int(np.ceil(r / self.resolution_m))
+        off = np.arange(-k, k + 1) * self.resolution_m
+        d2 = off[:, None] ** 2 + off[None, :] ** 2
+        footprint = d2 <= r * r + 1e-12
+        cap = np.sqrt(np.clip(r * r - d2, 0.0, None))
+        finite = np.where(has, top, -1e6)
+        rest = grey_dilation(finite, footprint=footprint, structure=np.where(footprint, cap, 0.0),
+                             mode="nearest")
+        any_near = maximum_filter(has, footprint=footprint, mode="nearest")
+        self.sphere_rest_z = np.where(any_near, rest, np.nan)
 
     def inside_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """True where (x, y) lies inside the map's horizontal extent."""
@@ -67,13 +75,14 @@ class SdfLookup:
             & (y >= self.bounds_min[1]) & (y <= self.bounds_max[1])
         )
 
-    def top_z(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Filtered column-top height (m) at (x, y); NaN over empty columns or outside."""
-        i = np.floor((x - self.bounds_min[0]) / self.resolution_m).astype(np.int64)
-        j = np.floor((y - self.bounds_min[1]) / self.resolution_m).astype(np.int64)
+    def rest_z(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Estimated resting height (m) of a wheel sphere's centre at (x, y) from the
+        column tops (nearest column); NaN over empty columns or outside the grid."""
+        i = np.rint((x - self.origin[0]) / self.resolution_m).astype(np.int64)
+        j = np.rint((y - self.origin[1]) / self.resolution_m).astype(np.int64)
         ok = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
         out = np.full(np.shape(x), np.nan)
-        out[ok] = self.column_top_z[i[ok], j[ok]]
+        out[ok] = self.sphere_rest_z[i[ok], j[ok]]
         return out
 
     def distance(self, points: np.ndarray) -> np.ndarray:
@@ -81,6 +90,7 @@ class SdfLookup:
         p = np.asarray(points, dtype=float)
         flat = p.reshape(-1, 3)
         g = (flat - self.origin) * (1.0 / self.resolution_m)
+        g = np.where(np.isfinite(g), g, -1.0)
         i0 = g.astype(np.int64)  # truncation == floor for the non-negative part we keep
         inside = np.all((g >= 0.0) & (i0 <= self.shape - 2), axis=1)
         out = np.full(len(flat), self.truncation_m)
@@ -112,7 +122,9 @@ class SdfLookup:
         """Nearest-voxel state (uint8) at (..., 3) points; UNOBSERVED outside the grid."""
         p = np.asarray(points, dtype=float)
         flat = p.reshape(-1, 3)
-        idx = np.rint((flat - self.origin) / self.resolution_m).astype(np.int64)
+        g = np.rint((flat - self.origin) / self.resolution_m)
+        g = np.where(np.isfinite(g), g, -1.0)
+        idx = g.astype(np.int64)
         inside = np.all((idx >= 0) & (idx < self.shape), axis=1)
         out = np.full(len(flat), UNOBSERVED_STATE, dtype=np.uint8)
         out[inside] = self._state_flat[idx[inside] @ self._strides]

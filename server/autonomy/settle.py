@@ -48,14 +48,16 @@ class SettleConfig:
         max_trace_steps: Sphere-trace iterations before a wheel is declared lost.
         body_cell_m: Target cell size of the chassis-box sphere cover (m).
         max_body_steps: Raising iterations when looking for a collision-free chassis.
+        body_min_step_m: Smallest raise (m) of a colliding chassis per iteration.
         upper_step_m: Step (m) when searching for an obstacle above the chassis.
     """
 
-    contact_tol_m: float = 0.004
-    min_step_m: float = 0.004
+    contact_tol_m: float = 0.002
+    min_step_m: float = 0.002
     max_trace_steps: int = 60
     body_cell_m: float = 0.15
     max_body_steps: int = 12
+    body_min_step_m: float = 0.01
     upper_step_m: float = 0.05
 
 
@@ -104,27 +106,39 @@ class Settler:
 
     # -- step 1: wheels -------------------------------------------------------------
     def _trace_wheels(self, wx: np.ndarray, wy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Sphere-trace wheels at (M,) xy down to contact. Returns (centre z, found)."""
+        """Sphere-trace wheels at (M,) xy to contact. Returns (centre z, found).
+
+        Each wheel starts at its precomputed resting-height estimate and moves vertically by
+        the ESDF gap (distance - wheel radius): down while free, up while penetrating, until
+        |gap| <= ``contact_tol_m``. On a slope the gap shrinks by less than the step; the
+        measured ratio (secant of gap against height) scales the next step, so traces
+        converge in a few iterations instead of creeping down the slope.
+        """
         cfg = self.config
         r = self.spec.wheel_radius_m
         lk = self.lookup
-        top = lk.top_z(wx, wy)
-        z = np.where(np.isnan(top), lk.bounds_max[2] - r, top + r + lk.resolution_m)
+        z = lk.rest_z(wx, wy)
         found = np.zeros(wx.shape, dtype=bool)
-        active = ~np.isnan(top)
         floor_z = lk.bounds_min[2]
-        idx = np.flatnonzero(active)
+        idx = np.flatnonzero(~np.isnan(z))
+        prev_gap = np.full(wx.shape, np.nan)
+        prev_z = np.full(wx.shape, np.nan)
         for _ in range(cfg.max_trace_steps):
             if idx.size == 0:
                 break
-            pts = np.stack([wx[idx], wy[idx], z[idx]], axis=1)
-            gap = lk.distance(pts) - r
-            hit = gap <= cfg.contact_tol_m
+            zi = z[idx]
+            gap = lk.distance(np.stack([wx[idx], wy[idx], zi], axis=1)) - r
+            hit = np.abs(gap) <= cfg.contact_tol_m
             found[idx[hit]] = True
-            step = np.maximum(gap, cfg.min_step_m)
-            z[idx] -= np.where(hit, 0.0, step)
-            keep = ~hit & (z[idx] > floor_z)
-            idx = idx[keep]
+            dz = zi - prev_z[idx]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ratio = (gap - prev_gap[idx]) / dz
+            ratio = np.where(np.isfinite(ratio), np.clip(ratio, 0.25, 1.0), 1.0)
+            step = gap / ratio
+            step = np.where(gap > 0, np.maximum(step, cfg.min_step_m), step)
+            prev_gap[idx], prev_z[idx] = gap, zi
+            z[idx] = zi - np.where(hit, 0.0, step)
+            idx = idx[~hit & (z[idx] > floor_z)]
         return z, found
 
     # -- steps 2-4 --------------------------------------------------------------------
@@ -138,7 +152,7 @@ class Settler:
             raise InvalidInput("settle: x, y and yaw must be finite numbers")
         n = x.shape[0]
         self.settles += n
-        spec, lk, cfg = self.spec, self.lookup, self.config
+        spec, lk = self.spec, self.lookup
         r = spec.wheel_radius_m
         reason = np.full(n, SettleReason.OK, dtype=np.int8)
 
@@ -170,9 +184,6 @@ class Settler:
         pitch = -np.arctan(slope_x)
         roll = np.arctan(slope_y / np.sqrt(1.0 + slope_x**2))
         cos_tilt = 1.0 / np.sqrt(1.0 + slope_x**2 + slope_y**2)
-        steep = (reason == SettleReason.OK) & (cos_tilt < np.cos(spec.planning_max_tilt_rad))
-        reason[steep] = SettleReason.TOO_STEEP
-
         rot = rpy_to_matrix(roll, pitch, yaw)  # (N, 3, 3) world_from_rover
         # Contact z in R at body height h: a_i - h * R22, a_i = (R^T (c_i - (x, y, 0)))_z.
         rel = contacts - np.stack([x, y, np.zeros(n)], axis=1)[:, None, :]
@@ -182,6 +193,9 @@ class Settler:
         h_ext = (a.min(axis=1) - spec.contact_z_max_extension_m) / r22
         sat = (reason == SettleReason.OK) & (h_start > h_ext)
         reason[sat] = SettleReason.LIMB_SATURATION
+        steep = (reason == SettleReason.OK) & (cos_tilt < np.cos(spec.planning_max_tilt_rad))
+        reason[steep] = SettleReason.TOO_STEEP
+
 
         h_min = np.full(n, np.nan)
         h_max = np.full(n, np.nan)
@@ -236,7 +250,7 @@ class Settler:
             clear = self.body_clearance(x[idx], y[idx], rot[idx], h[idx])
             now_free = clear >= 0.0
             free[idx[now_free]] = True
-            h[idx] += np.where(now_free, 0.0, np.maximum(-clear, self.config.min_step_m))
+            h[idx] += np.where(now_free, 0.0, np.maximum(-clear, self.config.body_min_step_m))
             idx = idx[~now_free & (h[idx] <= h_ext[idx])]
             if idx.size == 0:
                 break

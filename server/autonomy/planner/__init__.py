@@ -3,7 +3,8 @@
 from server.autonomy.planner.motion import MotionChecker, MotionConfig
 from server.autonomy.planner.ompl_problem import PLANNER_CLASSES
 from server.autonomy.planner.planner import Planner
+from server.autonomy.planner.worker import plan_in_subprocess
 
 PLANNER_NAMES: tuple[str, ...] = tuple(PLANNER_CLASSES)
 
-__all__ = ["PLANNER_CLASSES", "PLANNER_NAMES", "MotionChecker", "MotionConfig", "Planner"]
+__all__ = ["PLANNER_CLASSES", "PLANNER_NAMES", "MotionChecker", "MotionConfig", "Planner", "plan_in_subprocess"]

@@ -8,10 +8,9 @@ the motion are settled in one batch; the motion is valid when every pose settles
 mode is allowed, no wheel rises more than ``RoverSpec.conformable_feature_m`` between
 two poses and no wheel drives under an overhang (``server.autonomy.hazards``).
 
-Cost: each straight segment's 3-D chassis length and each turn's wheel-1 arc length
-(paper IV-A rotational distance), weighted by mode (1 passive,
-``RoverSpec.active_suspension_cost_weight`` active). Euclidean (x, y) distance never
-exceeds this, so it is an admissible heuristic.
+Cost: each straight segment's 3-D chassis length weighted by mode (1 passive,
+``RoverSpec.active_suspension_cost_weight`` active); turns on the spot are checked but
+free. Euclidean (x, y) distance never exceeds this, so it is an admissible heuristic.
 """
 
 from __future__ import annotations
@@ -90,7 +89,6 @@ class MotionChecker:
         self.modes = int(modes)
         self.config = config or MotionConfig()
         self.overhang = OverhangConfig()
-        self.turn_arm_m = float(np.linalg.norm(self.spec.footprint_array[0]))
         self._cache: OrderedDict[tuple[float, ...], tuple[bool, float]] = OrderedDict()
         self.motions_checked = 0
 
@@ -142,15 +140,17 @@ class MotionChecker:
         return MotionCheck(True, self.cost_of(poses, res), poses, res)
 
     def cost_of(self, poses: MotionPoses, res: SettleResult) -> float:
-        """Mode-weighted straight length plus turn arc length of a settled motion."""
+        """Mode-weighted 3-D chassis length of the straight part of a settled motion (m).
+
+        Segment weight is the mean of its end poses' weights. Turns on the spot are
+        validated but cost nothing (the paper minimises weighted path distance).
+        """
         w = self.weights(res.mode)
         p = res.world_from_rover[:, :3, 3]
+        drive = (poses.kind[1:] == 1) & (poses.kind[:-1] == 1)
         seg_w = 0.5 * (w[1:] + w[:-1])
-        same_xy = np.hypot(np.diff(poses.x), np.diff(poses.y)) < 1e-9
         lin = np.linalg.norm(np.diff(p, axis=0), axis=1)
-        arc = np.abs(wrap_angle(np.diff(poses.yaw))) * self.turn_arm_m
-        seg = np.where(same_xy, arc, lin)
-        return float((seg_w * seg).sum())
+        return float((seg_w * lin)[drive].sum())
 
     def evaluate(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> tuple[bool, float]:
         """(valid, cost) of a motion, from the cache when it was checked before."""

@@ -152,10 +152,15 @@ class Planner:
         ompl_planner = problem.make_planner(planner)
         if allow_partial and hasattr(ompl_planner, "setConsiderApproximateSolutions"):
             ompl_planner.setConsiderApproximateSolutions(True)
-        ptc = ob.timedPlannerTerminationCondition(float(time_s))
-        if stop_at_first:
-            ptc = ob.plannerOrTerminationCondition(ptc, ob.exactSolnPlannerTerminationCondition(problem.pdef))
+        deadline = [0.0]
+
+        def should_stop() -> bool:
+            return time.perf_counter() >= deadline[0] or (stop_at_first and bool(history))
+
+        stop_fn = ob.PlannerTerminationConditionFn(should_stop)
+        ptc = ob.PlannerTerminationCondition(stop_fn)
         t0 = time.perf_counter()
+        deadline[0] = t0 + float(time_s)
         ompl_planner.solve(ptc)
         elapsed = time.perf_counter() - t0
         exact = bool(problem.pdef.hasExactSolution())
@@ -188,6 +193,10 @@ class Planner:
             return PlannedPath([], "failed", planner, float("inf"), 0.0, None, plan_time, counters, history)
         poses: list[PathPose] = []
         cost = 0.0
+        unverified = 0
+        for leg in legs:
+            unverified += align_vertex_yaws(leg.states, checker)
+        counters["turns_unverified"] = unverified
         states = [s for leg in legs for s in leg.states]
         for i, leg in enumerate(legs):
             last_leg = i == len(legs) - 1
@@ -228,6 +237,29 @@ class Planner:
                 contacts_world=res.contacts_world[k],
             ))
         return chk.cost if chk.valid else float("inf")
+
+
+def align_vertex_yaws(states: list[tuple[float, float, float]], checker: MotionChecker) -> int:
+    """Give each intermediate vertex the heading of its outgoing segment, in place.
+
+    The path tracker turns at a vertex straight from the incoming to the outgoing heading;
+    with these yaws every motion's final turn is exactly that turn, so re-checking the
+    motions validates what will be driven. A vertex whose direct turn does not check keeps
+    its sampled yaw (its motions were validated through it); the count of those is returned.
+    """
+    kept = 0
+    for i in range(1, len(states) - 1):
+        x, y, yaw = states[i]
+        nx, ny = states[i + 1][0], states[i + 1][1]
+        if np.hypot(nx - x, ny - y) < 1e-9:
+            continue
+        heading = float(np.arctan2(ny - y, nx - x))
+        cand = (x, y, heading)
+        if checker.evaluate(states[i - 1], cand)[0] and checker.evaluate(cand, states[i + 1])[0]:
+            states[i] = cand
+        else:
+            kept += 1
+    return kept
 
 
 def _states_cost(states: list[tuple[float, float, float]], checker: MotionChecker) -> float:

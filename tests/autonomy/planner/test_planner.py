@@ -1,0 +1,87 @@
+"""Planner on real small maps: settled poses, mode rules, counters, history, planner names."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from server.autonomy.path import Mode, PlannedPath
+from server.autonomy.planner import PLANNER_NAMES, Planner
+from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.autonomy.settle import Settler
+from server.autonomy.terrain_map import TerrainMap
+
+SPEC = DEFAULT_SPEC
+START = (1.2, 1.2, 0.0)
+GOAL = (8.8, 8.8)
+
+
+@pytest.fixture(scope="module")
+def two_mode_path(bumpy_map: TerrainMap) -> PlannedPath:
+    return Planner(bumpy_map, SPEC).plan(START, [GOAL], planner="abitstar", time_s=1.5, modes=2, seed=1)
+
+
+def test_every_pose_of_the_plan_settles_where_it_says(bumpy_map: TerrainMap, two_mode_path: PlannedPath) -> None:
+    path = two_mode_path
+    assert path.status == "exact" and path.planner == "abitstar"
+    assert path.poses[0].pose.x == pytest.approx(START[0]) and path.poses[0].pose.y == pytest.approx(START[1])
+    assert np.hypot(path.poses[-1].pose.x - GOAL[0], path.poses[-1].pose.y - GOAL[1]) < 1e-6
+    xs = np.array([p.pose.x for p in path.poses])
+    ys = np.array([p.pose.y for p in path.poses])
+    yaws = np.array([p.pose.yaw for p in path.poses])
+    res = Settler(bumpy_map, SPEC).settle(xs, ys, yaws)
+    assert res.ok.all()
+    np.testing.assert_allclose(res.contacts_world, np.stack([p.contacts_world for p in path.poses]), atol=1e-6)
+    for p in path.poses:
+        assert p.body_z_min_m <= p.pose.z <= p.body_z_max_m
+    # Waypoints are close together (0.25 m spacing on straight segments).
+    steps = np.linalg.norm(np.diff(path.positions()[:, :2], axis=0), axis=1)
+    assert steps.max() <= 0.25 + 1e-6
+
+
+def test_modes_follow_the_contact_spread_rule(two_mode_path: PlannedPath) -> None:
+    thr = SPEC.active_suspension_threshold_m
+    spreads = np.array([p.contact_spread_m for p in two_mode_path.poses])
+    active = np.array([p.mode == Mode.ACTIVE for p in two_mode_path.poses])
+    assert np.all(spreads[active] > thr)
+    assert np.all(spreads[~active] <= thr)
+
+
+def test_cost_length_counters_and_history_are_consistent(two_mode_path: PlannedPath) -> None:
+    path = two_mode_path
+    straight = float(np.hypot(GOAL[0] - START[0], GOAL[1] - START[1]))
+    assert path.length_m >= straight - 1e-6
+    assert path.cost >= path.length_m - 0.05  # weights >= 1 (waypoints are a subsample)
+    assert path.first_solution_s is not None and 0 < path.first_solution_s <= path.plan_time_s
+    assert path.plan_time_s == pytest.approx(1.5, abs=0.5)
+    c = path.counters
+    assert c["states_sampled"] > 0 and c["motions_checked"] > 0 and c["settles"] > c["motions_checked"]
+    costs = [h[1] for h in path.history]
+    assert costs == sorted(costs, reverse=True)
+    assert costs[-1] == pytest.approx(path.cost, rel=1e-6)
+
+
+def test_one_mode_plan_has_no_active_pose(mild_map: TerrainMap) -> None:
+    path = Planner(mild_map, SPEC).plan(START, [GOAL], time_s=1.5, modes=1, seed=1)
+    assert path.status == "exact"
+    assert all(p.mode == Mode.PASSIVE for p in path.poses)
+    assert all(p.contact_spread_m <= SPEC.active_suspension_threshold_m for p in path.poses)
+    # Passive-only metres cost 1 each: the cost is the driven 3-D distance.
+    assert path.cost == pytest.approx(path.length_m, rel=0.02)
+
+
+def test_several_goals_are_planned_leg_by_leg(bumpy_map: TerrainMap) -> None:
+    goals = [(8.5, 1.5), (8.5, 8.5, 1.57)]
+    path = Planner(bumpy_map, SPEC).plan(START, goals, planner="rrtconnect", time_s=1.0, seed=2)
+    assert path.status == "exact"
+    d = [min(np.hypot(p.pose.x - g[0], p.pose.y - g[1]) for p in path.poses) for g in goals]
+    assert max(d) < 1e-6
+    assert path.poses[-1].pose.yaw == pytest.approx(1.57, abs=1e-6)
+
+
+@pytest.mark.parametrize("name", PLANNER_NAMES)
+def test_every_planner_name_plans_a_short_query(bumpy_map: TerrainMap, name: str) -> None:
+    path = Planner(bumpy_map, SPEC).plan((2.0, 5.0, 0.0), [(5.0, 5.5)], planner=name, time_s=1.0, seed=3)
+    assert path.planner == name
+    assert path.status == "exact", f"{name}: {path.counters}"
+    assert path.counters["motions_checked"] > 0

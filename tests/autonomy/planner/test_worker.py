@@ -1,0 +1,20 @@
+"""Planning in a worker process returns the same kind of answer and the same errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from server.autonomy.errors import OutsideMap
+from server.autonomy.planner import plan_in_subprocess
+from server.autonomy.terrain_map import TerrainMap
+
+
+def test_worker_plans_from_a_saved_map_and_reraises_typed_errors(mild_map: TerrainMap, tmp_path: Path) -> None:
+    d = tmp_path / "map"
+    mild_map.save(d)
+    path = plan_in_subprocess(d, (2.0, 5.0, 0.0), [(5.0, 5.5)], planner="rrtconnect", time_s=1.0, seed=0)
+    assert path.status == "exact" and len(path.poses) >= 2
+    with pytest.raises(OutsideMap):
+        plan_in_subprocess(d, (-5.0, 5.0, 0.0), [(5.0, 5.5)], time_s=0.5)

@@ -1,0 +1,54 @@
+"""Small synthetic TerrainMaps for settling, hazard and planner tests (real ESDFs)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from server.autonomy.mapping.esdf import signed_distance
+from server.autonomy.terrain_map import FREE, OCCUPIED, TerrainMap
+
+
+def occupancy_map(inside: np.ndarray, resolution_m: float, origin: tuple[float, float, float],
+                  truncation_m: float = 1.0) -> TerrainMap:
+    """Fully observed TerrainMap of a solid mask; surface points = solid voxels next to free."""
+    sdf = signed_distance(inside, resolution_m, truncation_m)
+    state = np.where(inside, OCCUPIED, FREE).astype(np.uint8)
+    free = ~inside
+    surf = inside & (
+        np.roll(free, 1, 2) | np.roll(free, -1, 2) | np.roll(free, 1, 0)
+        | np.roll(free, -1, 0) | np.roll(free, 1, 1) | np.roll(free, -1, 1)
+    )
+    idx = np.argwhere(surf)
+    pts = np.asarray(origin) + idx * resolution_m
+    normals = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    return TerrainMap(resolution_m, np.asarray(origin, float), sdf, state, truncation_m,
+                      pts, normals, {"kind": "test-occupancy"})
+
+
+def undercut_map(size_m: float = 8.0, resolution_m: float = 0.05) -> TerrainMap:
+    """Ground at z=0; a plate over x in [4, 6], z in [0.25, 0.40] (gap 0.25 m under its
+    x=4 edge, a wheel fits under it); from x=6 a ramp descends to the ground at x=7.5."""
+    n = int(round(size_m / resolution_m)) + 1
+    zmin, nz = -0.5, 40
+    x = np.arange(n) * resolution_m
+    z = zmin + np.arange(nz) * resolution_m
+    xx, zz = np.meshgrid(x, z, indexing="ij")
+    solid = zz <= 0.0
+    solid |= (xx >= 4.0) & (xx <= 6.0) & (zz >= 0.25) & (zz <= 0.40)
+    solid |= (xx >= 5.6) & (xx <= 6.0) & (zz <= 0.40)
+    solid |= (xx > 6.0) & (xx <= 7.5) & (zz <= 0.40 * (7.5 - xx) / 1.5)
+    inside = np.repeat(solid[:, None, :], n, axis=1)
+    return occupancy_map(inside, resolution_m, (0.0, 0.0, zmin))
+
+
+def smooth_heights(n: int, resolution_m: float, seed: int, amplitude_m: float = 0.15) -> np.ndarray:
+    """A random smooth heightfield (sum of a few long-wavelength sinusoids)."""
+    rng = np.random.default_rng(seed)
+    x = np.arange(n) * resolution_m
+    xx, yy = np.meshgrid(x, x, indexing="ij")
+    h = np.zeros((n, n))
+    for _ in range(4):
+        k = rng.uniform(0.3, 1.2, 2)
+        ph = rng.uniform(0, 2 * np.pi, 2)
+        h += np.sin(k[0] * xx + ph[0]) * np.cos(k[1] * yy + ph[1])
+    return amplitude_m * h / 4.0
