@@ -48,7 +48,9 @@ class MobilityLike(Protocol):
 
 
 class FailureMonitorLike(Protocol):
-    def update(self, frame: SensorFrame, odom_pose: Pose) -> list[Any]: ...  # FailureEvent
+    def update(self, frame: SensorFrame, odom_pose: Pose, commanded_vx_mps: float | None = None,
+               commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None
+               ) -> list[Any]: ...  # FailureEvent
 
 
 @dataclass(frozen=True)
@@ -154,6 +156,7 @@ class Navigator:
         self._backaway: BackAway | None = None
         self._recover_t0 = 0.0
         self._pending_event: Any = None
+        self._event_yaw = 0.0
         self._plan_failures = 0
         self._dist_since_plan = 0.0
         self._last_xy: np.ndarray | None = None
@@ -162,6 +165,7 @@ class Navigator:
         self.timings_s: dict[str, float] = {"localize": 0.0, "monitor": 0.0, "plan": 0.0,
                                             "control": 0.0, "rover": 0.0}
         self._next_map_check_s = 0.0
+        self._last_cmd: tuple[float, float, Mode] = (0.0, 0.0, Mode.PASSIVE)
 
     # ----------------------------------------------------------------- helpers
     def _fail(self, kind: str, message: str) -> None:
@@ -233,7 +237,9 @@ class Navigator:
         self._last_xy = xy
         if not self._track_xy or np.linalg.norm(xy - self._track_xy[-1]) >= 0.05:
             self._track_xy.append(xy)
-        events = list(self.monitor.update(frame, pose)) if self.monitor is not None else []
+        events = [] if self.monitor is None else list(self.monitor.update(
+            frame, pose, commanded_vx_mps=self._last_cmd[0], commanded_wz_rad_s=self._last_cmd[1],
+            mode=self._last_cmd[2]))
         c3 = time.perf_counter()
         tm["monitor"] += c3 - c2
         new_plan: PlannedPath | None = None
@@ -301,6 +307,7 @@ class Navigator:
         if self.status is not None:
             vx = wz = 0.0
         self.rover.command(self.mobility.update(frame, vx, wz, mode, window, p.control_dt_s))
+        self._last_cmd = (vx, wz, mode)
         c5 = time.perf_counter()
         tm["control"] += c5 - c3
         self.rover.step(p.control_dt_s)
@@ -324,6 +331,7 @@ class Navigator:
                 return
             if self.phase in ("track", "plan"):
                 self._pending_event = ev
+                self._event_yaw = pose.yaw
                 self.phase, self._recover_t0 = "stop", t
                 self.tracker.clear()
                 return
@@ -345,8 +353,15 @@ class Navigator:
         elif st == "done":
             ev = self._pending_event
             ex, ey = float(getattr(ev, "x", pose.x)), float(getattr(ev, "y", pose.y))
+            # The snag is at the leading wheels: centre the keep-out ahead of R at the event.
+            ex += rp.keep_out_ahead_m * math.cos(self._event_yaw)
+            ey += rp.keep_out_ahead_m * math.sin(self._event_yaw)
             self.keep_outs.append(KeepOut(ex, ey, rp.keep_out_radius_m,
                                           pose.z + rp.keep_out_height_m, _kind(ev)))
+            for part in (self.monitor, self.mobility):
+                reset = getattr(part, "reset", None)
+                if callable(reset):
+                    reset()  # forget the stall history / integrated limb targets
             self.phase = "plan"
         return vx, wz, Mode.ACTIVE
 

@@ -103,7 +103,9 @@ class RecoveryParams:
         backoff_speed_mps: Reverse speed (m/s).
         backoff_timeout_s: Backing away fails if it takes longer than this (s).
         keep_out_radius_m: Radius of the keep-out pillar placed at the snag (m).
-        keep_out_height_m: Pillar top above the rover frame's z at the snag (m).
+        keep_out_ahead_m: The pillar's centre lies this far ahead of R's position at the
+            event, along its heading (the front axle: the leading wheels snag) (m).
+        keep_out_height_m: Pillar top above the rover frame's z after backing off (m).
         lookahead_m: Pursuit look-ahead along the reversed track (m).
     """
 
@@ -113,7 +115,8 @@ class RecoveryParams:
     backoff_m: float = 0.8
     backoff_speed_mps: float = 0.08
     backoff_timeout_s: float = 30.0
-    keep_out_radius_m: float = 0.30
+    keep_out_radius_m: float = 0.50
+    keep_out_ahead_m: float = 0.55
     keep_out_height_m: float = 1.0
     lookahead_m: float = 0.30
 
@@ -125,8 +128,9 @@ class RecoveryParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InvalidInput(f"RecoveryParams.{name} must be finite and > 0, got {v}")
-        if self.stop_s < 0:
-            raise InvalidInput(f"RecoveryParams.stop_s must be >= 0, got {self.stop_s}")
+        if self.stop_s < 0 or self.keep_out_ahead_m < 0:
+            raise InvalidInput("RecoveryParams.stop_s and keep_out_ahead_m must be >= 0, got "
+                               f"{self.stop_s}, {self.keep_out_ahead_m}")
 
 
 def reverse_track(track_xy: np.ndarray, start_pose: Pose, length_m: float) -> np.ndarray:

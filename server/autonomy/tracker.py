@@ -83,7 +83,9 @@ class TrackerCommand:
         vx_mps: Forward speed along x_R (m/s).
         wz_rad_s: Yaw rate about z (rad/s), positive counter-clockwise.
         mode: Mobility mode of the segment.
-        body_z_window: (min, max) safe chassis height in G (m) at the nearest path pose.
+        body_z_window: (min, max) safe height of R above the mean wheel contact (m) at the
+            nearest path pose, i.e. the planned window (body_z_min_m, body_z_max_m in G)
+            minus the mean planned contact z, as the MobilityController takes it.
         state: Tracker state after this update.
         waypoint_index: Index into the path's poses of the waypoint being tracked.
         nearest_index: Index of the path pose nearest R (for planned-vs-executed plots).
@@ -177,7 +179,8 @@ class PathTracker:
         mode = Mode.ACTIVE if any(p.mode is Mode.ACTIVE for p in poses) else Mode.PASSIVE
         near = lo + int(np.argmin(np.linalg.norm(self._xy[lo:hi + 1] - xy, axis=1)))
         p = self._path.poses[near]
-        return mode, (float(p.body_z_min_m), float(p.body_z_max_m)), near
+        mean_z = float(np.mean(p.contacts_world[:, 2]))
+        return mode, (float(p.body_z_min_m) - mean_z, float(p.body_z_max_m) - mean_z), near
 
     def _reached(self, xy: np.ndarray, target: np.ndarray, dist: float) -> bool:
         if dist <= self.params.waypoint_tolerance_m:

@@ -93,7 +93,7 @@ class Monitor:
         self.rover = rover
         self.reported = False
 
-    def update(self, frame, odom_pose):
+    def update(self, frame, odom_pose, commanded_vx_mps=None, commanded_wz_rad_s=0.0, mode=None):
         out = []
         if self.rover.snagged and not self.reported:
             out.append(Event("hub_snag", self.rover.t, self.rover.x, self.rover.y))

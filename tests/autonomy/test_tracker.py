@@ -19,7 +19,7 @@ def make_path(xy: list[tuple[float, float]], modes: list[Mode] | None = None) ->
     poses = []
     for i, (x, y) in enumerate(xy):
         contacts = np.array([[x + 0.55, y + 0.45, 0], [x + 0.55, y - 0.45, 0],
-                             [x - 0.55, y - 0.45, 0], [x - 0.55, y + 0.45, 0]], float)
+                             [x - 0.55, y - 0.45, 0], [x - 0.55, y + 0.45, 0.2]], float)
         mode = modes[i] if modes else Mode.PASSIVE
         poses.append(PathPose(Pose(x, y, 0.75), mode, 0.6 + 0.01 * i, 0.9, contacts))
     return PlannedPath(poses, "exact", "test", 0.0, 0.0, 0.1, 0.1)
@@ -112,12 +112,13 @@ def test_mode_and_body_window_follow_the_segment() -> None:
     tr.set_path(make_path([(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)], modes))
     cmd = tr.update(Pose(0.1, 0.0, 0.75))
     assert cmd.mode is Mode.PASSIVE and cmd.waypoint_index == 1
-    assert cmd.body_z_window == pytest.approx((0.6, 0.9))
+    # Relative to the mean planned contact z (0.05 m here): R height above the wheels.
+    assert cmd.body_z_window == pytest.approx((0.55, 0.85))
     cmd = tr.update(Pose(1.5, 0.0, 0.75))  # passed waypoint 1: segment 1 -> 2 is active
     assert cmd.waypoint_index == 2 and cmd.mode is Mode.ACTIVE
     cmd = tr.update(Pose(2.6, 0.0, 0.75))
     assert cmd.waypoint_index == 3 and cmd.mode is Mode.ACTIVE  # segment touches pose 2
-    assert cmd.nearest_index == 3 and cmd.body_z_window == pytest.approx((0.63, 0.9))
+    assert cmd.nearest_index == 3 and cmd.body_z_window == pytest.approx((0.58, 0.85))
 
 
 def test_select_waypoints_merges_dense_poses() -> None:
