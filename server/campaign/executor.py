@@ -33,11 +33,16 @@ TrialFn = Callable[[TrialConfig], dict[str, Any]]
 START_METHODS = ("spawn", "forkserver")
 LOG_TAIL_CHARS = 4000
 _POLL_S = 0.5
+THREAD_ENV_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread-count variables set in each trial process (see ``threads``)."""
 
 
-def _child_main(conn: Connection, trial_fn: TrialFn, trial: TrialConfig, log_path: str) -> None:
+def _child_main(conn: Connection, trial_fn: TrialFn, trial: TrialConfig, log_path: str,
+                threads: int) -> None:
     """Child process body: run the trial, send ("ok", result) or ("error", text), _exit(0)."""
     try:
+        for var in THREAD_ENV_VARS:  # before the trial imports open3d / small_gicp / ompl
+            os.environ[var] = str(threads)
         fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         os.dup2(fd, 1)
         os.dup2(fd, 2)
@@ -80,6 +85,7 @@ def execute_trial(
     start_method: str = "spawn",
     backend: str = "pool",
     cancel: threading.Event | None = None,
+    threads: int = 1,
 ) -> TrialRecord:
     """Run ``trial_fn(trial)`` in a child process; never raises for a failing trial.
 
@@ -89,19 +95,23 @@ def execute_trial(
         start_method: "spawn" or "forkserver".
         backend: Label stored with the record ("pool" or "ray").
         cancel: When set, the child is killed and the record says "cancelled".
+        threads: OpenMP/BLAS threads of the trial process (OMP_NUM_THREADS, ...); 1 keeps
+            parallel trials from oversubscribing the cores and the result thread-independent.
 
     Returns:
         A TrialRecord with state "done" or "error".
     """
     if start_method not in START_METHODS:
         raise InvalidInput(f"start method must be one of {START_METHODS}, got {start_method!r}")
+    if threads < 1:
+        raise InvalidInput(f"threads per trial must be >= 1, got {threads}")
     ctx = mp.get_context(start_method)
     with tempfile.TemporaryDirectory(prefix="europa-trial-") as tmp:
         log_path = Path(tmp) / "trial.log"
         recv_conn, send_conn = ctx.Pipe(duplex=False)
         proc = ctx.Process(  # type: ignore[attr-defined]
             target=_child_main,
-            args=(send_conn, trial_fn, trial, str(log_path)),
+            args=(send_conn, trial_fn, trial, str(log_path), threads),
             name=f"trial-{trial.trial_id}",
         )
         t0 = time.monotonic()

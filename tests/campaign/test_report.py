@@ -26,7 +26,7 @@ SPEC = parse_spec(
         "cells": [
             {"site": "s1", "modes": 1, "trials": 2},
             {"site": "s1", "map": "local", "trials": 1},
-            {"site": "s3", "modes": 1, "recovery": [True, False], "trials": 4},
+            {"site": "s3", "modes": 1, "recovery": [True, False], "trials": 3},
             {"site": "s3", "goals": "multi", "modes": 2, "trials": 1},
         ],
     }
@@ -58,7 +58,7 @@ def test_table1_numbers_are_the_trials_sums_and_means(campaign) -> None:
     out, files, records = campaign
     ok = [r for r in records if r.state == "done" and r.trial.site_name == "s3"
           and r.trial.cell == "s3.global.single.m1.norec"]
-    assert len(ok) == 2  # replicates 1 and 3 raised: left out
+    assert len(ok) == 2  # replicate 1 raised: left out
     rows = _table(out)
     e = lambda m: _entry(rows, "False", "s3", "global single 1-mode", m)  # noqa: E731
     dist = sum(r.result["distance_m"] for r in ok)

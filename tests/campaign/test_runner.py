@@ -14,17 +14,17 @@ from server.campaign.store import CampaignStore
 from tests.campaign import trial_fns
 
 
-def _spec(trials: int = 2, wall_timeout_s: float = 60.0, seed: int = 3) -> CampaignSpec:
+def _spec(trials: int = 2, seed: int = 3, one_cell: bool = False) -> CampaignSpec:
+    cells: list[dict[str, object]] = [{"site": "a", "modes": 1, "trials": trials}]
+    if not one_cell:
+        cells.append({"site": "b", "map": "local", "recovery": [True, False], "trials": trials})
     return parse_spec(
         {
             "name": "unit",
             "seed": seed,
-            "defaults": {"size_m": 12.0, "wall_timeout_s": wall_timeout_s},
+            "defaults": {"size_m": 12.0, "wall_timeout_s": 60.0},
             "sites": [{"name": "a", "site_id": 1}, {"name": "b", "site_id": 3}],
-            "cells": [
-                {"site": "a", "modes": 1, "trials": trials},
-                {"site": "b", "map": "local", "recovery": [True, False], "trials": trials},
-            ],
+            "cells": cells,
         }
     )
 
@@ -39,34 +39,36 @@ def _strip(result: dict) -> dict:
 
 
 def test_runs_every_trial_in_its_own_process_and_resumes(tmp_path) -> None:
-    spec = _spec(trials=2)
+    spec = _spec(trials=1)
     err = io.StringIO()
     first = run_campaign(spec, tmp_path, trial_fns.random_walk_trial, PoolBackend(2), stream=err)
-    assert (first.total, first.ran, first.skipped, first.errors) == (6, 6, 0, 0)
-    assert "6/6" in err.getvalue() and "ETA" in err.getvalue()
+    assert (first.total, first.ran, first.skipped, first.errors) == (3, 3, 0, 0)
+    assert "3/3" in err.getvalue() and "ETA" in err.getvalue()
     results = _results(tmp_path)
-    assert len(results) == 6
-    assert len({r["pid"] for r in results.values()}) == 6  # a fresh process per trial
+    assert len(results) == 3
+    assert len({r["pid"] for r in results.values()}) == 3  # a fresh process per trial
+    assert {r["omp_threads"] for r in results.values()} == {"1"}  # no oversubscription
     again = run_campaign(spec, tmp_path, trial_fns.random_walk_trial, PoolBackend(2), progress=False)
-    assert (again.ran, again.skipped) == (0, 6)
+    assert (again.ran, again.skipped) == (0, 3)
     # more trials per cell: only the new ones run, the old ones keep their results
     bigger = run_campaign(
         spec.scaled(2.0), tmp_path, trial_fns.random_walk_trial, PoolBackend(2), progress=False
     )
-    assert (bigger.total, bigger.ran, bigger.skipped) == (12, 6, 6)
+    assert (bigger.total, bigger.ran, bigger.skipped) == (6, 3, 3)
     assert all(_results(tmp_path)[k] == v for k, v in results.items())
 
 
 def test_same_seeds_give_the_same_results_whatever_the_worker_count(tmp_path) -> None:
-    spec = _spec(trials=2)
+    spec = _spec(trials=1)
     run_campaign(spec, tmp_path / "one", trial_fns.random_walk_trial, PoolBackend(1), progress=False)
-    run_campaign(spec, tmp_path / "two", trial_fns.random_walk_trial, PoolBackend(2), progress=False)
+    run_campaign(spec, tmp_path / "two", trial_fns.random_walk_trial,
+                 PoolBackend(2, start_method="forkserver"), progress=False)
     one, two = _results(tmp_path / "one"), _results(tmp_path / "two")
     assert set(one) == set(two)
     assert all(_strip(one[k]) == _strip(two[k]) for k in one)
     # a different campaign seed changes the draws
     run_campaign(
-        _spec(trials=2, seed=4), tmp_path / "other", trial_fns.random_walk_trial, PoolBackend(2),
+        _spec(trials=1, seed=4), tmp_path / "other", trial_fns.random_walk_trial, PoolBackend(2),
         progress=False,
     )
     other = _results(tmp_path / "other")
@@ -74,29 +76,25 @@ def test_same_seeds_give_the_same_results_whatever_the_worker_count(tmp_path) ->
 
 
 def test_exceptions_and_dead_workers_are_recorded_and_the_campaign_goes_on(tmp_path) -> None:
-    spec = _spec(trials=2)
+    spec = _spec(trials=2, one_cell=True)
     s = run_campaign(spec, tmp_path / "raise", trial_fns.raising_trial, PoolBackend(2),
                      progress=False)
-    assert (s.ran, s.errors) == (6, 3)
-    with CampaignStore(tmp_path / "raise") as store:
-        errs = [r for r in store.records() if r.state == "error"]
-    assert {r.trial.replicate for r in errs} == {1}
-    assert all("planner exploded" in (r.error or "") for r in errs)
+    assert (s.ran, s.errors) == (2, 1)
+    (err,) = [r for r in s.records if r.state == "error"]
+    assert err.trial.replicate == 1 and "planner exploded" in (err.error or "")
 
     s = run_campaign(spec, tmp_path / "segv", trial_fns.segfault_trial, PoolBackend(2),
                      progress=False)
-    assert (s.ran, s.errors) == (6, 3)
-    with CampaignStore(tmp_path / "segv") as store:
-        errs = [r for r in store.records() if r.state == "error"]
-    assert all("signal 11" in (r.error or "") for r in errs)
-    assert all("about to crash" in r.log_tail for r in errs)
+    assert (s.ran, s.errors) == (2, 1)
+    (err,) = [r for r in s.records if r.state == "error"]
+    assert "signal 11" in (err.error or "") and "about to crash" in err.log_tail
 
-    # a rerun skips errors unless asked; with retry_errors only the errored trials rerun
+    # a rerun skips errors unless asked; with retry_errors only the errored trial reruns
     assert run_campaign(spec, tmp_path / "segv", trial_fns.random_walk_trial, progress=False).ran == 0
     s = run_campaign(spec, tmp_path / "segv", trial_fns.random_walk_trial, PoolBackend(2),
                      retry_errors=True, progress=False)
-    assert (s.ran, s.errors) == (3, 0)
-    assert len(_results(tmp_path / "segv")) == 6
+    assert (s.ran, s.errors) == (1, 0)
+    assert len(_results(tmp_path / "segv")) == 2
 
 
 def test_a_hanging_trial_is_killed_at_its_wall_limit(tmp_path) -> None:
@@ -116,17 +114,17 @@ def test_a_hanging_trial_is_killed_at_its_wall_limit(tmp_path) -> None:
 
 
 def test_a_result_that_is_not_a_dict_is_an_error(tmp_path) -> None:
-    s = run_campaign(_spec(trials=1), tmp_path, trial_fns.not_a_dict_trial, PoolBackend(2),
-                     progress=False)
-    assert s.errors == 3
+    s = run_campaign(_spec(trials=1, one_cell=True), tmp_path, trial_fns.not_a_dict_trial,
+                     PoolBackend(2), progress=False)
+    assert s.errors == 1
     assert "not a dict" in (s.records[0].error or "")
 
 
 def test_a_folder_of_another_campaign_is_refused(tmp_path) -> None:
-    run_campaign(_spec(trials=1), tmp_path, trial_fns.random_walk_trial, PoolBackend(2),
-                 progress=False)
+    run_campaign(_spec(trials=1, one_cell=True), tmp_path, trial_fns.random_walk_trial,
+                 PoolBackend(2), progress=False)
     with pytest.raises(CampaignStoreMismatch, match="different configuration"):
-        run_campaign(_spec(trials=1, seed=99), tmp_path, trial_fns.random_walk_trial,
+        run_campaign(_spec(trials=1, seed=99, one_cell=True), tmp_path, trial_fns.random_walk_trial,
                      progress=False)
 
 

@@ -42,6 +42,7 @@ def random_walk_trial(trial: TrialConfig) -> dict[str, Any]:
         "wall_s": 0.0,
         "sim_s": 200.0,
         "pid": os.getpid(),
+        "omp_threads": os.environ.get("OMP_NUM_THREADS"),
     }
 
 
