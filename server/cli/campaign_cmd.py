@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+from typing import Any
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -46,8 +48,18 @@ def _run(args: argparse.Namespace) -> int:
     if args.trials_scale != 1.0:
         spec = spec.scaled(args.trials_scale)
     backend = make_backend(args.workers, args.ray_address, args.start_method)
-    summary = run_campaign(spec, args.out, run_trial, backend, retry_errors=args.retry_errors,
-                           progress=not args.no_progress)
+
+    def _terminate(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt  # stop the trial processes too, keep what is stored
+
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        summary = run_campaign(spec, args.out, run_trial, backend,
+                               retry_errors=args.retry_errors, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"rover: campaign interrupted; finished trials are kept in {args.out}: run the "
+              "same command again to resume", file=sys.stderr)
+        return 130
     out = {"campaign": spec.name, "out": args.out, "backend": backend.name,
            "total": summary.total, "ran": summary.ran, "skipped": summary.skipped,
            "errors": summary.errors, "wall_s": round(summary.wall_s, 1)}
