@@ -1,0 +1,111 @@
+"""``rover bench planner`` and ``rover bench settle`` (JSON on stdout).
+
+- planner: N feasible queries per site (start/goal 15-25 m apart, both settle) from the
+  seed, each planned by every planner for --time seconds under the same checkers.
+- settle: batched settling throughput (poses/s) on a site map, median of --repeat runs,
+  for one big batch and for motion-sized batches.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from typing import Any
+
+from server.cli.bench import bench_subparsers
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from server.autonomy.planner import PLANNER_NAMES
+
+    group = bench_subparsers(subparsers)
+    p = group.add_parser("planner", help="planners on feasible site queries (success, times, costs)")
+    p.add_argument("--sites", default="1,2,3", help="comma-separated site ids (default 1,2,3)")
+    p.add_argument("--queries", type=int, default=20, help="queries per site (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="site, query and planner seed")
+    p.add_argument("--time", type=float, default=10.0, help="planning time per query (s)")
+    p.add_argument("--size", type=float, default=40.0, help="site size (m)")
+    p.add_argument("--planners", default=",".join(PLANNER_NAMES), help="comma-separated names")
+    p.add_argument("--modes", type=int, default=2, choices=(1, 2))
+    p.add_argument("--rows", action="store_true", help="include per-query rows in the JSON")
+    p.add_argument("--json", action="store_true", help="(output is always JSON)")
+    p.set_defaults(func=_planner)
+    s = group.add_parser("settle", help="batched settling throughput (poses/s)")
+    s.add_argument("--site", type=int, default=2, choices=(1, 2, 3))
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--size", type=float, default=40.0)
+    s.add_argument("--poses", type=int, default=20000, help="poses per big batch")
+    s.add_argument("--repeat", type=int, default=3)
+    s.add_argument("--json", action="store_true", help="(output is always JSON)")
+    s.set_defaults(func=_settle)
+
+
+def _planner(args: argparse.Namespace) -> int:
+    from server.autonomy.planner import Planner
+    from server.autonomy.planner.benchmark import pick_queries, run_planner_benchmark
+    from server.sim.site_map import load_or_build_site_map
+
+    sites = [int(v) for v in args.sites.split(",") if v]
+    names = [v for v in args.planners.split(",") if v]
+    planners: dict[str, Any] = {}
+    queries = []
+    for sid in sites:
+        tmap = load_or_build_site_map(sid, seed=args.seed, size_m=args.size)
+        key = f"site{sid}"
+        planners[key] = Planner(tmap)
+        queries += pick_queries(planners[key], key, args.queries, seed=args.seed * 1000 + sid)
+
+    def progress(row: dict[str, Any]) -> None:
+        print(f"{row['planner']:>10} {row['map']} q{row['query']:02d} ok={row['success']} "
+              f"first={row['first_solution_s']} motions={row['motions_checked']}", file=sys.stderr)
+
+    t0 = time.perf_counter()
+    out = run_planner_benchmark(planners, queries, names, args.time, args.seed, args.modes, progress)
+    result: dict[str, Any] = {
+        "bench": "planner", "sites": sites, "queries_per_site": args.queries, "seed": args.seed,
+        "time_s": args.time, "size_m": args.size, "modes": args.modes,
+        "planners": out["planners"], "wall_s": time.perf_counter() - t0,
+    }
+    if args.rows:
+        result["rows"] = out["rows"]
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def _settle(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from server.autonomy.rover_spec import DEFAULT_SPEC
+    from server.autonomy.settle import Settler
+    from server.sim.site_map import load_or_build_site_map
+
+    tmap = load_or_build_site_map(args.site, seed=args.seed, size_m=args.size)
+    t0 = time.perf_counter()
+    settler = Settler(tmap, DEFAULT_SPEC)
+    setup_s = time.perf_counter() - t0
+    rng = np.random.default_rng(args.seed)
+    (x0, y0), (x1, y1) = (settler.lookup.bounds_min[:2] + 1.0), (settler.lookup.bounds_max[:2] - 1.0)
+    n = int(args.poses)
+    big, small = [], []
+    ok_frac = 0.0
+    for _ in range(args.repeat):
+        x, y, a = rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), rng.uniform(-np.pi, np.pi, n)
+        t = time.perf_counter()
+        res = settler.settle(x, y, a)
+        big.append(n / (time.perf_counter() - t))
+        ok_frac = float(res.ok.mean())
+        t = time.perf_counter()
+        for k in range(0, 2000, 100):
+            settler.settle(x[k:k + 100], y[k:k + 100], a[k:k + 100])
+        small.append(2000 / (time.perf_counter() - t))
+    print(json.dumps({
+        "bench": "settle", "site": args.site, "seed": args.seed, "size_m": args.size,
+        "poses_per_batch": n, "repeat": args.repeat, "settler_setup_s": setup_s,
+        "poses_per_s_batched": statistics.median(big),
+        "poses_per_s_batches_of_100": statistics.median(small),
+        "ok_fraction": ok_frac, "runs_poses_per_s": big,
+    }, indent=2))
+    return 0

@@ -1,0 +1,95 @@
+"""``rover plan``: plan a path on a saved map (or a generated site's cached map).
+
+Examples:
+    rover plan --map maps/cache/site1_seed0_40m_5cm --start 5,5,0 --goal 25,20 --json
+    rover plan --site 2 --seed 0 --start 8,8,0 --goal 24,22 --goal 30,10,1.57 --figure plan.png
+
+Planning runs in this process (the CLI leaves through ``os._exit``, so an OMPL crash in a
+destructor cannot change the exit code); ``--subprocess`` runs it in a worker process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+from server.autonomy.errors import InvalidInput
+
+
+def parse_pose(text: str, what: str, need_yaw: bool) -> tuple[float, ...]:
+    """Parse "x,y" or "x,y,yaw" (m, m, rad)."""
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) not in ((3,) if need_yaw else (2, 3)) or not all(math.isfinite(v) for v in vals):
+        form = "x,y,yaw" if need_yaw else "x,y or x,y,yaw"
+        raise InvalidInput(f"{what} {text!r} is not {form} (metres, radians), e.g. 5,5,0")
+    return vals
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from server.autonomy.planner import PLANNER_NAMES
+
+    p = subparsers.add_parser("plan", help="plan a rover path (settled SE(3) poses, modes)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--map", help="TerrainMap folder (from `rover map build` or the site cache)")
+    src.add_argument("--site", type=int, choices=(1, 2, 3), help="use the cached map of this site")
+    p.add_argument("--seed", type=int, default=0, help="site seed and planner seed (default 0)")
+    p.add_argument("--size", type=float, default=40.0, help="site size for --site (m, default 40)")
+    p.add_argument("--start", required=True, help="x,y,yaw (m, m, rad)")
+    p.add_argument("--goal", action="append", required=True, help="x,y[,yaw]; repeat for more goals")
+    p.add_argument("--planner", default="abitstar", choices=PLANNER_NAMES)
+    p.add_argument("--time", type=float, default=5.0, help="planning time per leg (s, default 5)")
+    p.add_argument("--modes", type=int, default=2, choices=(1, 2), help="1 passive only, 2 both")
+    p.add_argument("--stop-at-first", action="store_true", help="stop each leg at its first solution")
+    p.add_argument("--partial", action="store_true", help="on failure return the best partial path")
+    p.add_argument("--subprocess", action="store_true", help="plan in a worker process")
+    p.add_argument("--figure", help="write a PNG of the path over the elevation map")
+    p.add_argument("--json", action="store_true", help="print the PlannedPath as JSON")
+    p.set_defaults(func=_run)
+
+
+def load_map(args: argparse.Namespace) -> Any:
+    """The TerrainMap named by --map or --site/--seed/--size."""
+    if args.map:
+        from server.autonomy.terrain_map import TerrainMap
+
+        return TerrainMap.load(args.map)
+    from server.sim.site_map import load_or_build_site_map
+
+    return load_or_build_site_map(args.site, seed=args.seed, size_m=args.size)
+
+
+def _run(args: argparse.Namespace) -> int:
+    start = parse_pose(args.start, "--start", need_yaw=True)
+    goals = [parse_pose(g, "--goal", need_yaw=False) for g in args.goal]
+    tmap = load_map(args)
+    kwargs = dict(planner=args.planner, time_s=args.time, modes=args.modes,
+                  stop_at_first=args.stop_at_first, seed=args.seed, allow_partial=args.partial)
+    if args.subprocess:
+        from server.autonomy.planner import plan_in_subprocess
+
+        src = args.map if args.map else tmap.metadata.get("cache_dir", tmap)
+        path = plan_in_subprocess(src, start, goals, **kwargs)
+    else:
+        from server.autonomy.planner import Planner
+
+        path = Planner(tmap).plan(start, goals, **kwargs)
+    if args.figure:
+        from server.campaign.plan_figure import save_plan_figure
+
+        save_plan_figure(tmap, path, args.figure, start=start, goals=goals)
+    if args.json:
+        print(json.dumps(path.to_dict()))
+    else:
+        active = sum(p.mode.value == "active" for p in path.poses)
+        first = "-" if path.first_solution_s is None else f"{path.first_solution_s:.2f} s"
+        print(f"{path.planner}: {path.status}, cost {path.cost:.2f}, length {path.length_m:.2f} m, "
+              f"{len(path.poses)} poses ({active} active), first solution {first}, "
+              f"planned {path.plan_time_s:.2f} s, counters {path.counters}")
+        if args.figure:
+            print(f"figure: {args.figure}")
+    return 0 if path.status != "failed" else 1
