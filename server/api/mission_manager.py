@@ -127,11 +127,11 @@ class MissionManager:
         self.site_maps.check_site_id(site_id)
         return site_id
 
-    def _check_goals(self, site_id: int, goals: list[Goal]) -> None:
+    def _check_goals(self, site_id: int, goals: list[Goal], modes: int) -> None:
         if len(goals) > self.settings.max_goals:
             raise InvalidInput(f"{len(goals)} goals given; at most {self.settings.max_goals} "
                                "are allowed (ROVER_MAX_GOALS)")
-        self.site_maps.check_goals(site_id, goals)
+        self.site_maps.check_goals(site_id, goals, modes=modes)
 
     def _check_plan_time(self, plan_time_s: float) -> None:
         lo, hi = self.settings.plan_time_min_s, self.settings.plan_time_max_s
@@ -163,10 +163,10 @@ class MissionManager:
         if not goals:
             raise InvalidInput("no goals to plan to: add at least one goal")
         self._check_plan_time(plan_time_s)
-        self._check_goals(site_id, goals)
+        self._check_goals(site_id, goals, modes)
         if start is None:
             start = self.site_maps.suggested_start(site_id)
-        self.site_maps.check_goals(site_id, [Goal(*start)], what="start")
+        self.site_maps.check_goals(site_id, [Goal(*start)], what="start", modes=modes)
         job = PlanJob(
             site_id=site_id, seed=self.settings.seed, size_m=self.settings.site_size_m,
             start=start, goals=tuple(g.as_tuple() for g in goals), planner=planner,
@@ -204,7 +204,7 @@ class MissionManager:
             if not goals:
                 raise InvalidInput("goals is empty: give at least one goal, or null for the "
                                    "site's suggested goals")
-            self._check_goals(site_id, goals)
+            self._check_goals(site_id, goals, options.modes)
         config: dict[str, Any] = {
             "site_id": site_id, "seed": self.settings.seed if options.seed is None
             else options.seed, "size_m": self.settings.site_size_m,

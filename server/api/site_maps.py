@@ -9,20 +9,15 @@ Frames: the world frame G, z up; a site spans x, y in [0, size_m] (m).
 
 from __future__ import annotations
 
-import math
 import threading
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from server.api.goal_list import Goal
 from server.api.settings import Settings
-from server.autonomy.errors import GoalNotTraversable, InvalidInput, OutsideMap
+from server.autonomy.errors import InvalidInput, OutsideMap
 
 SITE_NAMES: dict[int, str] = {1: "benign", 2: "rough", 3: "ridges"}
-# Headings tried when a goal has none: the goal is reachable if any of them settles.
-_YAWS_RAD = np.linspace(-math.pi, math.pi, 8, endpoint=False)
 
 
 @dataclass
@@ -31,6 +26,7 @@ class SiteEntry:
 
     site: Any = None
     terrain_map: Any = None
+    settler: Any = None
     state: str = "absent"  # absent | building | ready | failed
     detail: str = ""
 
@@ -111,8 +107,13 @@ class SiteMaps:
             return self._entries[site_id].terrain_map
 
     # ---- validation -----------------------------------------------------------------------
-    def check_goals(self, site_id: int, goals: list[Goal], what: str = "goal") -> None:
+    def check_goals(self, site_id: int, goals: list[Goal], what: str = "goal",
+                    modes: int = 2) -> None:
         """Raise a 422-class error if a goal is off the site, off the map or cannot settle.
+
+        The settle check is the planner's own (``settle_endpoint``), so a goal accepted here
+        is one the planner accepts; its message gives the reason and the nearest settleable
+        pose within 1 m.
 
         Raises:
             OutsideMap: a goal lies outside [0, size_m]^2 or the map's bounds.
@@ -123,39 +124,24 @@ class SiteMaps:
             if not (0.0 <= g.x <= size and 0.0 <= g.y <= size):
                 raise OutsideMap(f"{what} {i} at ({g.x:.2f}, {g.y:.2f}) m is off site {site_id},"
                                  f" which spans x, y in [0, {size:g}] m; pick a point inside it")
-        tmap = self.terrain_map(site_id)
-        from server.autonomy.settle import settle
-        from server.autonomy.settle_types import SettleReason
+        from server.autonomy.planner.endpoints import settle_endpoint
+        from server.autonomy.planner.sampler import StateValidity
 
+        validity = StateValidity(self.settler(site_id), modes)
         for i, g in enumerate(goals):
-            yaws = _YAWS_RAD if g.yaw_rad is None else np.array([g.yaw_rad])
-            xs, ys = np.full(len(yaws), g.x), np.full(len(yaws), g.y)
-            res = settle(tmap, self._spec(), xs, ys, yaws)
-            if bool(np.any(res.ok)):
-                continue
-            reasons = [SettleReason(int(r)).label for r in res.reason]
-            worst = max(set(reasons), key=reasons.count)
-            where = f"{what} {i} at ({g.x:.2f}, {g.y:.2f}) m"
-            if worst == "outside_map":
-                raise OutsideMap(f"{where} is outside the map of site {site_id}; pick a point "
-                                 "on the mapped terrain")
-            heading = ("at any of 8 headings" if g.yaw_rad is None
-                       else f"at heading {g.yaw_rad:.2f} rad")
-            raise GoalNotTraversable(
-                f"the rover cannot settle at {where} {heading}: {worst.replace('_', ' ')} "
-                f"({_REASON_HINTS.get(worst, 'pick another point')})")
+            settle_endpoint(validity, f"{what} {i}", g.x, g.y, g.yaw_rad,
+                            0.0 if g.yaw_rad is None else g.yaw_rad)
 
-    @staticmethod
-    def _spec() -> Any:
-        from server.autonomy.rover_spec import DEFAULT_SPEC
+    def settler(self, site_id: int) -> Any:
+        """The site's Settler (built once per map; settling is re-entrant)."""
+        tmap = self.terrain_map(site_id)
+        with self._locks[site_id]:
+            e = self._entries[site_id]
+            if e.settler is None:
+                from server.autonomy.rover_spec import DEFAULT_SPEC
+                from server.autonomy.settle import Settler
 
-        return DEFAULT_SPEC
+                e.settler = Settler(tmap, DEFAULT_SPEC)
+            return e.settler
 
 
-_REASON_HINTS = {
-    "unobserved": "the survey did not see that ground; pick a point on observed terrain",
-    "limb_saturation": "the ground is too uneven for the limbs' stroke; pick flatter ground",
-    "body_collision": "the chassis would hit the terrain; pick a point away from tall features",
-    "overhang": "a wheel would sit under an overhang; pick a point clear of undercut plates",
-    "too_steep": "the slope is beyond the rover's limit; pick flatter ground",
-}
