@@ -41,6 +41,9 @@ class CampaignJobs:
             InvalidCampaignSpec (422): the spec is not valid (every problem listed).
             Conflict (409): a campaign is already running.
         """
+        if not self.settings.campaigns_enabled:
+            raise Conflict("campaigns are disabled on this server; start it with "
+                           "ROVER_CAMPAIGNS_ENABLED=true, or run `rover campaign run`")
         from server.campaign.spec import load_spec, parse_spec
         from server.campaign.trials import expand_trials
 

@@ -31,6 +31,7 @@ class Settings(BaseSettings):
         db_path: SQLite file holding missions, plans, metrics and events.
         web_dir: Folder of the static landing page served at ``/``.
         campaigns_dir: Folder of campaign outputs started through the API (one per id).
+        campaigns_enabled: Whether POST /campaigns may start one (they load every core).
         api_token: When set, every mutating call needs ``Authorization: Bearer <token>``.
         cors_origins: Origins allowed by CORS; empty (closed) by default.
         max_goals: Most goals one plan or mission may have.
@@ -50,6 +51,7 @@ class Settings(BaseSettings):
     db_path: Path = _REPO_ROOT / "data" / "rover.sqlite3"
     web_dir: Path = _REPO_ROOT / "web"
     campaigns_dir: Path = _REPO_ROOT / "data" / "campaigns"
+    campaigns_enabled: bool = True
     api_token: SecretStr | None = None
     cors_origins: list[str] = Field(default_factory=list)
     max_goals: int = Field(default=10, ge=1, le=100)

@@ -19,3 +19,12 @@ def test_unknown_campaign_is_404(client: TestClient) -> None:
     r = client.get("/api/v1/campaigns/7")
     assert r.status_code == 404 and "no campaign 7" in r.json()["detail"]
     assert client.get("/api/v1/campaigns/7/report").status_code == 404
+
+
+def test_disabled_campaigns_are_409(settings) -> None:  # type: ignore[no-untyped-def]
+    from server.api.app import create_app
+
+    app = create_app(settings.model_copy(update={"campaigns_enabled": False}))
+    with TestClient(app) as c:
+        r = c.post("/api/v1/campaigns", json={"spec": "smoke"})
+        assert r.status_code == 409 and "ROVER_CAMPAIGNS_ENABLED" in r.json()["detail"]
