@@ -255,14 +255,17 @@ class Navigator:
             else:
                 self._lost_since = None
             self._handle_events(events, pose, t)
-        if self.status is None and self.phase == "wait_map" and t >= self._next_map_check_s:
+        lost = health == "lost" and self.status is None
+        if lost:
+            pass  # hold still (zero twist below) until the localizer recovers or times out
+        elif self.status is None and self.phase == "wait_map" and t >= self._next_map_check_s:
             self._next_map_check_s = t + 1.0  # building the local map costs: poll at 1 Hz
             if self.localizer.local_map() is not None:
                 self.phase = "plan"
             elif t - self._t0 > p.map_wait_s:
                 self._fail("planning", "no local map after waiting "
                            f"{p.map_wait_s} s: is the LiDAR running?")
-        if self.status is None and self.phase == "plan":
+        if not lost and self.status is None and self.phase == "plan":
             c4 = time.perf_counter()
             new_plan = self._plan(pose)
             tm["plan"] += time.perf_counter() - c4
@@ -283,7 +286,7 @@ class Navigator:
                 self.tracker.set_path(new_plan)
                 self._dist_since_plan = 0.0
                 self.phase = "track"
-        if self.status is None and self.phase == "track":
+        if not lost and self.status is None and self.phase == "track":
             cmd = self.tracker.update(pose)
             vx, wz, mode, window = cmd.vx_mps, cmd.wz_rad_s, cmd.mode, cmd.body_z_window
             wp, near = cmd.waypoint_index, cmd.nearest_index
@@ -302,7 +305,7 @@ class Navigator:
             elif (p.map_kind == "local" and self._dist_since_plan >= p.replan_every_m) or \
                     self._off_path(pose):
                 self.phase = "plan"
-        if self.status is None and self.phase in ("stop", "backing"):
+        if not lost and self.status is None and self.phase in ("stop", "backing"):
             vx, wz, mode = self._recover_step(pose, t)
         if self.status is not None:
             vx = wz = 0.0
@@ -313,6 +316,8 @@ class Navigator:
         self.rover.step(p.control_dt_s)
         tm["rover"] += time.perf_counter() - c5 + (c1 - c0)  # sim step and sensor read
         phase = self.tracker.state.value if self.phase == "track" else self.phase
+        if lost:
+            phase = "localizing"
         return NavTick(t, frame, pose, health, phase, self.goal_index, wp, near, mode, vx, wz,
                        events, new_plan)
 

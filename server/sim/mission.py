@@ -56,8 +56,14 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
     """The Navigator's plan function: the OMPL Planner on the map plus keep-out pillars.
 
     A Planner (its settle lookup) is reused while the map object and keep-outs are the same.
+    When the rover's own pose does not settle on the map (e.g. a wheel over a patch the
+    survey missed), the plan starts from the nearest settleable pose within 1 m instead
+    (the tracker drives there first); a goal that does not settle still fails.
     """
+    from server.autonomy.errors import GoalNotTraversable
     from server.autonomy.planner import Planner
+    from server.autonomy.planner.endpoints import nearest_settleable
+    from server.autonomy.planner.sampler import StateValidity
 
     cache: dict[str, Any] = {"key": None, "planner": None, "n": 0}
 
@@ -68,10 +74,24 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
             cache["planner"] = Planner(apply_keep_outs(tmap, keep_outs), spec)
             cache["key"] = key
         cache["n"] += 1
-        return cache["planner"].plan(
-            start, [goal], planner=cfg.planner, time_s=cfg.plan_time_s, modes=cfg.modes,
-            stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
-            allow_partial=cfg.map_kind == "local")
+        planner = cache["planner"]
+
+        def run(s: tuple[float, float, float]) -> PlannedPath:
+            return planner.plan(
+                s, [goal], planner=cfg.planner, time_s=cfg.plan_time_s, modes=cfg.modes,
+                stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
+                allow_partial=cfg.map_kind == "local")
+
+        try:
+            return run(start)
+        except GoalNotTraversable as exc:
+            if not str(exc).startswith("start"):
+                raise
+            near = nearest_settleable(StateValidity(planner.settler, cfg.modes), start[0],
+                                      start[1])
+            if near is None:
+                raise
+            return run(near)
 
     return plan
 
@@ -149,9 +169,10 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
         rec = MissionRecord()
         if config.out_dir is not None:
             log = RunLog(config.out_dir / "run.mcap", seed=config.seed)
-        loop0 = time.perf_counter()
+        loop0, cpu0 = time.perf_counter(), time.process_time()
         status = _loop(config, control, on_telemetry, rover, nav, energy, rec, log)
         loop_wall_s = time.perf_counter() - loop0
+        loop_cpu_s = time.process_time() - cpu0
         nav.stop_rover()
     finally:
         if log is not None:
@@ -168,6 +189,9 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
     loop_sim_s = rec.t_s[-1] - rec.t_s[0] if len(rec.t_s) > 1 else 0.0
     m["loop_sim_s"] = loop_sim_s
     m["realtime_factor"] = loop_sim_s / loop_wall_s if loop_wall_s > 0 else None
+    # CPU-time based factor: robust to other jobs sharing the cores (threads add up).
+    m["loop_cpu_s"] = loop_cpu_s
+    m["realtime_factor_cpu"] = loop_sim_s / loop_cpu_s if loop_cpu_s > 0 else None
     result = MissionResult(
         status=status, metrics=m, events=[_event_dict(e) for e in nav.events],
         failure_class=nav.failure_class if status == "failed" else None, plans=nav.plans,

@@ -242,3 +242,38 @@ def test_bad_configuration() -> None:
         Navigator(DEFAULT_SPEC, rover, Truth(rover), plan, TwistMobility(), [(1.0, 1.0)])
     with pytest.raises(InvalidInput, match="map_kind"):
         make(rover, plan, goals=[(1.0, 1.0)], map_kind="both")
+
+
+class FlakyTruth(Truth):
+    """Reports 'lost' until lost_until_s, then the truth."""
+
+    def __init__(self, rover: UnicycleRover, lost_until_s: float):
+        super().__init__(rover)
+        self.lost_until_s = lost_until_s
+
+    def update(self, frame: SensorFrame) -> State:
+        if frame.t_s < self.lost_until_s:
+            return State(Pose(0.0, 0.0, 0.75), health="lost")
+        return State(self.rover.pose())
+
+
+def test_holds_still_while_localization_is_lost_then_drives() -> None:
+    rover = UnicycleRover()
+    plan, _ = straight_plan()
+    nav = Navigator(DEFAULT_SPEC, rover, FlakyTruth(rover, 3.0), plan, TwistMobility(),
+                    [(2.0, 0.0)], global_map=object(), failure_monitor=Monitor(rover))
+    ticks = run(nav)
+    lost = [t for t in ticks if t.phase == "localizing"]
+    assert 60 <= len(lost) <= 61 and all(t.vx_mps == 0.0 and t.wz_rad_s == 0.0 for t in lost)
+    assert nav.status == "completed"
+
+
+def test_lost_too_long_fails() -> None:
+    rover = UnicycleRover()
+    plan, _ = straight_plan()
+    nav = Navigator(DEFAULT_SPEC, rover, FlakyTruth(rover, 1e9), plan, TwistMobility(),
+                    [(2.0, 0.0)], global_map=object(), failure_monitor=Monitor(rover),
+                    params=NavigatorParams(lost_timeout_s=2.0))
+    run(nav)
+    assert nav.status == "failed" and nav.failure_class == "localization_lost"
+    assert rover.x == 0.0 and 1.9 <= rover.t <= 2.2
