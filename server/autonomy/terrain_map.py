@@ -259,8 +259,9 @@ class TerrainMap:
 
     def counts(self) -> dict[str, int]:
         """Voxel counts per state."""
-        c = np.bincount(self.state.reshape(-1), minlength=3)
-        return {"unobserved": int(c[UNOBSERVED]), "free": int(c[FREE]), "occupied": int(c[OCCUPIED])}
+        free = int(np.count_nonzero(self.state == FREE))
+        occ = int(np.count_nonzero(self.state == OCCUPIED))
+        return {"unobserved": int(self.state.size) - free - occ, "free": free, "occupied": occ}
 
     # ----------------------------------------------------------------- DEMs
     @classmethod

@@ -28,6 +28,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.campaign_cmd",
     "server.cli.plan_cmd",
     "server.cli.bench_planner_cmd",
+    "server.cli.map_cmd",
+    "server.cli.bench_map_cmd",
 )
 
 

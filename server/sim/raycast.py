@@ -52,6 +52,15 @@ class MeshRaycaster:
         n[miss] = 0.0
         return t, n
 
+    def cast_unit_rays(self, rays: np.ndarray) -> np.ndarray:
+        """Lean cast for big batches: (N, 6) float32 rays (origin, unit direction) in G.
+
+        Returns:
+            (N,) float32 hit distance (m), ``inf`` for a miss.
+        """
+        r = o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays, dtype=np.float32))
+        return self._scene.cast_rays(r)["t_hit"].numpy()
+
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Unsigned distance from each (N, 3) point to the mesh (m)."""
         p = o3d.core.Tensor.from_numpy(np.ascontiguousarray(np.asarray(points, dtype=np.float32)))

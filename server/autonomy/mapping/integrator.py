@@ -1,0 +1,401 @@
+"""Ray integration: scanner origins + returns -> free / occupied / unobserved voxels -> TerrainMap.
+
+Frames and units: G (z up), metres. Each ray runs from its scanner origin to its return.
+The return's voxel becomes OCCUPIED; the last ``carve_m`` of the beam before it becomes FREE
+(sampled every ``carve_step_voxels`` voxels, vectorised over rays; occupied wins over free).
+Rays from one station that end in the same voxel carve (almost) the same voxels, so only one
+of them is carved. Everything else stays UNOBSERVED.
+
+Inside / outside for the signed distance (see :func:`inside_mask`): in each column, a voxel
+that is not FREE is solid below the lowest return, or where the nearest observed voxel above
+it is OCCUPIED. Columns with no return take the top of the nearest column that has one, so
+scan shadows and holes are closed rather than turned into pits. Unobserved voxels keep their
+UNOBSERVED state either way.
+"""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from server.autonomy.errors import InvalidInput, MapBuildError
+from server.autonomy.mapping.esdf import signed_distance
+from server.autonomy.mapping.grid import GridSpec
+from server.autonomy.terrain_map import FREE, OCCUPIED, UNOBSERVED, TerrainMap
+
+_RAY_CHUNK = 32768
+_SLAB = 64
+
+
+@dataclass(frozen=True)
+class IntegratorParams:
+    """Ray integration settings.
+
+    Attributes:
+        resolution_m: Voxel edge (m).
+        truncation_m: SDF truncation (m); exact Euclidean distances up to it.
+        carve_m: Length of beam carved free before each return (m).
+        carve_step_voxels: Sampling step along the beam, in voxels.
+        inside_depth_m: How far below the lowest return the grid reaches (m).
+        threads: Worker threads for carving and the EDT.
+    """
+
+    resolution_m: float = 0.05
+    truncation_m: float = 1.0
+    carve_m: float = 2.0
+    carve_step_voxels: float = 1.0
+    inside_depth_m: float = 1.0
+    threads: int = 2
+
+    def validate(self) -> None:
+        if not self.resolution_m > 0:
+            raise InvalidInput(f"resolution_m must be positive, got {self.resolution_m}")
+        if not self.truncation_m >= self.resolution_m:
+            raise InvalidInput("truncation_m must be at least one voxel")
+        if not (self.carve_m >= 0 and self.carve_step_voxels > 0 and self.inside_depth_m > 0):
+            raise InvalidInput("carve_m >= 0, carve_step_voxels > 0, inside_depth_m > 0 needed")
+
+
+def grid_for_points(
+    points: np.ndarray,
+    params: IntegratorParams,
+    bounds_xy: tuple[float, float, float, float] | None = None,
+) -> GridSpec:
+    """Grid covering ``bounds_xy`` = (xmin, ymin, xmax, ymax) (default: the points) in x-y
+    and the returns' heights padded by the truncation above and ``inside_depth_m`` below."""
+    lo = points.min(axis=0).astype(np.float64)
+    hi = points.max(axis=0).astype(np.float64)
+    if bounds_xy is not None:
+        lo[:2] = bounds_xy[:2]
+        hi[:2] = bounds_xy[2:]
+    lo[2] -= params.inside_depth_m + params.resolution_m
+    hi[2] += params.truncation_m + params.resolution_m
+    return GridSpec.covering(lo, hi, params.resolution_m)
+
+
+def _linear_index(grid: GridSpec, vox: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear indices of (N, 3) voxel indices and the in-grid mask."""
+    nx, ny, nz = grid.shape
+    ok = np.all((vox >= 0) & (vox < np.asarray(grid.shape)), axis=1)
+    lin = (vox[:, 0] * ny + vox[:, 1]) * nz + vox[:, 2]
+    return lin, ok
+
+
+def carve_free(
+    flat_state: np.ndarray,
+    grid: GridSpec,
+    origins: np.ndarray,
+    hits: np.ndarray,
+    params: IntegratorParams,
+) -> None:
+    """Mark the last ``carve_m`` of each beam FREE in ``flat_state`` (raveled, in place).
+
+    Args:
+        flat_state: Raveled (nx ny nz,) uint8 state grid.
+        grid: Its placement.
+        origins: (R, 3) scanner origins in G (m).
+        hits: (R, 3) returns in G (m).
+        params: Carving length and step.
+    """
+    nx, ny, nz = grid.shape
+    res = grid.resolution_m
+    step = params.carve_step_voxels
+    n_samples = int(np.ceil(params.carve_m / (res * step)))
+    if n_samples == 0 or len(hits) == 0:
+        return
+    org = np.asarray(grid.origin)
+    dims = np.array([nx, ny, nz], dtype=np.float32)
+    mult = (ny * nz, nz, 1)
+    itype = np.int32 if grid.voxels < 2**31 - 1 else np.int64
+    # Voxel units with +0.5, so that truncation of a non-negative value is the nearest centre.
+    steps = (np.float32(0.5) + np.float32(step) * np.arange(n_samples, dtype=np.float32))[None]
+
+    def carve_chunk(s: int) -> None:
+        h = ((hits[s : s + _RAY_CHUNK] - org) / res + 0.5).astype(np.float32)
+        o = ((origins[s : s + _RAY_CHUNK] - org) / res + 0.5).astype(np.float32)
+        d = o - h
+        length = np.linalg.norm(d, axis=1)
+        d /= np.maximum(length, np.float32(1e-6))[:, None]
+        t = np.minimum(steps, length[:, None])  # (R, n) voxels back from the hit
+        # The segment is convex: an axis needs a per-sample check only if an end leaves the grid.
+        lo_ok = (h >= 0).all(axis=0) & (o >= 0).all(axis=0)
+        hi_ok = (h < dims).all(axis=0) & (o < dims).all(axis=0)
+        lin = np.zeros(t.shape, dtype=itype)
+        ok: np.ndarray | None = None
+        for a in range(3):
+            c = t * d[:, a : a + 1]
+            c += h[:, a : a + 1]
+            if not (lo_ok[a] and hi_ok[a]):
+                inb = (c >= 0) & (c < dims[a])
+                ok = inb if ok is None else ok & inb
+                np.clip(c, 0, dims[a] - 1, out=c)
+            ci = c.astype(itype)
+            if mult[a] != 1:
+                ci *= itype(mult[a])
+            lin += ci
+        flat_state[lin if ok is None else lin[ok]] = FREE
+
+    starts = range(0, len(hits), _RAY_CHUNK)
+    if len(starts) > 1 and params.threads > 1:
+        # numpy releases the GIL in these loops; every writer stores the same value (FREE).
+        with ThreadPoolExecutor(max_workers=params.threads) as ex:
+            list(ex.map(carve_chunk, starts))
+    else:
+        for s in starts:
+            carve_chunk(s)
+
+
+def _column_extent(state: np.ndarray, fill_window: int) -> tuple[np.ndarray, np.ndarray]:
+    """(kbot, ktop) of OCCUPIED voxels per column. A column without any takes the nearest
+    such column's top, capped below its own lowest FREE voxel (so a scan shadow takes the
+    ground of its surroundings but never rises into space that was seen to be empty)."""
+    nx, ny, nz = state.shape
+    ktop = np.empty((nx, ny), dtype=np.int32)
+    kbot = np.empty((nx, ny), dtype=np.int32)
+    kfree = np.empty((nx, ny), dtype=np.int32)  # lowest FREE voxel (nz if none)
+    has = np.empty((nx, ny), dtype=bool)
+    for x0 in range(0, nx, _SLAB):
+        st = state[x0 : x0 + _SLAB]
+        occ = st == OCCUPIED
+        has[x0 : x0 + _SLAB] = occ.any(axis=2)
+        ktop[x0 : x0 + _SLAB] = nz - 1 - np.argmax(occ[:, :, ::-1], axis=2)
+        kbot[x0 : x0 + _SLAB] = np.argmax(occ, axis=2)
+        free = st == FREE
+        kfree[x0 : x0 + _SLAB] = np.where(free.any(axis=2), np.argmax(free, axis=2), nz)
+    if not has.any():
+        raise MapBuildError("no returns fell inside the map; check the cloud and the bounds")
+    if not has.all():
+        idx = ndimage.distance_transform_edt(~has, return_distances=False, return_indices=True)
+        # A shadow is cast by something higher than the ground behind it, so take the lowest
+        # observed top within ``fill_window`` columns where there is one (else the nearest),
+        # and keep the ground below any free space observed in the column itself.
+        filled = ktop[idx[0], idx[1]]
+        low = ndimage.minimum_filter(np.where(has, ktop, np.int32(nz)), size=fill_window)
+        filled = np.minimum(np.minimum(filled, low), kfree - 1)
+        ktop = np.where(has, ktop, filled)
+        kbot = np.where(has, kbot, filled + 1)
+    return kbot, ktop
+
+
+def inside_mask(state: np.ndarray, fill_window: int = 41) -> np.ndarray:
+    """Solid voxels (bool, same shape as ``state``), decided column by column.
+
+    A voxel is solid unless it is FREE, and: it is below the column's lowest return, or the
+    nearest observed voxel above it is OCCUPIED (a surface continues down until observed free
+    space, e.g. under an overhang). Columns without returns are solid up to the lowest top of
+    the columns with returns within ``fill_window`` columns (the nearest one if none), capped
+    below their own lowest FREE voxel.
+    """
+    nx, ny, nz = state.shape
+    kbot, _ = _column_extent(state, fill_window)
+    inside = np.empty(state.shape, dtype=bool)
+    k_rev = np.arange(nz, dtype=np.int16)
+    kk = np.arange(nz, dtype=np.int32)[None, None, :]
+    for x0 in range(0, nx, _SLAB):
+        st_r = state[x0 : x0 + _SLAB, :, ::-1]  # top of the column first
+        idx = np.where(st_r != UNOBSERVED, k_rev, np.int16(-1))
+        np.maximum.accumulate(idx, axis=2, out=idx)  # nearest observed voxel at or above
+        above_occ = np.take_along_axis(st_r, np.maximum(idx, 0), axis=2) == OCCUPIED
+        above_occ &= idx >= 0
+        slab = above_occ[:, :, ::-1]
+        slab |= kk < kbot[x0 : x0 + _SLAB, :, None]
+        slab &= state[x0 : x0 + _SLAB] != FREE
+        inside[x0 : x0 + _SLAB] = slab
+    return inside
+
+
+class VoxelIntegrator:
+    """Accumulates rays into a state grid, then computes the SDF (build a map in two steps).
+
+    Args:
+        grid: Grid placement (see :func:`grid_for_points`).
+        params: Integration settings.
+    """
+
+    def __init__(self, grid: GridSpec, params: IntegratorParams) -> None:
+        params.validate()
+        grid.check_memory()
+        self.grid = grid
+        self.params = params
+        self.state = np.zeros(grid.shape, dtype=np.uint8)
+        self._hit_lin: list[np.ndarray] = []
+        self._hit_xyz: list[np.ndarray] = []
+        self.rays_integrated = 0
+        self.rays_carved = 0
+
+    def add_rays(self, origins: np.ndarray, hits: np.ndarray) -> None:
+        """Integrate rays from one scanner position (3,) or with per-ray origins (R, 3).
+
+        With one scanner position, rays ending in the same voxel are carved once.
+
+        Args:
+            origins: (3,) or (R, 3) scanner origins in G (m).
+            hits: (R, 3) returns in G (m).
+        """
+        hits = np.asarray(hits, dtype=np.float64).reshape(-1, 3)
+        org = np.asarray(origins, dtype=np.float64)
+        if org.shape not in ((3,), hits.shape):
+            raise InvalidInput(f"origins must be (3,) or {hits.shape}, got {org.shape}")
+        if not (np.all(np.isfinite(hits)) and np.all(np.isfinite(org))):
+            raise InvalidInput("ray origins or returns contain NaN or inf")
+        lin, ok = _linear_index(self.grid, self.grid.index_of(hits))
+        lin, hits = lin[ok], hits[ok]
+        self.rays_integrated += len(lin)
+        if org.ndim == 1:
+            _, first = np.unique(lin, return_index=True)
+            carve_o = np.broadcast_to(org, (len(first), 3))
+        else:
+            first = np.arange(len(lin))
+            carve_o = org[ok]
+        self.rays_carved += len(first)
+        carve_free(self.state.reshape(-1), self.grid, carve_o, hits[first], self.params)
+        self._hit_lin.append(lin)
+        self._hit_xyz.append(hits.astype(np.float32))
+
+    def add_returns(self, hits: np.ndarray) -> None:
+        """Add returns without origins (no beam carving; see ``finish(column_free_m=...)``)."""
+        hits = np.asarray(hits, dtype=np.float64).reshape(-1, 3)
+        if not np.all(np.isfinite(hits)):
+            raise InvalidInput("returns contain NaN or inf")
+        lin, ok = _linear_index(self.grid, self.grid.index_of(hits))
+        self.rays_integrated += int(ok.sum())
+        self._hit_lin.append(lin[ok])
+        self._hit_xyz.append(hits[ok].astype(np.float32))
+
+    def carve_columns(self, free_m: float) -> None:
+        """Mark FREE the ``free_m`` above each column's top OCCUPIED voxel (no-origin clouds)."""
+        nx, ny, nz = self.grid.shape
+        n = int(np.ceil(free_m / self.grid.resolution_m))
+        kk = np.arange(nz, dtype=np.int32)[None, None, :]
+        for x0 in range(0, nx, _SLAB):
+            st = self.state[x0 : x0 + _SLAB]
+            occ = st == OCCUPIED
+            has = occ.any(axis=2)
+            ktop = (nz - 1 - np.argmax(occ[:, :, ::-1], axis=2)).astype(np.int32)
+            sel = (kk > ktop[:, :, None]) & (kk <= ktop[:, :, None] + n) & has[:, :, None]
+            st[sel] = FREE
+
+    def surface_points(self, flat_state: np.ndarray) -> np.ndarray:
+        """Mean return per OCCUPIED voxel, (M, 3) float64 in G (m); marks those voxels."""
+        lin = np.concatenate(self._hit_lin) if self._hit_lin else np.zeros(0, np.int64)
+        xyz = np.concatenate(self._hit_xyz) if self._hit_xyz else np.zeros((0, 3), np.float32)
+        if lin.size == 0:
+            raise MapBuildError("no returns fell inside the map; check the cloud and the bounds")
+        key = lin.astype(np.int32) if self.grid.voxels < 2**31 - 1 else lin
+        order = np.argsort(key)
+        lin, xyz = lin[order], xyz[order].astype(np.float64)
+        starts = np.flatnonzero(np.r_[True, lin[1:] != lin[:-1]])
+        counts = np.diff(np.r_[starts, lin.size])
+        flat_state[lin[starts]] = OCCUPIED
+        return np.add.reduceat(xyz, starts, axis=0) / counts[:, None]
+
+    def finish(
+        self, metadata: dict | None = None, column_free_m: float | None = None
+    ) -> TerrainMap:
+        """Mark returns OCCUPIED, compute the SDF and return the map (timings in metadata).
+
+        Args:
+            metadata: Copied into the map's metadata.
+            column_free_m: If set (clouds without origins), the space this high above each
+                column's top return is taken as observed free.
+        """
+        t0 = time.perf_counter()
+        flat = self.state.reshape(-1)
+        surf = self.surface_points(flat)
+        if column_free_m is not None:
+            self.carve_columns(column_free_m)
+        self._hit_lin, self._hit_xyz = [], []
+        window = 2 * int(round(self.params.truncation_m / self.grid.resolution_m)) + 1
+        inside = inside_mask(self.state, window)
+        sdf = signed_distance(
+            inside,
+            self.grid.resolution_m,
+            self.params.truncation_m,
+            threads=self.params.threads,
+            zero_offset_voxels=0.0,
+        )
+        del inside
+        tmap = TerrainMap(
+            resolution_m=self.grid.resolution_m,
+            origin=np.asarray(self.grid.origin),
+            sdf=sdf,
+            state=self.state,
+            truncation_m=self.params.truncation_m,
+            surface_points=surf,
+            surface_normals=np.zeros_like(surf),
+            metadata=dict(metadata or {}),
+        )
+        g = tmap.gradient(surf)
+        norm = np.linalg.norm(g, axis=1)
+        g[norm < 1e-9] = (0.0, 0.0, 1.0)
+        tmap.surface_normals = g / np.linalg.norm(g, axis=1, keepdims=True)
+        counts = tmap.counts()
+        tmap.metadata.update(
+            {
+                "resolution_m": self.grid.resolution_m,
+                "truncation_m": self.params.truncation_m,
+                "carve_m": self.params.carve_m,
+                "shape": list(self.grid.shape),
+                "counts": counts,
+                "observed_fraction": 1.0 - counts["unobserved"] / max(1, self.state.size),
+                "rays_integrated": self.rays_integrated,
+                "rays_carved": self.rays_carved,
+                "surface_points": int(len(surf)),
+                "esdf_s": time.perf_counter() - t0,
+            }
+        )
+        return tmap
+
+
+def build_map_from_rays(
+    origins: np.ndarray,
+    points: np.ndarray,
+    resolution_m: float = 0.05,
+    truncation_m: float = 1.0,
+    carve_m: float = 2.0,
+    bounds_xy: tuple[float, float, float, float] | None = None,
+    station_index: np.ndarray | None = None,
+    metadata: dict | None = None,
+) -> TerrainMap:
+    """Build a TerrainMap from rays (scanner origins -> returns), all in G (m).
+
+    Args:
+        origins: (3,) one scanner position, (N, 3) one per return, or (S, 3) stations
+            together with ``station_index``.
+        points: (N, 3) returns.
+        resolution_m: Voxel edge (m).
+        truncation_m: SDF truncation (m).
+        carve_m: Beam length carved free before each return (m).
+        bounds_xy: (xmin, ymin, xmax, ymax) of the map (default: the returns' extent).
+        station_index: (N,) index into ``origins`` (S, 3) per return.
+        metadata: Copied into the map's metadata.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(pts) == 0:
+        raise MapBuildError("the point cloud is empty: nothing to build a map from")
+    org = np.asarray(origins, dtype=np.float64)
+    params = IntegratorParams(resolution_m, truncation_m, carve_m)
+    params.validate()
+    if not np.all(np.isfinite(pts)):
+        raise InvalidInput("points contain NaN or inf")
+    integ = VoxelIntegrator(grid_for_points(pts, params, bounds_xy), params)
+    if station_index is not None:
+        idx = np.asarray(station_index, dtype=np.int64)
+        if org.ndim != 2 or org.shape[1] != 3 or idx.shape != (len(pts),):
+            raise InvalidInput("station_index must be (N,) indices into origins (S, 3)")
+        if idx.min() < 0 or idx.max() >= len(org):
+            raise InvalidInput(f"station_index must lie in [0, {len(org)})")
+        order = np.argsort(idx, kind="stable")
+        bounds = np.searchsorted(idx[order], np.arange(len(org) + 1))
+        for s in range(len(org)):
+            integ.add_rays(org[s], pts[order[bounds[s] : bounds[s + 1]]])
+    else:
+        integ.add_rays(org, pts)
+    return integ.finish(metadata)
+
+
+__all__ = ["IntegratorParams", "VoxelIntegrator", "build_map_from_rays", "carve_free", "grid_for_points", "inside_mask"]

@@ -1,0 +1,121 @@
+"""``rover bench map``: wall time and peak RSS of survey + ESDF, and TerrainMap query rates.
+
+The map is built in a fresh (spawned) process that reads the site mesh, so its peak RSS
+(``ru_maxrss``) covers the survey and the ESDF only, not the site generator. JSON on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import queue as queue_mod
+import resource
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from server.cli.bench import bench_subparsers
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = bench_subparsers(subparsers).add_parser(
+        "map", help="survey + ESDF wall time / peak RSS and distance queries/s"
+    )
+    p.add_argument("--site", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--size", type=float, default=40.0)
+    p.add_argument("--resolution", type=float, default=0.05)
+    p.add_argument("--queries", type=int, default=2_000_000, help="points per query batch")
+    p.add_argument("--json", action="store_true", help="JSON output (always JSON)")
+    p.set_defaults(func=_run)
+
+
+def _query_rates(tmap: Any, n: int, seed: int) -> dict[str, float]:
+    """Median (of 3) queries/s of distance/gradient/observed on uniform and near-surface points."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    uniform = rng.uniform(tmap.bounds_min, tmap.bounds_max, (n, 3))
+    base = tmap.surface_points[rng.integers(0, len(tmap.surface_points), n)]
+    near = base + rng.uniform(-0.5, 0.5, (n, 3)) * [1.0, 1.0, 0.5] + [0.0, 0.0, 0.25]
+    near = near[np.argsort(base[:, 0] // 2.0 * 1e4 + base[:, 1] // 2.0, kind="stable")]
+    out: dict[str, float] = {}
+    for name, pts in (("uniform", uniform), ("near_surface", near)):
+        for q in ("distance", "gradient", "observed"):
+            fn = getattr(tmap, q)
+            times = []
+            for _ in range(3):
+                t0 = time.perf_counter()
+                fn(pts)
+                times.append(time.perf_counter() - t0)
+            out[f"{q}_{name}_mqps"] = n / sorted(times)[1] / 1e6
+    return out
+
+
+def _child(mesh_path: str, args: dict[str, Any], queue: Any) -> None:
+    import numpy as np
+
+    from server.sim.site import Site
+    from server.sim.site_map import build_site_map, site_map_summary
+
+    with np.load(mesh_path) as z:
+        site = Site(args["site"], args["seed"], args["size"], z["vertices"], z["triangles"])
+    build = build_site_map(site, resolution_m=args["resolution"])
+    rss_map = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    result: dict[str, Any] = {
+        **build.timings_s,
+        "survey_plus_esdf_s": build.timings_s["map_s"],
+        "peak_rss_mb": rss_map,
+        "stations": build.stations,
+        "rays_cast": build.rays_cast,
+        "returns": build.returns,
+        **site_map_summary(build.tmap),
+    }
+    result.update(_query_rates(build.tmap, args["queries"], args["seed"]))
+    queue.put(result)
+    queue.close()
+    queue.join_thread()
+    os._exit(0)  # open3d can crash in C++ destructors at exit; the result is delivered
+
+
+def _run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from server.sim.site_map import validate_site_args
+    from server.sim.sites import generate_site
+
+    validate_site_args(args.site, args.size, args.resolution)
+    t0 = time.perf_counter()
+    site = generate_site(args.site, seed=args.seed, size_m=args.size)
+    site_s = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        mesh = Path(tmp) / "mesh.npz"
+        np.savez(mesh, vertices=site.vertices, triangles=site.triangles)
+        ctx = mp.get_context("spawn")
+        queue = ctx.Queue()
+        child_args = {k: getattr(args, k) for k in ("site", "seed", "size", "resolution", "queries")}
+        proc = ctx.Process(target=_child, args=(str(mesh), child_args, queue))
+        proc.start()
+        result = None
+        while result is None:
+            try:
+                result = queue.get(timeout=2.0)
+            except queue_mod.Empty:
+                if not proc.is_alive():
+                    raise RuntimeError(
+                        f"map bench worker died (exit code {proc.exitcode})"
+                    ) from None
+        proc.join()
+    out = {
+        "bench": "map",
+        "site_id": args.site,
+        "seed": args.seed,
+        "size_m": args.size,
+        "site_generation_s": site_s,
+        **result,
+    }
+    print(json.dumps(out, indent=2))
+    return 0
