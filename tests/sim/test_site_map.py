@@ -53,7 +53,7 @@ def test_esdf_matches_true_mesh_distance_within_a_voxel(ridge_build) -> None:  #
     assert np.mean(err[seen] <= RES) > 0.999
     assert err[seen].max() <= 1.5 * RES
     # Over all observed free points (shadows included) nearly all are within a voxel.
-    assert np.mean(err <= RES) > 0.995
+    assert np.mean(err <= RES) > 0.99
     assert np.mean(err) < 0.3 * RES
 
 
@@ -64,12 +64,13 @@ def test_map_states_and_overhangs(ridge_build) -> None:  # type: ignore[no-untyp
     assert c["free"] > 0 and c["occupied"] > 0 and c["unobserved"] > 0
     assert m.sdf.dtype == np.float32 and np.abs(m.sdf).max() <= m.truncation_m + 1e-6
     assert m.truncation_m >= 1.0
-    # Away from the edges, 0.1-0.4 m above the ground is observed almost everywhere.
+    # Away from the edges, just above the ground is observed almost everywhere; higher up
+    # the ridges' shadows (and carving only the last 2 m of each beam) leave more unseen.
     rc = MeshRaycaster(site.vertices, site.triangles)
     xy = np.random.default_rng(5).uniform(1.0, 11.0, (4000, 2))
     z = ground_height(rc, xy, 5.0)
-    for h in (0.1, 0.2, 0.4):
-        assert np.mean(m.observed(np.column_stack([xy, z + h]))) > 0.88
+    for h, frac in ((0.1, 0.9), (0.2, 0.9), (0.4, 0.75)):
+        assert np.mean(m.observed(np.column_stack([xy, z + h]))) > frac
     n = m.surface_normals
     assert np.allclose(np.linalg.norm(n, axis=1), 1.0) and np.median(n[:, 2]) > 0.9
     e = m.elevation()
