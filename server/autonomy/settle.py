@@ -28,7 +28,7 @@ import numpy as np
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import RoverSpec
-from server.autonomy.sdf_lookup import UNOBSERVED_STATE, SdfLookup
+from server.autonomy.sdf_lookup import OCCUPIED_STATE, UNOBSERVED_STATE, SdfLookup
 from server.autonomy.settle_types import (
     MODE_ACTIVE,
     MODE_PASSIVE,
@@ -172,7 +172,13 @@ class Settler:
         centres[todo, :, 2] = zc
         cpts = centres[todo]
         below = cpts - np.array([0.0, 0.0, r + 0.5 * lk.resolution_m])
-        seen = (lk.state(cpts) != UNOBSERVED_STATE) & (lk.state(below) != UNOBSERVED_STATE)
+        # The ground under the wheel is seen when the voxel just below the contact is
+        # observed, or the contact voxel itself is an observed surface: ray-integrated maps
+        # (survey, SLAM) hold a one-voxel OCCUPIED shell over an UNOBSERVED interior, so
+        # "just below" can fall inside the terrain although the surface was scanned.
+        contact_occ = lk.state(cpts - np.array([0.0, 0.0, r])) == OCCUPIED_STATE
+        seen = (lk.state(cpts) != UNOBSERVED_STATE) & (
+            (lk.state(below) != UNOBSERVED_STATE) | contact_occ)
         wheel_ok = (found & seen).all(axis=1)
         reason[todo[~wheel_ok]] = SettleReason.UNOBSERVED
         contacts = centres - np.array([0.0, 0.0, r])
