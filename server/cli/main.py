@@ -23,6 +23,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.serve_cmd",
     "server.cli.mission_cmd",
     "server.cli.site_cmd",
+    "server.cli.bench_sites_cmd",
     "server.cli.bench_mission_cmd",
     "server.cli.bench_api_cmd",
     "server.cli.campaign_cmd",

@@ -29,3 +29,10 @@ def test_site_export(tmp_path, capsys):
     v, t = load_site_mesh(out)
     assert len(v) == info["n_vertices"] == 121 * 121 and len(t) == info["n_triangles"]
     assert run(["site", "export", "--site", "2", "--size", "6", "--out", str(tmp_path / "no" / "s.ply")]) == 2
+
+
+def test_bench_sites_json(capsys):
+    assert run(["bench", "sites", "--size", "6", "--runs", "1", "--sites", "1", "3"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["site1"]["n_vertices"] == 121 * 121 and out["site3"]["wall_s_median"] > 0
+    assert run(["bench", "sites", "--size", "6", "--runs", "0"]) == 2

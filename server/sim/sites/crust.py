@@ -94,35 +94,36 @@ def crust_plates(rng: np.random.Generator, grid: SiteGrid, p: CrustParams) -> Cr
     labels_padded = label_img[near[0], near[1]]
     # Warp the cells: sample labels at noise-displaced nodes so edges meander.
     warp_px = p.warp_m / res
-    ii, jj = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    wi = np.rint(ii + pad + warp_px * smooth_noise(rng, grid, 0.7 * p.plate_size_m)).astype(np.int64)
-    wj = np.rint(jj + pad + warp_px * smooth_noise(rng, grid, 0.7 * p.plate_size_m)).astype(np.int64)
     hi = n + 2 * pad - 1
-    labels = labels_padded[np.clip(wi, 0, hi), np.clip(wj, 0, hi)]
-    del near, labels_padded, wi, wj
+    node = np.arange(n, dtype=np.float64)
+    wi = np.rint(node[:, None] + pad + warp_px * smooth_noise(rng, grid, 0.7 * p.plate_size_m))
+    wj = np.rint(node[None, :] + pad + warp_px * smooth_noise(rng, grid, 0.7 * p.plate_size_m))
+    flat = np.clip(wi, 0, hi).astype(np.intp) * (hi + 1) + np.clip(wj, 0, hi).astype(np.intp)
+    labels = np.take(labels_padded.ravel(), flat)
+    del near, labels_padded, wi, wj, flat
     # Cracks: nodes whose label differs from a neighbour.
     crack = np.zeros((n, n), dtype=bool)
-    dx = labels[1:, :] != labels[:-1, :]
-    dy = labels[:, 1:] != labels[:, :-1]
-    crack[1:, :] |= dx
-    crack[:, 1:] |= dy
+    crack[1:, :] |= labels[1:, :] != labels[:-1, :]
+    crack[:, 1:] |= labels[:, 1:] != labels[:, :-1]
     if crack.any():
-        crack_d = edt.edt(~crack, anisotropy=(res, res), black_border=False, parallel=2)
+        d = edt.edt(~crack, anisotropy=(res, res), black_border=False, parallel=2)
     else:
-        crack_d = np.full((n, n), np.float32(grid.size_m))
-    # Per-plate offset, tilt and rim height.
+        d = np.full((n, n), np.float32(grid.size_m))
+    # Per-plate offset, tilt and rim height: plate = a + gx x + gy y on each plate.
     n_seeds = len(seeds)
     offset = rng.normal(0.0, p.offset_m, n_seeds)
     gx, gy = rng.normal(0.0, p.tilt, (2, n_seeds))
     rim_h = rng.uniform(p.rim_height_m[0], p.rim_height_m[1], n_seeds)
-    x = ii * res
-    y = jj * res
-    plate = offset[labels] + gx[labels] * (x - seeds[labels, 0]) + gy[labels] * (y - seeds[labels, 1])
-    d = crack_d.astype(np.float64)
+    a = offset - gx * seeds[:, 0] - gy * seeds[:, 1]
+    x = (node * res)[:, None]
+    y = (node * res)[None, :]
+    heights = np.take(a, labels) + np.take(gx, labels) * x + np.take(gy, labels) * y
     rim_var = 0.75 + 0.25 * np.clip(smooth_noise(rng, grid, 0.5), -1.0, 1.0)
-    rim = rim_h[labels] * rim_var * np.exp(-(((d - p.crack_width_m) / p.rim_width_m) ** 2))
-    groove = np.where(d < p.crack_width_m, p.crack_depth_m * (1.0 - d / p.crack_width_m), 0.0)
-    heights = plate + rim - groove
+    z = (d - np.float32(p.crack_width_m)) / np.float32(p.rim_width_m)
+    rim = np.take(rim_h, labels) * rim_var * np.exp(-(z * z))
+    heights += rim
+    heights -= np.where(d < p.crack_width_m, p.crack_depth_m * (1.0 - d / p.crack_width_m), 0.0)
+    crack_d = d
     n_used = int(np.count_nonzero(np.bincount(labels.ravel(), minlength=n_seeds)))
     return CrustLayer(
         heights_m=heights,
