@@ -41,7 +41,7 @@ class Site:
     """A generated (or loaded) terrain site.
 
     Attributes:
-        site_id: 1 benign, 2 rough, 3 ridges.
+        site_id: 1 benign, 2 rough, 3 ridges; 0 for a synthetic scenario (sites.scenarios).
         seed: Seed the site was generated from.
         size_m: Side length of the square site (m).
         vertices: (V, 3) float64 mesh vertices in G (m).

@@ -240,3 +240,21 @@ def test_mesh_round_trip_and_file_errors(tmp_path, sites):
     (tmp_path / "bad.ply").write_text("not a mesh")
     with pytest.raises(InvalidInput):
         load_site_mesh(tmp_path / "bad.ply")
+
+
+@settings(max_examples=12, deadline=None)
+@given(site_id=st.integers(1, 3), seed=st.integers(0, 10_000), size=st.floats(5.0, 15.0))
+def test_any_small_site_is_a_valid_mesh_with_a_valid_mission(site_id, seed, size):
+    s = generate_site(site_id, seed=seed, size_m=size, resolution_m=0.1)
+    n = int(round(size / 0.1)) + 1
+    assert s.heightfield_m.shape == (n, n)
+    assert np.all(np.isfinite(s.vertices))
+    assert s.vertices[:, :2].min() >= 0.0 and s.vertices[:, :2].max() <= n * 0.1
+    assert s.triangles.min() >= 0 and s.triangles.max() < len(s.vertices)
+    assert s.stats["overhang_count"] <= s.stats["n_slabs"]
+    if s.mission is not None:
+        pts = np.array([s.mission.start[:2], *s.mission.goals])
+        assert 2 <= len(s.mission.goals) <= 4
+        assert np.all(pts >= MAP_MARGIN_M - 1e-9) and np.all(pts <= size - MAP_MARGIN_M + 1e-9)
+    else:
+        assert size < 12.0  # only sites too small for two legs inside the margin lack one
