@@ -26,6 +26,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.bench_sites_cmd",
     "server.cli.bench_mission_cmd",
     "server.cli.bench_api_cmd",
+    "server.cli.bench_slam_cmd",
     "server.cli.campaign_cmd",
     "server.cli.plan_cmd",
     "server.cli.bench_planner_cmd",

@@ -21,6 +21,11 @@ from server.autonomy.transforms import rpy_to_matrix, wrap_angle
 from server.sim.lidar import LidarModel
 from server.sim.raycast import MeshRaycaster
 
+WHEEL_SLIP_SIGMA = 0.03
+"""Per-step relative wheel-travel noise of the kinematic drive (zero-mean slip)."""
+WHEEL_SCALE_SIGMA = 0.005
+"""Spread of the constant per-wheel travel scale error (rolling radius, systematic slip)."""
+
 
 @dataclass
 class DriveSample:
@@ -59,6 +64,8 @@ class KinematicDrive:
         self._ray = MeshRaycaster(vertices, triangles)
         self.lidar = lidar if lidar is not None else LidarModel(spec, vertices, triangles, seed)
         self._rng = np.random.default_rng([seed, 7])
+        # Per-wheel rolling-radius error (a calibrated wheel is within ~0.5 %).
+        self.wheel_scale = 1.0 + self._rng.normal(0.0, WHEEL_SCALE_SIGMA, 4)
 
     def pose_at(self, x: float, y: float, yaw: float) -> np.ndarray:
         """Settled (4, 4) world_from_rover at planar (x, y, yaw) on the terrain."""
@@ -83,6 +90,30 @@ class KinematicDrive:
         t[:3, 3] = np.array([x, y, coef[0]]) - self.spec.contact_z_nominal_m * up
         return t
 
+    def _roll_wheels(self, joints: np.ndarray, prev: np.ndarray, pose: np.ndarray) -> None:
+        """Advance steer (col 3) and wheel (col 4) encoders for the motion prev -> pose.
+
+        Each wheel is steered along its contact's planar velocity in R and rolls its path
+        length times a constant per-wheel scale (N(1, WHEEL_SCALE_SIGMA)) plus white slip
+        N(0, WHEEL_SLIP_SIGMA) per step.
+        """
+        rel = np.linalg.inv(prev) @ pose
+        dpsi = float(np.arctan2(rel[1, 0], rel[0, 0]))
+        fp = self.spec.footprint_array
+        d = np.stack([rel[0, 3] - dpsi * fp[:, 1], rel[1, 3] + dpsi * fp[:, 0]], axis=1)
+        travel = np.linalg.norm(d, axis=1)
+        for i in range(4):
+            if travel[i] < 1e-9:
+                continue
+            steer = float(np.arctan2(d[i, 1], d[i, 0]))
+            sign = 1.0
+            if abs(steer) > np.pi / 2:  # drive backwards rather than steer past 90 deg
+                steer = float(wrap_angle(steer + np.pi))
+                sign = -1.0
+            joints[i, 3] = steer
+            slip = self.wheel_scale[i] + self._rng.normal(0.0, WHEEL_SLIP_SIGMA)
+            joints[i, 4] += sign * travel[i] * slip / self.spec.wheel_radius_m
+
     def drive(self, waypoints_xy: np.ndarray, speed_mps: float | None = None,
               max_seconds: float | None = None, t0_s: float = 0.0) -> Iterator[DriveSample]:
         """Yield one DriveSample per LiDAR sweep along the waypoints at constant speed.
@@ -102,6 +133,7 @@ class KinematicDrive:
         heading = np.unwrap(np.concatenate([heading, heading[-1:]]))
         prev: np.ndarray | None = None
         k = 0
+        joints = np.zeros((4, 5))
         while True:
             t_s = t0_s + k * dt
             d = min(k * dt * v, total)
@@ -111,6 +143,7 @@ class KinematicDrive:
             pose = self.pose_at(x, y, yaw)
             gyro = np.zeros(3)
             if prev is not None:
+                self._roll_wheels(joints, prev, pose)
                 rel = prev[:3, :3].T @ pose[:3, :3]
                 ang = np.arccos(np.clip((np.trace(rel) - 1.0) / 2.0, -1.0, 1.0))
                 axis = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0],
@@ -120,7 +153,7 @@ class KinematicDrive:
             # White noise of the 100 Hz IMU averaged over the sweep period.
             n_avg = max(int(self.spec.imu.rate_hz * dt), 1)
             gyro = gyro + self._rng.normal(0.0, self.spec.imu.gyro_noise_rad_s / np.sqrt(n_avg), 3)
-            frame = SensorFrame(t_s=t_s, gyro_rad_s=gyro,
+            frame = SensorFrame(t_s=t_s, gyro_rad_s=gyro, joint_positions_rad=joints.copy(),
                                 accel_m_s2=pose[:3, :3].T @ np.array([0.0, 0.0, 1.315]),
                                 lidar=self.lidar.scan(pose, t_s))
             yield DriveSample(frame=frame, world_from_rover=pose, distance_m=d)

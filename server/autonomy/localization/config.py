@@ -11,7 +11,11 @@ class SlamConfig:
     """Parameters of SlamLocalizer. Defaults were tuned on sites 1-3 (docs/benchmarks.md).
 
     Attributes:
+        use_wheel_odometry: Predict translation between scans from the wheel encoders
+            (else constant velocity); rotation always comes from the gyro.
         min_range_m, max_range_m: LiDAR returns outside this range are dropped.
+        odom_every_scans: Register every this many sweeps; in between the pose follows the
+            wheel-inertial prior (keeps the mean cost per sweep low).
         odom_downsample_m: Voxel size of the scan used for odometry.
         odom_voxel_m: Voxel size of odometry's Gaussian voxel map (VGICP target).
         odom_max_correspondence_m: VGICP correspondence cut-off.
@@ -24,8 +28,11 @@ class SlamConfig:
         global_max_correspondence_m: Correspondence cut-off of tracking registrations.
         accept_fitness: A global registration needs at least this inlier fraction ...
         accept_rmse_m: ... and at most this inlier RMSE ...
+        accept_truncated_rms_m: ... and at most this RMS of surface distances clipped at
+            5 cm (discriminates a shifted fit on smooth ground) ...
         max_correction_m, max_correction_rad: ... and must move the pose by less than this.
-        global_sigma_xyz_m, global_sigma_rot_rad: Prior noise of an accepted registration.
+        global_sigma_xyz_m, global_sigma_rot_rad: Floor of the prior noise of an accepted
+            registration (its GICP Hessian gives the rest).
         odom_sigma_per_m, odom_sigma_rot_per_rad: Odometry edge noise per metre / radian
             of motion (plus a floor).
         lost_after_rejections: This many rejected global registrations in a row = LOST.
@@ -37,9 +44,11 @@ class SlamConfig:
         local_map_resolution_m: Its voxel size.
     """
 
+    use_wheel_odometry: bool = True
     min_range_m: float = 1.0
     max_range_m: float = 30.0
-    odom_downsample_m: float = 0.25
+    odom_every_scans: int = 2
+    odom_downsample_m: float = 0.4
     odom_voxel_m: float = 0.5
     odom_max_correspondence_m: float = 1.0
     odom_map_horizon: int = 40
@@ -50,12 +59,13 @@ class SlamConfig:
     global_every_keyframes: int = 1
     global_window_keyframes: int = 3
     global_max_correspondence_m: float = 0.5
-    accept_fitness: float = 0.7
+    accept_fitness: float = 0.85
     accept_rmse_m: float = 0.05
+    accept_truncated_rms_m: float = 0.025
     max_correction_m: float = 0.5
     max_correction_rad: float = math.radians(5.0)
-    global_sigma_xyz_m: float = 0.02
-    global_sigma_rot_rad: float = math.radians(0.3)
+    global_sigma_xyz_m: float = 0.005
+    global_sigma_rot_rad: float = math.radians(0.1)
     odom_sigma_per_m: float = 0.01
     odom_sigma_rot_per_rad: float = 0.01
     lost_after_rejections: int = 5

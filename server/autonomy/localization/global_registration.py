@@ -18,6 +18,7 @@ from server.autonomy.errors import InvalidInput
 from server.autonomy.localization.config import SlamConfig
 from server.autonomy.localization.registration import (
     Registration,
+    Surface,
     Target,
     check_points,
     preprocess,
@@ -28,6 +29,8 @@ from server.autonomy.transforms import rpy_to_matrix
 
 COARSE_DOWNSAMPLE_M = 0.5
 COARSE_CORRESPONDENCE_M = 2.0
+AMBIGUITY_RATIO = 1.3
+"""A distinct solution within this factor of the best truncated rms makes it ambiguous."""
 REFINE_TOP = 4
 """Distinct coarse solutions refined with fine GICP during relocalization."""
 
@@ -59,13 +62,17 @@ class GlobalRegistrar:
     Args:
         global_points: (N, 3) surface points of the global map in G (m).
         config: Thresholds and downsampling.
+        global_normals: (N, 3) their unit normals (TerrainMap.surface_normals), used to
+            score registrations at full resolution; estimated if None.
     """
 
-    def __init__(self, global_points: np.ndarray, config: SlamConfig) -> None:
+    def __init__(self, global_points: np.ndarray, config: SlamConfig,
+                 global_normals: np.ndarray | None = None) -> None:
         pts = check_points(global_points, "global map surface points")
         self.config = config
         self.fine = Target(pts, config.global_downsample_m)
         self.coarse = Target(pts, COARSE_DOWNSAMPLE_M)
+        self.surface = Surface(pts, global_normals)
 
     def _verdict(self, reg: Registration, guess: np.ndarray, max_m: float,
                  max_rad: float) -> tuple[bool, str]:
@@ -75,8 +82,11 @@ class GlobalRegistrar:
             return False, f"fitness {reg.fitness:.2f} < {cfg.accept_fitness:.2f}"
         if reg.inlier_rmse_m > cfg.accept_rmse_m:
             return False, f"inlier rmse {reg.inlier_rmse_m:.3f} m > {cfg.accept_rmse_m:.3f} m"
+        if reg.truncated_rms_m > cfg.accept_truncated_rms_m:
+            return False, (f"truncated rms {reg.truncated_rms_m:.3f} m > "
+                           f"{cfg.accept_truncated_rms_m:.3f} m")
         if reg.degenerate:
-            return False, f"degenerate geometry (eigen ratio {reg.min_eigen_ratio:.3f})"
+            return False, f"degenerate geometry (weakest sigma {reg.sigma_m:.2f} m)"
         shift = float(np.linalg.norm(corr[:3, 3]))
         turn = rotation_angle(corr[:3, :3])
         if shift > max_m or turn > max_rad:
@@ -88,7 +98,8 @@ class GlobalRegistrar:
         """Refine a good guess with fine GICP; accept within max_correction_m/_rad."""
         cfg = self.config
         source = preprocess(points_rover, cfg.global_downsample_m)
-        reg = register(self.fine, source, guess_world_from_rover, cfg.global_max_correspondence_m)
+        reg = register(self.fine, source, guess_world_from_rover, cfg.global_max_correspondence_m,
+                       surface=self.surface)
         ok, why = self._verdict(reg, guess_world_from_rover, cfg.max_correction_m,
                                 cfg.max_correction_rad)
         return GlobalFix(reg, ok, why)
@@ -98,8 +109,8 @@ class GlobalRegistrar:
 
         Hypotheses: a 3x3 grid of positions (step reloc_search_m / 2) times 3 headings (step
         reloc_search_rad / 2) around the guess; each is refined coarse-to-fine. The best by
-        fitness is accepted only if it passes the checks and no distinct solution (> 0.3 m
-        or 3 deg away) fits nearly as well.
+        truncated rms is accepted only if it passes the checks and no distinct solution
+        (> 0.3 m or 3 deg away) fits nearly as well (AMBIGUITY_RATIO).
         """
         cfg = self.config
         guess = np.asarray(guess_world_from_rover, dtype=float)
@@ -123,20 +134,22 @@ class GlobalRegistrar:
                 seeds.append(t)
             if len(seeds) == REFINE_TOP:
                 break
-        results = [register(self.fine, fine_src, t, cfg.global_max_correspondence_m)
-                   for t in seeds]
-        order = sorted(range(len(results)), key=lambda i: -results[i].fitness)
+        results = [register(self.fine, fine_src, t, cfg.global_max_correspondence_m,
+                            surface=self.surface) for t in seeds]
+        order = sorted(range(len(results)), key=lambda i: results[i].truncated_rms_m)
+        self.last_candidates = [results[i] for i in order]
         best = results[order[0]]
         ok, why = self._verdict(best, guess, cfg.reloc_search_m * 1.5, cfg.reloc_search_rad * 1.5)
         if ok:
             for i in order[1:]:
                 other = results[i]
-                if other.fitness < best.fitness - 0.05:
+                if other.truncated_rms_m > AMBIGUITY_RATIO * best.truncated_rms_m:
                     break
                 rel = inverse(best.target_from_source) @ other.target_from_source
                 if (np.linalg.norm(rel[:3, 3]) > 0.3
                         or rotation_angle(rel[:3, :3]) > np.radians(3.0)):
                     ok, why = False, (f"ambiguous: two solutions {np.linalg.norm(rel[:3, 3]):.2f}"
-                                      f" m apart fit {best.fitness:.2f} and {other.fitness:.2f}")
+                                      f" m apart fit {best.truncated_rms_m:.4f} and "
+                                      f"{other.truncated_rms_m:.4f} m (truncated rms)")
                     break
         return GlobalFix(best, ok, why, hypotheses=len(coarse))

@@ -17,7 +17,22 @@ import small_gicp
 from server.autonomy.errors import InvalidInput
 from server.autonomy.localization.config import SlamConfig
 from server.autonomy.localization.registration import eigen_ratio
-from server.autonomy.localization.se3 import rotation_angle, so3_exp
+from server.autonomy.localization.se3 import rotation_angle, rotvec, so3_exp
+
+HESSIAN_INFLATION = 20.0
+"""VGICP's Hessian is divided by this before fusion: successive scans registered to the
+same voxel map are not independent measurements."""
+ODOM_MAX_ITERATIONS = 10
+"""VGICP iterations per scan (the wheel-inertial prediction starts it close)."""
+LEVER_ARM_M = 5.0
+"""Rotation-to-translation scale (m/rad) when judging which directions are constrained."""
+MIN_INFORMATION = 1e5
+"""VGICP directions with less information (1/m^2, i.e. sigma > ~3 mm per scan) are not
+used by odometry."""
+CONST_VEL_SIGMA_M = 0.03
+"""Translation uncertainty per scan of a constant-velocity prediction (m)."""
+MAX_COV = np.diag([0.1**2] * 3 + [1.0] * 3)
+"""Cap of the odometry covariance (rad^2, m^2)."""
 
 
 @dataclass(frozen=True)
@@ -65,24 +80,28 @@ class ScanOdometry:
         self.config = config
         self.pose = np.eye(4) if odom_from_rover0 is None else np.array(odom_from_rover0, float)
         self._delta = np.eye(4)
+        self._cov = np.diag([1e-8] * 3 + [1e-6] * 3)
         self._voxelmap = small_gicp.GaussianVoxelMap(config.odom_voxel_m)
         self._voxelmap.set_lru(horizon=config.odom_map_horizon, clear_cycle=5)
         self._keyframe_pose: np.ndarray | None = None
         self._last_t: float | None = None
 
-    def _predict(self, gyro_rotation: np.ndarray | None) -> np.ndarray:
-        guess = self.pose @ self._delta
-        if gyro_rotation is not None:
-            guess[:3, :3] = self.pose[:3, :3] @ gyro_rotation
-        return guess
-
-    def update(self, points_rover: np.ndarray, gyro_rotation: np.ndarray | None) -> OdometryStep:
-        """Register one scan (already in R and range-cropped).
+    def update(self, points_rover: np.ndarray, motion: np.ndarray | None = None,
+               motion_cov: np.ndarray | None = None, translation_known: bool = True
+               ) -> OdometryStep:
+        """Register one scan (already in R and range-cropped), fused with a motion prior.
 
         Args:
             points_rover: (N, 3) scan points in R (m).
-            gyro_rotation: (3, 3) rotation of R from the previous scan to this one,
-                integrated from the gyro, or None to use constant angular velocity.
+            motion: (4, 4) prev_from_cur, R's motion since the previous scan from the gyro
+                (and wheel encoders), or None for constant velocity.
+            motion_cov: Its 6x6 covariance in (rotation, translation) order; None: loose.
+            translation_known: False if ``motion`` carries only a rotation (no encoders):
+                the translation is then predicted by constant velocity.
+
+        The VGICP result and the prediction are fused in the tangent space at the
+        prediction, weighting VGICP by its Hessian (information), so directions the
+        geometry does not constrain (flat ground: x, y, yaw) follow the motion prior.
         """
         cfg = self.config
         cloud, _ = small_gicp.preprocess_points(points_rover, downsampling_resolution=
@@ -96,18 +115,31 @@ class ScanOdometry:
             self._voxelmap.insert(cloud, self.pose)
             self._keyframe_pose = self.pose.copy()
             return OdometryStep(self.pose.copy(), True, 1.0, 1.0, True, pts)
-        guess = self._predict(gyro_rotation)
+        step = self._delta.copy() if motion is None else np.array(motion, dtype=float)
+        if motion is not None and not translation_known:
+            step[:3, 3] = self._delta[:3, 3]
+        q = np.diag([1e-4] * 3 + [CONST_VEL_SIGMA_M**2] * 3) if motion_cov is None or \
+            not translation_known else np.asarray(motion_cov, dtype=float)
+        guess = self.pose @ step
+        cov_pred = np.minimum(self._cov + q, MAX_COV) if np.all(np.isfinite(q)) else MAX_COV
         fitness, ratio, ok = 0.0, 0.0, False
         new_pose = guess
         if len(pts) >= 50:
             res = small_gicp.align(self._voxelmap, cloud, guess,
                                    max_correspondence_distance=cfg.odom_max_correspondence_m,
-                                   num_threads=1)
+                                   num_threads=1, max_iterations=ODOM_MAX_ITERATIONS)
             fitness = float(res.num_inliers) / max(len(pts), 1)
-            ratio = eigen_ratio(np.asarray(res.H))
-            ok = bool(res.converged) and fitness >= cfg.odom_min_fitness
+            h = np.asarray(res.H, dtype=np.float64)
+            ratio = eigen_ratio(h)
+            # Not converging within max_iterations is common along weak directions; the
+            # fusion below down-weights those, so only the inlier fraction decides.
+            ok = fitness >= cfg.odom_min_fitness and bool(np.all(np.isfinite(h)))
             if ok:
-                new_pose = np.asarray(res.T_target_source, dtype=np.float64).copy()
+                icp = np.asarray(res.T_target_source, dtype=np.float64)
+                info = usable_information(h, drop_weak=motion is not None and translation_known)
+                new_pose, self._cov = fuse(guess, cov_pred, icp, info)
+        if not ok:
+            self._cov = cov_pred
         self._delta = np.linalg.inv(self.pose) @ new_pose
         self.pose = new_pose
         rel = np.linalg.inv(self._keyframe_pose) @ new_pose
@@ -117,6 +149,43 @@ class ScanOdometry:
             self._voxelmap.insert(cloud, new_pose)
             self._keyframe_pose = new_pose.copy()
         return OdometryStep(new_pose.copy(), keyframe, fitness, ratio, ok, pts)
+
+
+def usable_information(hessian: np.ndarray, drop_weak: bool = True) -> np.ndarray:
+    """The part of a VGICP Hessian that odometry trusts, divided by HESSIAN_INFLATION.
+
+    Rotations are scaled to metres at LEVER_ARM_M; eigen-directions with less information
+    than MIN_INFORMATION (1/m^2) are dropped: scan-to-map registration on near-flat ground
+    is biased towards the keyframe (the ring pattern moves with the sensor), and there the
+    wheel-inertial prediction is better. With ``drop_weak`` False (no wheel prior) every
+    direction is kept. Returns a 6x6 (rotation, translation) matrix.
+    """
+    d = np.array([LEVER_ARM_M] * 3 + [1.0] * 3)
+    hs = hessian / np.outer(d, d)
+    ev, vec = np.linalg.eigh(0.5 * (hs + hs.T))
+    keep = ev >= (MIN_INFORMATION if drop_weak else 0.0)
+    hk = (vec[:, keep] * ev[keep]) @ vec[:, keep].T
+    return hk * np.outer(d, d) / HESSIAN_INFLATION
+
+
+def fuse(guess: np.ndarray, cov: np.ndarray, measured: np.ndarray,
+         information: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fuse a prediction (pose, 6x6 covariance) with a measured pose of given information.
+
+    Both live in the right-perturbation tangent space at ``guess`` (rotation, translation),
+    the convention of small_gicp's Hessian and GTSAM's Pose3. Returns (pose, covariance).
+    """
+    d = np.linalg.inv(guess) @ measured
+    delta = np.concatenate([rotvec(d[:3, :3]), d[:3, 3]])
+    info_post = np.linalg.inv(cov) + information
+    cov_post = np.linalg.inv(info_post)
+    cov_post = 0.5 * (cov_post + cov_post.T)
+    df = cov_post @ (information @ delta)
+    out = guess.copy()
+    upd = np.eye(4)
+    upd[:3, :3] = so3_exp(df[:3])
+    upd[:3, 3] = df[3:]
+    return out @ upd, cov_post
 
 
 def gyro_rotation(gyro_rad_s: np.ndarray, dt_s: float) -> np.ndarray:

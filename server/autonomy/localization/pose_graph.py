@@ -66,6 +66,18 @@ class PoseGraph:
                                                _sigmas(sigma_rot_rad, sigma_xyz_m)))
         self.n_priors += 1
 
+    def add_prior_information(self, key: int, world_from_rover: np.ndarray,
+                              information: np.ndarray) -> None:
+        """A global-registration measurement with a full 6x6 information matrix
+        (rotation, translation order), e.g. from the GICP Hessian."""
+        self._check(key)
+        info = np.asarray(information, dtype=float)
+        if info.shape != (6, 6) or not np.all(np.isfinite(info)):
+            raise InvalidInput("prior information must be a finite 6x6 matrix")
+        self._graph.add(gtsam.PriorFactorPose3(key, gtsam.Pose3(world_from_rover),
+                                               gtsam.noiseModel.Gaussian.Information(info)))
+        self.n_priors += 1
+
     def add_loop(self, key_a: int, key_b: int, a_from_b: np.ndarray, sigma_rot_rad: float,
                  sigma_xyz_m: float) -> None:
         """A loop closure: keyframe b measured in keyframe a's frame (Huber-robust)."""

@@ -16,6 +16,22 @@ def so3_exp(rotvec: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(th) * kx + (1.0 - np.cos(th)) * kx @ kx
 
 
+def rotvec(rot: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) in rad of a 3x3 rotation (inverse of so3_exp)."""
+    r = np.asarray(rot, dtype=np.float64)
+    th = rotation_angle(r)
+    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if th < 1e-9:
+        return 0.5 * w
+    if np.pi - th < 1e-6:
+        # Near pi: axis from the diagonal.
+        axis = np.sqrt(np.maximum((np.diag(r) + 1.0) / 2.0, 0.0))
+        i = int(np.argmax(axis))
+        axis = r[:, i] + np.eye(3)[:, i]
+        return th * axis / np.linalg.norm(axis)
+    return th / (2.0 * np.sin(th)) * w
+
+
 def rotation_angle(rot: np.ndarray) -> float:
     """Angle (rad, 0..pi) of a 3x3 rotation."""
     return float(np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0)))

@@ -24,7 +24,8 @@ from server.autonomy.localization.config import SlamConfig
 from server.autonomy.localization.global_registration import GlobalFix, GlobalRegistrar
 from server.autonomy.localization.local_map import LocalMapWindow
 from server.autonomy.localization.loop_closure import LoopCloser
-from server.autonomy.localization.odometry import ScanOdometry, gyro_rotation, scan_to_rover
+from server.autonomy.localization.motion_prior import MotionPrior
+from server.autonomy.localization.odometry import ScanOdometry, scan_to_rover
 from server.autonomy.localization.pose_graph import PoseGraph
 from server.autonomy.localization.se3 import inverse, rotation_angle, transform_points
 from server.autonomy.localization.state import LocalizerHealth, LocalizerState
@@ -64,7 +65,8 @@ class SlamLocalizer:
             if len(global_map.surface_points) < 100:
                 raise InvalidInput("the global map has fewer than 100 surface points; build it "
                                    "from a survey first or pass global_map=None")
-            self._registrar = GlobalRegistrar(global_map.surface_points, self.config)
+            normals = getattr(global_map, "surface_normals", None)
+            self._registrar = GlobalRegistrar(global_map.surface_points, self.config, normals)
         self._odom: ScanOdometry | None = None
         self._graph = PoseGraph()
         self._window = LocalMapWindow(spec.lidar.mount_in_rover_m, self.config.local_map_keyframes,
@@ -74,9 +76,10 @@ class SlamLocalizer:
         self._kf_clouds: list[np.ndarray] = []
         self._map_from_odom = np.eye(4)
         self._odom_pose = np.eye(4)
-        self._gyro = np.eye(3)
+        self._prior = MotionPrior(spec, use_wheels=self.config.use_wheel_odometry)
         self._last_t: float | None = None
         self._scans_since_reloc = 0
+        self._sweeps = 0
         self._rejections = 0
         self._odom_failures = 0
         self._lost_reason = ""
@@ -85,7 +88,8 @@ class SlamLocalizer:
         self._rmse = 0.0
         self._degenerate = False
         self._stats: dict[str, float] = {"scans": 0, "keyframes": 0, "global_accepted": 0,
-                                         "global_rejected": 0, "loops": 0, "scan_ms_total": 0.0}
+                                         "global_rejected": 0, "loops": 0, "scan_ms_total": 0.0,
+                                         "scan_cpu_ms_total": 0.0}
         self._state = LocalizerState(t_s=0.0, world_from_rover=initial_guess,
                                      health=LocalizerHealth.LOST, fitness=0.0, inlier_rmse_m=0.0,
                                      detail="waiting for the first LiDAR scan")
@@ -101,20 +105,26 @@ class SlamLocalizer:
             if dt < 0:
                 raise InvalidInput(f"sensor frames went back in time ({dt:.3f} s); feed them "
                                    "in order")
-            self._gyro = self._gyro @ gyro_rotation(frame.gyro_rad_s, dt)
+            self._prior.add(frame, dt)
+        else:
+            self._prior.add(frame, 0.0)  # records the encoders
         self._last_t = float(frame.t_s)
         if frame.lidar is None:
             return self._emit(frame.t_s)
         t0 = time.perf_counter()
-        pts = scan_to_rover(frame.lidar.points_sensor, self.spec.lidar.mount_in_rover_m,
-                            self.config.min_range_m, self.config.max_range_m)
-        gyro_rot, self._gyro = self._gyro, np.eye(3)
-        if self._odom is None:
-            self._start(pts)
-        else:
-            self._track(pts, gyro_rot)
+        c0 = time.process_time()
+        self._sweeps += 1
+        if self._odom is None or self._sweeps % self.config.odom_every_scans == 0:
+            pts = scan_to_rover(frame.lidar.points_sensor, self.spec.lidar.mount_in_rover_m,
+                                self.config.min_range_m, self.config.max_range_m)
+            if self._odom is None:
+                self._start(pts)
+            else:
+                self._track(pts, self._prior.prev_from_cur, self._prior.covariance())
+            self._prior.reset()
         self._stats["scans"] += 1
         self._stats["scan_ms_total"] += (time.perf_counter() - t0) * 1e3
+        self._stats["scan_cpu_ms_total"] += (time.process_time() - c0) * 1e3
         return self._emit(frame.lidar.t_s)
 
     # -- start-up -----------------------------------------------------------------------
@@ -138,24 +148,26 @@ class SlamLocalizer:
             world_from_rover = self._guess
             sig_xyz, sig_rot = 1e-3, 1e-4
         self._odom = ScanOdometry(self.config)
-        step = self._odom.update(pts, None)
+        step = self._odom.update(pts)
         self._odom_pose = step.odom_from_rover
         self._map_from_odom = world_from_rover @ inverse(step.odom_from_rover)
         self._add_keyframe(step.odom_from_rover, pts, step.points_rover, sig_rot, sig_xyz)
         self._lost_reason = ""
 
     # -- tracking -----------------------------------------------------------------------
-    def _track(self, pts: np.ndarray, gyro_rot: np.ndarray) -> None:
+    def _track(self, pts: np.ndarray, motion: np.ndarray, motion_cov: np.ndarray) -> None:
         assert self._odom is not None
-        step = self._odom.update(pts, gyro_rot)
+        step = self._odom.update(pts, motion, motion_cov,
+                                 translation_known=self.config.use_wheel_odometry)
         self._odom_pose = step.odom_from_rover
-        self._degenerate = step.min_eigen_ratio < 0.005
         if not step.ok:
             self._odom_failures += 1
             if self._odom_failures > 3:
                 self._lost_reason = f"odometry failed {self._odom_failures} scans in a row " \
                                     f"(fitness {step.fitness:.2f})"
             return
+        if self._odom_failures > 3 and self._lost_reason.startswith("odometry"):
+            self._lost_reason = ""
         self._odom_failures = 0
         if not step.keyframe:
             return
@@ -208,8 +220,9 @@ class SlamLocalizer:
             fix = self._registrar.track(np.concatenate(clouds), guess)
         self._record_fix(fix)
         if fix.accepted:
-            self._graph.add_prior(key, fix.world_from_rover, self.config.global_sigma_rot_rad,
-                                  self.config.global_sigma_xyz_m)
+            info = fix.registration.noise_information(self.config.global_sigma_xyz_m,
+                                                      self.config.global_sigma_rot_rad)
+            self._graph.add_prior_information(key, fix.world_from_rover, info)
             self._rejections = 0
             self._lost_reason = ""
         else:
@@ -232,7 +245,10 @@ class SlamLocalizer:
             pose = self._state.world_from_rover if self._odom is None else \
                 Pose.from_matrix(self._map_from_odom @ self._odom_pose)
         else:
-            pose = Pose.from_matrix(self._map_from_odom @ self._odom_pose)
+            # Sweeps skipped by odom_every_scans: the wheel-inertial motion since the last
+            # registered one (only while tracking; identity right after a registration).
+            pose = Pose.from_matrix(self._map_from_odom @ self._odom_pose
+                                    @ self._prior.prev_from_cur)
             if self._odom_failures or self._degenerate or self._rejections:
                 health = LocalizerHealth.DEGRADED
                 detail = ("odometry registration failed" if self._odom_failures else
@@ -244,6 +260,7 @@ class SlamLocalizer:
                 detail = "global map" if self._registrar is not None else "odometry only"
         stats = dict(self._stats)
         stats["mean_scan_ms"] = stats["scan_ms_total"] / max(stats["scans"], 1)
+        stats["mean_scan_cpu_ms"] = stats["scan_cpu_ms_total"] / max(stats["scans"], 1)
         self._state = LocalizerState(t_s=float(t_s), world_from_rover=pose, health=health,
                                      fitness=float(self._fitness),
                                      inlier_rmse_m=float(self._rmse if np.isfinite(self._rmse)

@@ -1,0 +1,47 @@
+"""``rover bench slam``: LiDAR localization accuracy and speed on a generated site (JSON).
+
+Prints ate_rmse_m (SLAM with the global map), odometry_drift_pct (odometry alone, % of the
+distance), mean_scan_ms, start-up relocalization checks and more; see server/sim/slam_bench.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from server.cli.bench import bench_subparsers
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    group = bench_subparsers(subparsers)
+    p = group.add_parser("slam", help="LiDAR localization: ATE, odometry drift, ms per scan")
+    p.add_argument("--site", type=int, default=1, choices=(1, 2, 3))
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--size", type=float, default=40.0, help="site side (m)")
+    p.add_argument("--seconds", type=float, default=200.0, help="drive time (s, sim)")
+    p.add_argument("--length", type=float, default=20.0, help="path length (m)")
+    p.add_argument("--speed", type=float, default=None, help="m/s (default: nominal)")
+    p.add_argument("--guess-m", type=float, default=1.0, help="start-up guess error (m)")
+    p.add_argument("--guess-deg", type=float, default=10.0, help="start-up guess error (deg)")
+    p.add_argument("--json", action="store_true", help="(output is always JSON)")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    import time
+
+    from server.sim.site_map import load_or_build_site_map
+    from server.sim.sites import generate_site
+    from server.sim.slam_bench import SlamBenchConfig, run_slam_bench
+
+    cfg = SlamBenchConfig(site_id=args.site, seed=args.seed, size_m=args.size,
+                          seconds=args.seconds, length_m=args.length, speed_mps=args.speed,
+                          guess_m=args.guess_m, guess_deg=args.guess_deg)
+    t0 = time.perf_counter()
+    site = generate_site(args.site, args.seed, args.size)
+    gmap = load_or_build_site_map(args.site, args.seed, args.size)
+    prep_s = time.perf_counter() - t0
+    out = run_slam_bench(cfg, site, gmap)
+    out["site_and_map_s"] = prep_s
+    print(json.dumps(out, indent=2))
+    return 0
