@@ -35,6 +35,10 @@ RECOVERABLE = frozenset({"hub_snag", "overhang_stuck", "no_progress", "limb_satu
 """Failure kinds recovery handles (a stuck wheel or a snagged hub); others end the trial."""
 
 
+STALL_GRACE_S = 1.0
+"""Stall-type events (RECOVERABLE) are ignored when no motion was commanded for this long."""
+
+
 class LocalizerLike(Protocol):
     def update(self, frame: SensorFrame) -> Any: ...  # LocalizerState
 
@@ -166,6 +170,7 @@ class Navigator:
                                             "control": 0.0, "rover": 0.0}
         self._next_map_check_s = 0.0
         self._last_cmd: tuple[float, float, Mode] = (0.0, 0.0, Mode.PASSIVE)
+        self._last_motion_t = -math.inf  # last time a non-zero twist was commanded (s)
 
     # ----------------------------------------------------------------- helpers
     def _fail(self, kind: str, message: str) -> None:
@@ -311,6 +316,8 @@ class Navigator:
             vx = wz = 0.0
         self.rover.command(self.mobility.update(frame, vx, wz, mode, window, p.control_dt_s))
         self._last_cmd = (vx, wz, mode)
+        if vx != 0.0 or wz != 0.0:
+            self._last_motion_t = t
         c5 = time.perf_counter()
         tm["control"] += c5 - c3
         self.rover.step(p.control_dt_s)
@@ -329,6 +336,8 @@ class Navigator:
             kind = _kind(ev)
             if self.phase in ("stop", "backing") and kind in RECOVERABLE:
                 continue  # expected while backing off the snag
+            if kind in RECOVERABLE and t - self._last_motion_t > STALL_GRACE_S:
+                continue  # a "stall" while commanded to stand still is no traverse failure
             if kind not in RECOVERABLE or not rp.enabled or self.recoveries >= rp.max_recoveries:
                 why = "recovery off" if kind in RECOVERABLE and not rp.enabled else (
                     "recovery retries exhausted" if kind in RECOVERABLE else "not recoverable")

@@ -277,3 +277,21 @@ def test_lost_too_long_fails() -> None:
     run(nav)
     assert nav.status == "failed" and nav.failure_class == "localization_lost"
     assert rover.x == 0.0 and 1.9 <= rover.t <= 2.2
+
+
+class StandstillSnagMonitor(Monitor):
+    """Reports a hub snag at t = 0.5 s, while the rover is still waiting to localize."""
+
+    def update(self, frame, odom_pose, commanded_vx_mps=None, commanded_wz_rad_s=0.0, mode=None):
+        if abs(frame.t_s - 0.5) < 1e-6 + 0.025:
+            return [Event("hub_snag", frame.t_s, 0.0, 0.0)]
+        return []
+
+
+def test_stall_events_while_standing_still_are_ignored() -> None:
+    rover = UnicycleRover()
+    plan, _ = straight_plan()
+    nav = Navigator(DEFAULT_SPEC, rover, FlakyTruth(rover, 2.0), plan, TwistMobility(),
+                    [(2.0, 0.0)], global_map=object(), failure_monitor=StandstillSnagMonitor(rover))
+    run(nav)
+    assert nav.status == "completed" and nav.recoveries == 0 and len(nav.events) == 1
