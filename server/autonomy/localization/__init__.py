@@ -1,9 +1,9 @@
 """LiDAR localization (paper II-B): odometry, pose graph, local map, global registration.
 
 Libraries (chosen by measurement, docs/benchmarks.md): small_gicp for GICP/VGICP
-registration, GTSAM iSAM2 for the pose graph, the mapping package's ray integrator for the
-local TerrainMap. Public names load lazily, so importing the protocol types does not load
-GTSAM or small_gicp.
+registration, open3d's pose graph (GTSAM segfaults next to ompl here), the mapping
+package's ray integrator for the local TerrainMap. Public names load lazily, so importing
+the protocol types does not load small_gicp.
 """
 
 from __future__ import annotations

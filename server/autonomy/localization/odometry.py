@@ -173,7 +173,7 @@ def fuse(guess: np.ndarray, cov: np.ndarray, measured: np.ndarray,
     """Fuse a prediction (pose, 6x6 covariance) with a measured pose of given information.
 
     Both live in the right-perturbation tangent space at ``guess`` (rotation, translation),
-    the convention of small_gicp's Hessian and GTSAM's Pose3. Returns (pose, covariance).
+    the convention of small_gicp's Hessian. Returns (pose, covariance).
     """
     d = np.linalg.inv(guess) @ measured
     delta = np.concatenate([rotvec(d[:3, :3]), d[:3, 3]])

@@ -5,7 +5,7 @@ Pipeline per LiDAR sweep (frames G world/map, O odometry, R rover):
    rotation prior) gives odom_from_rover.
 2. A scan past the keyframe thresholds becomes a keyframe: a pose-graph node with an
    odometry edge; with a global map, the last few keyframe clouds are registered to it
-   (GICP) and an accepted fix adds a prior; revisited places add loop closures. iSAM2
+   (GICP) and an accepted fix adds a prior; revisited places add loop closures. open3d
    re-optimises and map_from_odom = keyframe estimate * inv(odom keyframe pose).
 3. world_from_rover = map_from_odom * odom_from_rover.
 At start-up the first scan is relocalized in the global map around the initial guess; if

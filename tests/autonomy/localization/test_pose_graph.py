@@ -60,3 +60,18 @@ def test_bad_keys() -> None:
         g.add_keyframe(np.eye(4), None, 1e-3, 1e-3)
     with pytest.raises(InvalidInput):
         g.add_prior(-1, np.eye(4), 1e-3, 1e-3)
+
+
+def test_localization_loads_next_to_the_planner() -> None:
+    # gtsam segfaulted when imported after ompl; the pose graph is open3d's for that reason.
+    import subprocess
+    import sys
+
+    code = ("import ompl.base, ompl.geometric\n"
+            "import server.autonomy.localization.slam as s\n"
+            "g = s.PoseGraph(); g.add_keyframe(__import__('numpy').eye(4), None, 0.01, 0.01)\n"
+            "g.optimize(); print('ok', flush=True)\n"
+            "import os; os._exit(0)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=False, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-500:]
