@@ -72,7 +72,9 @@ def overhang_steps(
         return flags
     old, new = c[:-1], c[1:]  # (S, 4, 3)
     rise = new[..., 2] - old[..., 2]
-    s_idx, w_idx = np.nonzero(rise > cfg.min_rise_m)
+    rising = rise > cfg.min_rise_m
+    rising &= lookup.may_undercut(new[..., 0], new[..., 1])  # solid columns cannot hide a gap
+    s_idx, w_idx = np.nonzero(rising)
     if s_idx.size == 0:
         return flags
     z0 = old[s_idx, w_idx, 2] + cfg.free_margin_m

@@ -17,6 +17,7 @@ import numpy as np
 from scipy.ndimage import grey_dilation, maximum_filter
 
 UNOBSERVED_STATE = 0
+FREE_STATE = 1
 OCCUPIED_STATE = 2
 
 
@@ -67,6 +68,13 @@ class SdfLookup:
                              mode="nearest")
         any_near = maximum_filter(has, footprint=footprint, mode="nearest")
         self.sphere_rest_z = np.where(any_near, rest, np.nan)
+        # Columns with observed free space under their top (undercuts), grown by the sphere
+        # radius plus a voxel: only there can a wheel drive under something. (Ray-built
+        # maps leave the terrain interior UNOBSERVED; that is not a gap.)
+        cum_occ = np.cumsum(occ[:, :, ::-1], axis=2)[:, :, ::-1]  # occupied voxels at or above k
+        undercut = ((state == FREE_STATE) & (cum_occ > 0)).any(axis=2)
+        grow = 2 * (k + 1) + 1
+        self.undercut_xy = maximum_filter(undercut, size=grow, mode="nearest")
 
     def inside_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """True where (x, y) lies inside the map's horizontal extent."""
@@ -74,6 +82,12 @@ class SdfLookup:
             (x >= self.bounds_min[0]) & (x <= self.bounds_max[0])
             & (y >= self.bounds_min[1]) & (y <= self.bounds_max[1])
         )
+
+    def may_undercut(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """True where the column at (x, y) (or one within a wheel radius) has an undercut."""
+        i = np.clip(np.rint((x - self.origin[0]) / self.resolution_m).astype(np.int64), 0, self.shape[0] - 1)
+        j = np.clip(np.rint((y - self.origin[1]) / self.resolution_m).astype(np.int64), 0, self.shape[1] - 1)
+        return self.undercut_xy[i, j]
 
     def rest_z(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Estimated resting height (m) of a wheel sphere's centre at (x, y) from the

@@ -90,6 +90,7 @@ class MotionChecker:
         self.config = config or MotionConfig()
         self.overhang = OverhangConfig()
         self._cache: OrderedDict[tuple[float, ...], tuple[bool, float]] = OrderedDict()
+        self._full: OrderedDict[tuple[float, ...], MotionCheck] = OrderedDict()
         self.motions_checked = 0
 
     def weights(self, mode: np.ndarray) -> np.ndarray:
@@ -116,6 +117,18 @@ class MotionChecker:
         yaw = np.concatenate([t0, np.full(f.size, heading), t2])
         kind = np.concatenate([np.zeros(t0.size), np.ones(f.size), np.full(t2.size, 2)]).astype(np.int8)
         return MotionPoses(x, y, yaw, kind)
+
+    def check_kept(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> MotionCheck:
+        """Like ``check`` but keeps the last few full results (for assembling the final path)."""
+        key = (*s0, *s1)
+        hit = self._full.get(key)
+        if hit is None:
+            hit = self.check(s0, s1)
+            self._cache[key] = (hit.valid, hit.cost)
+            self._full[key] = hit
+            if len(self._full) > 256:
+                self._full.popitem(last=False)
+        return hit
 
     def check(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> MotionCheck:
         """Settle every pose of the motion and decide validity and cost (not cached)."""

@@ -215,7 +215,7 @@ class Planner:
         b: tuple[float, float, float], final: bool,
     ) -> float:
         """Append the straight (and, for the final motion, the last turn) poses; return its cost."""
-        chk = checker.check(a, b)
+        chk = checker.check_kept(a, b)
         straight = np.flatnonzero(chk.poses.kind == 1)
         if straight.size == 0:
             straight = np.array([0])
@@ -255,7 +255,7 @@ def align_vertex_yaws(states: list[tuple[float, float, float]], checker: MotionC
             continue
         heading = float(np.arctan2(ny - y, nx - x))
         cand = (x, y, heading)
-        if checker.evaluate(states[i - 1], cand)[0] and checker.evaluate(cand, states[i + 1])[0]:
+        if checker.check_kept(states[i - 1], cand).valid and checker.check_kept(cand, states[i + 1]).valid:
             states[i] = cand
         else:
             kept += 1
