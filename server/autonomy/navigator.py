@@ -67,7 +67,8 @@ class NavigatorParams:
         goal_tolerance_m: R within this xy distance of a goal reaches it (m).
         replan_every_m: Local-only: replan after driving this far on one plan (m).
         off_path_replan_m: Replan when R is this far (xy) from the planned path (m).
-        max_plan_failures: Local-only: consecutive failed plans before the trial fails.
+        max_plan_failures: Consecutive failed plans (each a new planner seed) before the
+            trial fails; a failure during a recovery is then a failed recovery.
         lost_timeout_s: Localization "lost" for this long ends the trial (s).
         map_wait_s: Local-only: longest wait for the first local map (s).
         tracker: Path tracker tuning.
@@ -80,7 +81,7 @@ class NavigatorParams:
     goal_tolerance_m: float = 0.35
     replan_every_m: float = 2.0
     off_path_replan_m: float = 1.0
-    max_plan_failures: int = 5
+    max_plan_failures: int = 3
     lost_timeout_s: float = 10.0
     map_wait_s: float = 10.0
     tracker: TrackerParams = field(default_factory=TrackerParams)
@@ -201,8 +202,13 @@ class Navigator:
                 last_err = f"{type(exc).__name__}: {exc}"
                 continue
             self.plan_wall_s += float(path.plan_time_s)
-            if path.poses and (path.status == "exact" or
-                               (path.status == "approximate" and self.params.map_kind == "local")):
+            if path.poses and path.status == "approximate" and self.params.map_kind == "local":
+                end = path.poses[-1].pose
+                if math.hypot(end.x - start[0], end.y - start[1]) < self.params.goal_tolerance_m:
+                    last_err = f"partial path to {target} makes no progress"
+                    continue
+                return path
+            if path.poses and path.status == "exact":
                 return path
             last_err = f"planner returned status {path.status!r} to {target}"
         self.message = last_err
@@ -278,8 +284,7 @@ class Navigator:
             if new_plan is None:
                 self._plan_failures += 1
                 recovering = self._pending_event is not None
-                if recovering or p.map_kind == "global" or \
-                        self._plan_failures >= p.max_plan_failures:
+                if self._plan_failures >= p.max_plan_failures:
                     kind = _kind(self._pending_event) if recovering else "planning"
                     self._fail(kind, f"no path to goal {self.goal_index}: {self.message}")
             else:

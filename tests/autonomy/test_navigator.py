@@ -210,12 +210,16 @@ def test_collapse_is_not_recoverable() -> None:
 def test_planning_failure_fails_the_trial() -> None:
     rover = UnicycleRover()
 
+    attempts = []
+
     def plan(tmap, start, goal, keep_outs):
+        attempts.append(start)
         raise PlanningFailed("no path within 1 s")
 
     nav = make(rover, plan, goals=[(6.0, 0.0)])
     run(nav)
     assert nav.status == "failed" and nav.failure_class == "planning"
+    assert len(attempts) == 3  # bounded retries, rover standing still
     assert "PlanningFailed" in nav.message
 
 
@@ -295,3 +299,43 @@ def test_stall_events_while_standing_still_are_ignored() -> None:
                     [(2.0, 0.0)], global_map=object(), failure_monitor=StandstillSnagMonitor(rover))
     run(nav)
     assert nav.status == "completed" and nav.recoveries == 0 and len(nav.events) == 1
+
+
+class GrowingMapTruth(Truth):
+    """Truth pose; the local map is a flat plane seen up to 3 m ahead of the rover."""
+
+    def __init__(self, rover: UnicycleRover):
+        super().__init__(rover)
+        import copy
+
+        from server.autonomy.terrain_map import TerrainMap
+
+        self._copy = copy.copy
+        self._full = TerrainMap.from_heightfield(np.zeros((201, 61)), 0.05, (-0.5, -1.5))
+        self.calls = 0
+
+    def local_map(self):
+        from server.autonomy.terrain_map import UNOBSERVED
+
+        self.calls += 1
+        m = self._copy(self._full)
+        m.state = m.state.copy()
+        seen_to = self.rover.x + 3.0
+        m.state[int((seen_to + 0.5) / 0.05):] = UNOBSERVED
+        return m
+
+
+def test_local_only_plans_to_subgoals_and_replans_as_the_map_grows() -> None:
+    rover = UnicycleRover()
+    plan, calls = straight_plan()
+    loc = GrowingMapTruth(rover)
+    nav = Navigator(DEFAULT_SPEC, rover, loc, plan, TwistMobility(), [(8.0, 0.0)],
+                    failure_monitor=Monitor(rover), params=NavigatorParams(map_kind="local"))
+    ticks = run(nav)
+    assert nav.status == "completed", nav.message
+    # Sub-goals lie inside the seen part (<= 3 m ahead minus the clear radius), so the
+    # 8 m goal takes several plans; the last one goes to the goal itself.
+    assert len(calls) >= 3 and len(nav.plans) == len(calls)
+    ends = [p.poses[-1].pose.x for p in nav.plans]
+    assert ends[0] <= 3.0 and ends[-1] == pytest.approx(8.0)
+    assert all(b > a for a, b in zip(ends[:-1], ends[1:], strict=True))
