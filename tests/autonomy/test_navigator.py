@@ -331,7 +331,7 @@ def test_local_only_plans_to_subgoals_and_replans_as_the_map_grows() -> None:
     loc = GrowingMapTruth(rover)
     nav = Navigator(DEFAULT_SPEC, rover, loc, plan, TwistMobility(), [(8.0, 0.0)],
                     failure_monitor=Monitor(rover), params=NavigatorParams(map_kind="local"))
-    ticks = run(nav)
+    run(nav)
     assert nav.status == "completed", nav.message
     # Sub-goals lie inside the seen part (<= 3 m ahead minus the clear radius), so the
     # 8 m goal takes several plans; the last one goes to the goal itself.
