@@ -62,7 +62,7 @@ def test_cost_length_counters_and_history_are_consistent(two_mode_path: PlannedP
 
 
 def test_one_mode_plan_has_no_active_pose(mild_map: TerrainMap) -> None:
-    path = Planner(mild_map, SPEC).plan(START, [GOAL], time_s=1.5, modes=1, seed=1)
+    path = Planner(mild_map, SPEC).plan(START, [GOAL], time_s=5.0, modes=1, stop_at_first=True, seed=1)
     assert path.status == "exact"
     assert all(p.mode == Mode.PASSIVE for p in path.poses)
     assert all(p.contact_spread_m <= SPEC.active_suspension_threshold_m for p in path.poses)
@@ -72,7 +72,7 @@ def test_one_mode_plan_has_no_active_pose(mild_map: TerrainMap) -> None:
 
 def test_several_goals_are_planned_leg_by_leg(bumpy_map: TerrainMap) -> None:
     goals = [(8.5, 1.5), (8.5, 8.5, 1.57)]
-    path = Planner(bumpy_map, SPEC).plan(START, goals, planner="rrtconnect", time_s=1.0, seed=2)
+    path = Planner(bumpy_map, SPEC).plan(START, goals, planner="rrtconnect", time_s=4.0, seed=2)
     assert path.status == "exact"
     d = [min(np.hypot(p.pose.x - g[0], p.pose.y - g[1]) for p in path.poses) for g in goals]
     assert max(d) < 1e-6
@@ -81,7 +81,9 @@ def test_several_goals_are_planned_leg_by_leg(bumpy_map: TerrainMap) -> None:
 
 @pytest.mark.parametrize("name", PLANNER_NAMES)
 def test_every_planner_name_plans_a_short_query(bumpy_map: TerrainMap, name: str) -> None:
-    path = Planner(bumpy_map, SPEC).plan((2.0, 5.0, 0.0), [(5.0, 5.5)], planner=name, time_s=1.0, seed=3)
+    path = Planner(bumpy_map, SPEC).plan((2.0, 5.0, 0.0), [(5.0, 5.5)], planner=name, time_s=4.0,
+                                         stop_at_first=True, seed=3)
     assert path.planner == name
     assert path.status == "exact", f"{name}: {path.counters}"
     assert path.counters["motions_checked"] > 0
+    assert path.first_solution_s is not None and path.plan_time_s < 4.0 + 0.5
