@@ -2,6 +2,8 @@
 
 Prints ate_rmse_m (SLAM with the global map), odometry_drift_pct (odometry alone, % of the
 distance), mean_scan_ms, start-up relocalization checks and more; see server/sim/slam_bench.py.
+``rover bench slam-libs``: the odometry libraries compared on one drive
+(server/sim/slam_lib_compare.py).
 """
 
 from __future__ import annotations
@@ -23,8 +25,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=float, default=None, help="m/s (default: nominal)")
     p.add_argument("--guess-m", type=float, default=1.0, help="start-up guess error (m)")
     p.add_argument("--guess-deg", type=float, default=10.0, help="start-up guess error (deg)")
+    p.add_argument("--map-resolution", type=float, default=0.05,
+                   help="voxel size of the global survey map (m)")
     p.add_argument("--json", action="store_true", help="(output is always JSON)")
     p.set_defaults(func=_run)
+    q = group.add_parser("slam-libs", help="odometry libraries on the same drive (JSON)")
+    q.add_argument("--site", type=int, default=2, choices=(1, 2, 3))
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--size", type=float, default=40.0, help="site side (m)")
+    q.add_argument("--seconds", type=float, default=50.0, help="drive time (s, sim)")
+    q.add_argument("--backend", action="append", default=None,
+                   help="small_gicp_vgicp, open3d_icp, kiss_icp, ours (default: all)")
+    q.add_argument("--json", action="store_true", help="(output is always JSON)")
+    q.set_defaults(func=_libs)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -39,9 +52,21 @@ def _run(args: argparse.Namespace) -> int:
                           guess_m=args.guess_m, guess_deg=args.guess_deg)
     t0 = time.perf_counter()
     site = generate_site(args.site, args.seed, args.size)
-    gmap = load_or_build_site_map(args.site, args.seed, args.size)
+    gmap = load_or_build_site_map(args.site, args.seed, args.size, args.map_resolution)
     prep_s = time.perf_counter() - t0
     out = run_slam_bench(cfg, site, gmap)
     out["site_and_map_s"] = prep_s
     print(json.dumps(out, indent=2))
+    return 0
+
+
+def _libs(args: argparse.Namespace) -> int:
+    from server.autonomy.rover_spec import DEFAULT_SPEC
+    from server.sim.sites import generate_site
+    from server.sim.slam_lib_compare import BACKENDS, compare_odometry
+
+    site = generate_site(args.site, args.seed, args.size)
+    backends = tuple(args.backend) if args.backend else BACKENDS
+    print(json.dumps(compare_odometry(site, DEFAULT_SPEC, args.seconds, args.seed, backends),
+                     indent=2))
     return 0

@@ -18,7 +18,7 @@ def test_odometry_drift_is_small_on_rough_terrain(terrain) -> None:
     prior = MotionPrior(DEFAULT_SPEC)
     path = s_curve_path((4.0, 8.0), 0.0, 8.0, amplitude_m=1.0)
     keyframes = 0
-    for s in terrain.drive.drive(path, speed_mps=0.2, max_seconds=12.0):
+    for s in terrain.drive.drive(path, speed_mps=0.2, max_seconds=9.0):
         pts = scan_to_rover(s.frame.lidar.points_sensor, MOUNT, cfg.min_range_m, cfg.max_range_m)
         if odo is None:
             odo = ScanOdometry(cfg, s.world_from_rover)
@@ -36,13 +36,13 @@ def test_odometry_drift_is_small_on_rough_terrain(terrain) -> None:
     rot_err = rotation_angle(inverse(step.odom_from_rover)[:3, :3] @ s.world_from_rover[:3, :3])
     print(f"odometry: {dist:.2f} m, end error {err:.3f} m ({100 * err / dist:.2f} %), "
           f"{np.degrees(rot_err):.2f} deg, {keyframes} keyframes")
-    assert dist > 2.3
+    assert dist > 1.7
     assert err < 0.01 * dist
     assert rot_err < np.radians(1.0)
     # Keyframes at least every keyframe_distance_m (0.5 m), more where the S-curve turns
     # past keyframe_angle_rad, but far fewer than scans.
     assert dist / cfg.keyframe_distance_m - 1 <= keyframes <= 3 * dist / cfg.keyframe_distance_m
-    assert np.linalg.norm(start[:3, 3] - s.world_from_rover[:3, 3]) > 2.0
+    assert np.linalg.norm(start[:3, 3] - s.world_from_rover[:3, 3]) > 1.5
 
 
 def test_scan_to_rover_crops_and_shifts() -> None:

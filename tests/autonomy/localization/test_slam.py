@@ -76,3 +76,22 @@ def test_frames_without_a_sweep_and_bad_inputs(terrain) -> None:
         loc.update(SensorFrame(t_s=0.05))
     with pytest.raises(InvalidInput, match="Pose"):
         SlamLocalizer(DEFAULT_SPEC, None, pose)  # type: ignore[arg-type]
+
+
+def test_local_map_is_a_terrain_map_of_the_keyframes(terrain) -> None:
+    loc, _, states, last = _run(terrain, None, 0.0, 0.0, 6.0)
+    tmap = loc.local_map()
+    assert tmap is not None
+    assert tmap.metadata["kind"] == "local"
+    assert tmap.metadata["keyframes"] == states[-1].stats["keyframes"]
+    # Its surface lies on the terrain: compare with the DEM under each surface point.
+    sp = tmap.surface_points
+    ij = np.clip(np.round(sp[:, :2] / 0.1).astype(int), 0, terrain.heights.shape[0] - 1)
+    dz = sp[:, 2] - terrain.heights[ij[:, 0], ij[:, 1]]
+    assert len(sp) > 1000
+    assert float(np.median(np.abs(dz))) < 0.05
+    # The rover's own surroundings are observed.
+    xy = last.world_from_rover[:2, 3]
+    probe = np.array([[xy[0] + 2.0, xy[1], terrain.heights[ij[0, 0], ij[0, 1]]]])
+    assert tmap.contains(probe).all()
+    assert loc.local_map() is tmap  # cached until a new keyframe
