@@ -3,6 +3,7 @@
 Imports numpy, scipy, open3d and ompl only; never fastapi, viser or pybullet.
 """
 
+from server.autonomy.energy import EnergyMeter
 from server.autonomy.errors import (
     CampaignStoreMismatch,
     EuropaNavError,
@@ -13,9 +14,12 @@ from server.autonomy.errors import (
     OutsideMap,
     PlanningFailed,
 )
+from server.autonomy.failure_monitor import FailureEvent, FailureKind, FailureMonitor, MonitorConfig
+from server.autonomy.limb_kinematics import LimbLookupTable
 from server.autonomy.localization.state import Localizer, LocalizerHealth, LocalizerState
 from server.autonomy.localization.truth import TruthLocalizer
 from server.autonomy.metrics import TrialMetrics, compute_trial_metrics
+from server.autonomy.mobility import ControllerConfig, MobilityController
 from server.autonomy.navigator import Navigator, NavigatorParams, NavTick
 from server.autonomy.path import Mode, PathPose, PlannedPath
 from server.autonomy.recovery import KeepOut, RecoveryParams, apply_keep_outs
@@ -37,6 +41,14 @@ __all__ = [
     "LocalizerHealth",
     "LocalizerState",
     "TruthLocalizer",
+    "ControllerConfig",
+    "EnergyMeter",
+    "FailureEvent",
+    "FailureKind",
+    "FailureMonitor",
+    "LimbLookupTable",
+    "MobilityController",
+    "MonitorConfig",
     "KeepOut",
     "NavTick",
     "Navigator",

@@ -100,8 +100,11 @@ def planar_fk(spec: RoverSpec, limb: int, q: np.ndarray) -> np.ndarray:
 
 def contact_heights_m(spec: RoverSpec, limb_q: np.ndarray) -> np.ndarray:
     """(4,) contact z in R from the (4, >=2) limb joint encoder angles (m)."""
-    limb_q = np.asarray(limb_q, dtype=float)
-    return np.array([planar_fk(spec, i, limb_q[i])[1] for i in range(4)])
+    q = np.asarray(limb_q, dtype=float)
+    t1 = q[:, 0]
+    t12 = q[:, 0] + q[:, 1]
+    return (spec.hip_array[:, 2] - spec.upper_link_m * np.cos(t1)
+            - spec.lower_link_m * np.cos(t12) - ankle_offset_m(spec))
 
 
 @dataclass(frozen=True)
@@ -135,22 +138,20 @@ class LimbLookupTable:
 
     def angles(self, contact_z_m: np.ndarray) -> np.ndarray:
         """(4, 3) joint angles for per-limb contact heights (4,) in R, interpolated."""
-        z = np.asarray(contact_z_m, dtype=float)
-        out = np.empty((4, 3))
-        for i in range(4):
-            for j in range(3):
-                out[i, j] = np.interp(z[i], self.z_m, self.q_rad[i, :, j])
-        return out
+        return self._interp(self.q_rad, contact_z_m)
+
+    def _interp(self, values: np.ndarray, contact_z_m: np.ndarray) -> np.ndarray:
+        """Linear interpolation of (4, S, 3) tabulated values at per-limb heights (4,)."""
+        z = np.clip(np.asarray(contact_z_m, dtype=float), self.z_m[0], self.z_m[-1])
+        step = self.z_m[1] - self.z_m[0]
+        k = np.minimum(((z - self.z_m[0]) / step).astype(int), len(self.z_m) - 2)
+        w = ((z - self.z_m[k]) / step)[:, None]
+        rows = np.arange(4)
+        return values[rows, k] * (1.0 - w) + values[rows, k + 1] * w
 
     def joint_rates(self, contact_z_m: np.ndarray, vz_mps: np.ndarray) -> np.ndarray:
         """(4, 3) joint rates moving each contact vertically at vz (4,) m/s in R."""
-        z = np.asarray(contact_z_m, dtype=float)
-        v = np.asarray(vz_mps, dtype=float)
-        out = np.empty((4, 3))
-        for i in range(4):
-            for j in range(3):
-                out[i, j] = np.interp(z[i], self.z_m, self.dq_dz[i, :, j]) * v[i]
-        return out
+        return self._interp(self.dq_dz, contact_z_m) * np.asarray(vz_mps, dtype=float)[:, None]
 
     def nominal_angles(self, spec: RoverSpec) -> np.ndarray:
         """(4, 3) joint angles with every contact at the nominal height."""

@@ -156,9 +156,9 @@ class RoverSpec:
     # joint, between the ankle and the fork.
     limb_link_masses_kg: tuple[float, ...] = (1.0, 2.5, 2.5, 0.5, 2.0, 3.5)
     # Actuator saturation (joint side): torque (N m) and speed (rad/s) limits.
-    limb_torque_limit_nm: float = 300.0
+    limb_torque_limit_nm: float = 600.0
     steer_torque_limit_nm: float = 40.0
-    wheel_torque_limit_nm: float = 80.0
+    wheel_torque_limit_nm: float = 50.0
     limb_speed_limit_rad_s: float = 1.0
     steer_speed_limit_rad_s: float = 1.5
     wheel_speed_limit_rad_s: float = 2.0
@@ -167,6 +167,9 @@ class RoverSpec:
     # Planning: steepest chassis tilt (roll or pitch plane angle) a settled pose may have,
     # kept well inside the tip-over limit.
     planning_max_tilt_rad: float = math.radians(25.0)
+    # Tyre compliance (vertical contact spring and damper of each wheel).
+    tire_stiffness_n_m: float = 2.5e4
+    tire_damping_n_s_m: float = 2.0e3
 
     @property
     def total_mass_kg(self) -> float:

@@ -32,6 +32,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.bench_planner_cmd",
     "server.cli.map_cmd",
     "server.cli.bench_map_cmd",
+    "server.cli.sim_cmd",
+    "server.cli.bench_sim_cmd",
 )
 
 

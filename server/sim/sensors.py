@@ -65,6 +65,9 @@ class MotorModel:
         if self.heat_scale.shape != (4, 5):
             raise InvalidInput(f"heat_scale must be (4, 5), got {self.heat_scale.shape}")
         self.temps_c = np.full((4, 5), spec.thermal.ambient_c)
+        self._heat_gain = spec.thermal.k_per_w * self.heat_scale
+        self._decay_dt = -1.0
+        self._decay = 1.0
 
     def currents_a(self, torques_nm: np.ndarray) -> np.ndarray:
         """(4, 5) motor currents I = tau / (k_emf N) (A)."""
@@ -73,7 +76,10 @@ class MotorModel:
     def heat(self, currents_a: np.ndarray, dt: float) -> np.ndarray:
         """Advance winding temperatures by dt (s) at constant currents; returns temps (C)."""
         th = self.spec.thermal
+        if dt != self._decay_dt:
+            self._decay_dt = dt
+            self._decay = float(np.exp(-dt / th.time_constant_s))
         p_loss = np.asarray(currents_a, float) ** 2 * self.resistance
-        t_ss = th.ambient_c + th.k_per_w * self.heat_scale * p_loss
-        self.temps_c = t_ss + (self.temps_c - t_ss) * np.exp(-dt / th.time_constant_s)
+        t_ss = th.ambient_c + self._heat_gain * p_loss
+        self.temps_c = t_ss + (self.temps_c - t_ss) * self._decay
         return self.temps_c

@@ -24,7 +24,7 @@ from server.autonomy.errors import InvalidInput
 from server.autonomy.limb_kinematics import LimbLookupTable
 from server.autonomy.rover_io import GroundTruth, JointCommand, LidarScan, SensorFrame
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
-from server.autonomy.transforms import Pose, quat_to_matrix
+from server.autonomy.transforms import Pose
 from server.sim.raycast import MeshRaycaster
 from server.sim.sensors import ImuModel, MotorModel
 from server.sim.site import Site
@@ -38,6 +38,8 @@ STEER_POSITION_GAIN = 0.3
 VELOCITY_GAIN = 1.0
 FREE_WHEEL_TORQUE_NM = 0.5
 """Drive friction while the wheels roll freely during ``settle_start`` (N m)."""
+BREAK_CHECK_STEPS = 4
+"""Fragile lids are checked for breaking every this many physics steps (60 Hz)."""
 SETTLE_S = 1.5
 """Time given to ``settle_start`` to come to rest (s)."""
 
@@ -65,8 +67,9 @@ class SimFaults:
         return h
 
 
-def _xyzw_to_wxyz(q: tuple[float, ...]) -> np.ndarray:
-    return np.array([q[3], q[0], q[1], q[2]])
+def _rot(q_xyzw: tuple[float, ...]) -> np.ndarray:
+    """3x3 rotation of a pybullet (x, y, z, w) quaternion."""
+    return np.asarray(p.getMatrixFromQuaternion(q_xyzw), dtype=float).reshape(3, 3)
 
 
 class SimRover:
@@ -115,9 +118,11 @@ class SimRover:
         self.joint_idx = np.array([[names[joint_name(i, j)] for j in range(5)] for i in range(4)])
         self._flat_idx = self.joint_idx.reshape(-1).tolist()
         for i in range(4):
-            for link in (self.joint_idx[i, 3], self.joint_idx[i, 4]):
-                p.changeDynamics(self.body, int(link), lateralFriction=spec.wheel_friction,
-                                 physicsClientId=c)
+            p.changeDynamics(self.body, int(self.joint_idx[i, 3]), lateralFriction=spec.wheel_friction,
+                             physicsClientId=c)
+            p.changeDynamics(self.body, int(self.joint_idx[i, 4]), lateralFriction=spec.wheel_friction,
+                             contactStiffness=spec.tire_stiffness_n_m, contactDamping=spec.tire_damping_n_s_m,
+                             physicsClientId=c)
             p.enableJointForceTorqueSensor(self.body, int(self.joint_idx[i, 3]), True, physicsClientId=c)
         p.changeDynamics(self.body, -1, lateralFriction=0.6, physicsClientId=c)
         self.table = LimbLookupTable.build(spec)
@@ -233,7 +238,7 @@ class SimRover:
             if self._lidar is not None and self.t_s + 1e-9 >= self._next_lidar_t:
                 self._pending_scan = self._lidar.scan(self._world_from_rover_matrix(), self.t_s)
                 self._next_lidar_t += self._lidar_period
-            if self.terrain.patches:
+            if self.terrain.patches and self._steps % BREAK_CHECK_STEPS == 0:
                 pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
                 self.terrain.check_breaks(self.body, np.asarray(pos[:2]), self.t_s)
 
@@ -244,9 +249,7 @@ class SimRover:
         q = np.array([st[0] for st in states]).reshape(4, 5)
         qd = np.array([st[1] for st in states]).reshape(4, 5)
         tau = self._torques.copy()
-        wrench = np.zeros((4, 6))
-        for i in range(4):
-            wrench[i] = self._steer_wrench_rover(i, np.asarray(states[i * 5 + 3][2], float))
+        wrench = self._steer_wrenches_rover(np.array([states[i * 5 + 3][2] for i in range(4)], float))
         scan, self._pending_scan = self._pending_scan, None
         return SensorFrame(
             t_s=self.t_s,
@@ -265,7 +268,11 @@ class SimRover:
     def truth(self) -> GroundTruth:
         """Ground-truth pose and wheel contacts (metrics only, never for the autonomy)."""
         c = self.client
-        m = self._world_from_rover_matrix()
+        pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        if orn[3] < 0:
+            orn = tuple(-v for v in orn)
+        pose = Pose(float(pos[0]), float(pos[1]), float(pos[2]), float(orn[3]), float(orn[0]),
+                    float(orn[1]), float(orn[2]))
         terrain = set(self.terrain.body_ids)
         contacts = np.zeros((4, 3))
         in_contact = np.zeros(4, dtype=bool)
@@ -279,7 +286,7 @@ class SimRover:
             else:
                 centre = np.asarray(p.getLinkState(self.body, wheel_link, physicsClientId=c)[4], float)
                 contacts[i] = centre - np.array([0.0, 0.0, self.spec.wheel_radius_m])
-        return GroundTruth(t_s=self.t_s, world_from_rover=Pose.from_matrix(m), contacts_world=contacts,
+        return GroundTruth(t_s=self.t_s, world_from_rover=pose, contacts_world=contacts,
                            in_contact=in_contact)
 
     def hub_contacts(self) -> np.ndarray:
@@ -318,7 +325,7 @@ class SimRover:
     def _world_from_rover_matrix(self) -> np.ndarray:
         pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
         m = np.eye(4)
-        m[:3, :3] = quat_to_matrix(_xyzw_to_wxyz(orn))
+        m[:3, :3] = _rot(orn)
         m[:3, 3] = pos
         return m
 
@@ -332,18 +339,21 @@ class SimRover:
         rot = self._world_from_rover_matrix()[:3, :3]
         self._gyro, self._accel = self.imu.measure(rot.T, np.asarray(w, float), acc)
 
-    def _steer_wrench_rover(self, limb: int, reaction: np.ndarray) -> np.ndarray:
-        """Force/torque the wheel assembly puts on the limb at the steering joint, in R.
+    def _steer_wrenches_rover(self, reactions: np.ndarray) -> np.ndarray:
+        """(4, 6) force/torque the wheel assemblies put on the limbs at the steering joints, in R.
 
-        pybullet reports the steering joint's reaction in the fork's (child) link frame as
-        the force the parent exerts on the child; the sensor reads the opposite (the load
+        pybullet reports each steering joint's reaction in the fork's (child) link frame as
+        the wrench the parent exerts on the child; the sensor reads the opposite (the load
         on the chassis side), rotated into R.
         """
         c = self.client
-        fork = int(self.joint_idx[limb, 3])
-        orn = p.getLinkState(self.body, fork, physicsClientId=c)[5]
+        forks = self.joint_idx[:, 3].tolist()
+        states = p.getLinkStates(self.body, forks, physicsClientId=c)
         _, base_orn = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
-        rover_from_fork = quat_to_matrix(_xyzw_to_wxyz(base_orn)).T @ quat_to_matrix(_xyzw_to_wxyz(orn))
-        f = -rover_from_fork @ reaction[:3]
-        t = -rover_from_fork @ reaction[3:]
-        return np.concatenate([f, t])
+        rover_from_world = _rot(base_orn).T
+        out = np.zeros((4, 6))
+        for i in range(4):
+            rover_from_fork = rover_from_world @ _rot(states[i][5])
+            out[i, :3] = -rover_from_fork @ reactions[i, :3]
+            out[i, 3:] = -rover_from_fork @ reactions[i, 3:]
+        return out

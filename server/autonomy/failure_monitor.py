@@ -1,0 +1,244 @@
+"""Detects the traverse-ending failures of paper V from proprioception and odometry.
+
+Kinds (``FailureKind``) and how each is recognised from a SensorFrame plus the odometry
+pose (world_from_rover in G) and the commanded twist:
+
+- hub_snag: drive currents high and little progress, while a steering joint carries a
+  large yaw torque (the snag acts on the hub, beside the steering axis).
+- overhang_stuck: drive currents high and little progress with no such steering torque
+  (a wheel pushed back by a vertical face or held under an overhang).
+- collapse: one wheel's load collapses within a fraction of a second while the body
+  rotates fast (the crust gave way, paper Fig. 6b).
+- overheating: a winding temperature past the thermal limit.
+- tip_over: roll or pitch past the rover's tip-over limit.
+- limb_saturation: a limb held at its stroke limit (active suspension).
+- no_progress: commanded to drive but not moving, without high currents.
+
+``PAPER_CLASS`` maps kinds to the paper's failure classes. Each kind is reported once,
+then re-armed after its condition has been clear for ``rearm_s``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from server.autonomy.errors import InvalidInput
+from server.autonomy.limb_kinematics import contact_heights_m
+from server.autonomy.path import Mode
+from server.autonomy.rover_io import JOINT_NAMES, SensorFrame
+from server.autonomy.rover_spec import RoverSpec
+from server.autonomy.transforms import Pose
+
+
+class FailureKind(str, Enum):  # noqa: UP042 (string values are the contract)
+    HUB_SNAG = "hub_snag"
+    OVERHANG_STUCK = "overhang_stuck"
+    COLLAPSE = "collapse"
+    OVERHEATING = "overheating"
+    TIP_OVER = "tip_over"
+    LIMB_SATURATION = "limb_saturation"
+    NO_PROGRESS = "no_progress"
+
+
+PAPER_CLASS: dict[FailureKind, str] = {
+    FailureKind.HUB_SNAG: "hub snag",
+    FailureKind.OVERHANG_STUCK: "overhang/vertical",
+    FailureKind.COLLAPSE: "collapse",
+    FailureKind.OVERHEATING: "overheating",
+    FailureKind.TIP_OVER: "other",
+    FailureKind.LIMB_SATURATION: "other",
+    FailureKind.NO_PROGRESS: "other",
+}
+
+
+@dataclass(frozen=True)
+class FailureEvent:
+    """One detected failure: what, when (sim s) and where (odometry x, y in G, m)."""
+
+    kind: FailureKind
+    t_s: float
+    x: float
+    y: float
+    detail: str
+
+    def to_dict(self) -> dict[str, object]:
+        return {"kind": self.kind.value, "t_s": self.t_s, "x": self.x, "y": self.y,
+                "detail": self.detail, "paper_class": PAPER_CLASS[self.kind]}
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """Thresholds of the failure monitor.
+
+    Attributes:
+        stall_window_s: Window over which progress is judged (s).
+        stuck_progress_m: Moved less than this over the window with high drive currents ->
+            stuck (hub snag or overhang/vertical face) (m).
+        progress_fraction: Not progressing when the displacement over the window is below
+            this fraction of the commanded one.
+        drive_current_fraction: "High" drive current, as a fraction of the current at the
+            drive torque limit.
+        snag_steer_torque_nm: Steering-joint torque that marks a hub snag (N m).
+        no_progress_s: Stalled this long without high currents -> no_progress (s).
+        collapse_drop_fraction: A wheel load falling below this fraction of its recent level...
+        collapse_window_s: ...within this time...
+        collapse_rate_rad_s: ...while |roll or pitch rate| exceeds this -> collapse.
+        saturation_margin_m: A contact this close to a stroke limit is saturated (m).
+        saturation_s: Saturated this long -> limb_saturation (s).
+        rearm_s: A kind is reported again only after its condition was clear this long (s).
+    """
+
+    stall_window_s: float = 3.0
+    stuck_progress_m: float = 0.05
+    progress_fraction: float = 0.25
+    drive_current_fraction: float = 0.6
+    snag_steer_torque_nm: float = 6.0
+    no_progress_s: float = 8.0
+    collapse_drop_fraction: float = 0.35
+    collapse_window_s: float = 0.5
+    collapse_rate_rad_s: float = 0.15
+    saturation_margin_m: float = 0.01
+    saturation_s: float = 1.0
+    rearm_s: float = 5.0
+
+
+class FailureMonitor:
+    """Watches sensor frames and odometry for failures.
+
+    Args:
+        spec: Rover limits (drive torque, thermal limit, tip-over, stroke).
+        config: Thresholds.
+    """
+
+    def __init__(self, spec: RoverSpec, config: MonitorConfig | None = None) -> None:
+        self.spec = spec
+        self.config = config or MonitorConfig()
+        m = spec.drive_motor
+        self.drive_current_limit_a = spec.wheel_torque_limit_nm / (m.k_emf_vs_per_rad * m.gear_ratio)
+        self.events: list[FailureEvent] = []
+        self._hist: deque[tuple[float, float, float, float, float, float]] = deque()
+        self._loads: deque[tuple[float, np.ndarray]] = deque()
+        self._rates: deque[tuple[float, float]] = deque()
+        self._active: dict[FailureKind, bool] = {}
+        self._clear_since: dict[FailureKind, float] = {}
+        self._stall_since: float | None = None
+        self._sat_since: float | None = None
+
+    def reset(self) -> None:
+        """Forget history and re-arm every kind (after a recovery)."""
+        self.__init__(self.spec, self.config)  # type: ignore[misc]
+
+    def update(self, frame: SensorFrame, odom_pose: Pose, commanded_vx_mps: float | None = None,
+               commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None) -> list[FailureEvent]:
+        """Fold in one frame; returns the failures newly detected at it.
+
+        Args:
+            frame: Sensor frame.
+            odom_pose: Estimated world_from_rover (G).
+            commanded_vx_mps: Commanded forward speed (m/s); None infers it from the wheel rates.
+            commanded_wz_rad_s: Commanded yaw rate (rad/s).
+            mode: Mobility mode; limb saturation is only checked in ACTIVE (None: always).
+        """
+        t = frame.t_s
+        if not math.isfinite(t):
+            raise InvalidInput(f"frame time must be finite, got {t}")
+        cfg, spec = self.config, self.spec
+        x, y = odom_pose.x, odom_pose.y
+        roll, pitch, yaw = odom_pose.rpy()
+        if commanded_vx_mps is None:
+            commanded_vx_mps = float(np.mean(frame.joint_velocities_rad_s[:, 4])) * spec.wheel_radius_m
+        drive_i = float(np.max(np.abs(frame.motor_currents_a[:, 4])))
+        steer_tau = float(np.max(np.abs(frame.joint_torques_nm[:, 3])))
+        self._hist.append((t, x, y, yaw, drive_i, steer_tau))
+        while self._hist and self._hist[0][0] < t - cfg.stall_window_s:
+            self._hist.popleft()
+        found: dict[FailureKind, str | None] = {k: None for k in FailureKind}
+
+        # Stalls: hub snag / stuck on a face or overhang (high drive current, not moving,
+        # needs no command) and no progress (commanded to move, not moving).
+        t0, x0, y0, yaw0 = self._hist[0][:4]
+        span = t - t0
+        full = span >= 0.9 * cfg.stall_window_s
+        moved = math.hypot(x - x0, y - y0) + 0.7 * abs(math.remainder(yaw - yaw0, 2 * math.pi))
+        recent = [h for h in self._hist if h[0] >= t - 1.0]
+        mean_i = float(np.mean([h[4] for h in recent]))
+        mean_tau = float(np.mean([h[5] for h in recent]))
+        if full and moved < cfg.stuck_progress_m and \
+                mean_i >= cfg.drive_current_fraction * self.drive_current_limit_a:
+            if mean_tau >= cfg.snag_steer_torque_nm:
+                found[FailureKind.HUB_SNAG] = (f"drive current {mean_i:.1f} A, steering torque "
+                                               f"{mean_tau:.1f} N m, moved {moved:.2f} m in {span:.1f} s")
+            else:
+                found[FailureKind.OVERHANG_STUCK] = (f"drive current {mean_i:.1f} A, moved "
+                                                     f"{moved:.2f} m in {span:.1f} s")
+        expected = abs(commanded_vx_mps) * span + abs(commanded_wz_rad_s) * span * 0.7
+        if full and expected > 0.05 and moved < cfg.progress_fraction * expected:
+            self._stall_since = t if self._stall_since is None else self._stall_since
+            if t - self._stall_since >= cfg.no_progress_s and found[FailureKind.HUB_SNAG] is None \
+                    and found[FailureKind.OVERHANG_STUCK] is None:
+                found[FailureKind.NO_PROGRESS] = f"moved {moved:.2f} m of {expected:.2f} m commanded"
+        else:
+            self._stall_since = None
+
+        # Collapse: a wheel's load falls away fast while the body rotates fast.
+        load = np.asarray(frame.wheel_wrenches_rover[:, 2], dtype=float)
+        self._loads.append((t, load))
+        self._rates.append((t, float(np.max(np.abs(frame.gyro_rad_s[:2])))))
+        while self._loads and self._loads[0][0] < t - 3.0 * cfg.collapse_window_s:
+            self._loads.popleft()
+        while self._rates and self._rates[0][0] < t - cfg.collapse_window_s:
+            self._rates.popleft()
+        before = [ld for (tt, ld) in self._loads if tt <= t - cfg.collapse_window_s]
+        if before:
+            ref = np.mean(before, axis=0)
+            share = (spec.total_mass_kg - 4 * spec.mass_below_force_sensor_kg) * 9.81 / 4.0
+            dropped = (ref > 0.5 * share) & (load < cfg.collapse_drop_fraction * ref)
+            rate = max(r for _, r in self._rates)
+            if dropped.any() and rate >= cfg.collapse_rate_rad_s:
+                i = int(np.argmax(dropped))
+                found[FailureKind.COLLAPSE] = (f"limb {i + 1} load {ref[i]:.0f} -> {load[i]:.0f} N "
+                                               f"in {cfg.collapse_window_s} s, body rate {rate:.2f} rad/s")
+
+        # Overheating, tip-over, limb saturation.
+        hot = np.unravel_index(int(np.argmax(frame.winding_temps_c)), frame.winding_temps_c.shape)
+        temp = float(frame.winding_temps_c[hot])
+        if temp > spec.thermal.limit_c:
+            found[FailureKind.OVERHEATING] = (f"limb {hot[0] + 1} {JOINT_NAMES[hot[1]]} winding "
+                                              f"{temp:.0f} C > {spec.thermal.limit_c:.0f} C")
+        tilt = max(abs(roll), abs(pitch))
+        if tilt > spec.tip_over_limit_rad:
+            found[FailureKind.TIP_OVER] = f"roll {math.degrees(roll):.0f} deg, pitch {math.degrees(pitch):.0f} deg"
+        if mode is None or Mode(mode) is Mode.ACTIVE:
+            z = contact_heights_m(spec, frame.joint_positions_rad[:, :3])
+            m = cfg.saturation_margin_m
+            sat = (z > spec.contact_z_min_retraction_m - m) | (z < spec.contact_z_max_extension_m + m)
+            if sat.any():
+                self._sat_since = t if self._sat_since is None else self._sat_since
+                if t - self._sat_since >= cfg.saturation_s:
+                    i = int(np.argmax(sat))
+                    found[FailureKind.LIMB_SATURATION] = f"limb {i + 1} contact z {z[i]:.3f} m at its stroke limit"
+            else:
+                self._sat_since = None
+        return self._latch(found, t, x, y)
+
+    def _latch(self, found: dict[FailureKind, str | None], t: float, x: float, y: float) -> list[FailureEvent]:
+        new: list[FailureEvent] = []
+        for kind, detail in found.items():
+            if detail is not None:
+                self._clear_since.pop(kind, None)
+                if not self._active.get(kind, False):
+                    self._active[kind] = True
+                    ev = FailureEvent(kind=kind, t_s=t, x=x, y=y, detail=detail)
+                    new.append(ev)
+                    self.events.append(ev)
+            elif self._active.get(kind, False):
+                since = self._clear_since.setdefault(kind, t)
+                if t - since >= self.config.rearm_s:
+                    self._active[kind] = False
+                    self._clear_since.pop(kind, None)
+        return new
