@@ -14,8 +14,10 @@ import numpy as np
 
 from server.campaign.trials import TrialConfig
 
-TRACE_SAMPLES = 1500
+TRACE_SAMPLES = 800
 """Most trace samples kept per trial for the figures."""
+TRACE_DECIMALS = 4
+"""Trace values are rounded to 0.1 mm / 0.1 ms (keeps the stored JSON small)."""
 MAX_PLANS = 8
 """Most plans (the last ones) kept per trial for the figures."""
 
@@ -61,7 +63,9 @@ def _downsample(trace: dict[str, Any], n: int) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for k, v in trace.items():
         a = np.asarray(v)
-        out[k] = (a if k == "goals" or len(a) != m else a[idx]).tolist()
+        if k != "goals" and len(a) == m:
+            a = a[idx]
+        out[k] = np.round(a, TRACE_DECIMALS).tolist() if a.dtype.kind == "f" else a.tolist()
     return out
 
 

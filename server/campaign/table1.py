@@ -172,6 +172,7 @@ def table1_markdown(entries: Sequence[TableEntry]) -> str:
 
 def missing_entries(entries: Sequence[TableEntry]) -> list[str]:
     """Entries of configurations that ran (trials > 0) but have no number: should be none."""
-    ran = {(e.site, e.column) for e in entries if e.metric == "trials" and (e.ours or 0) > 0}
-    return [f"{e.site} / {e.column} / {e.metric}" for e in entries
-            if (e.site, e.column) in ran and e.ours is None]
+    ran = {(e.recovery, e.site, e.column) for e in entries
+           if e.metric == "trials" and (e.ours or 0) > 0}
+    return [f"recovery {'on' if e.recovery else 'off'} / {e.site} / {e.column} / {e.metric}"
+            for e in entries if (e.recovery, e.site, e.column) in ran and e.ours is None]
