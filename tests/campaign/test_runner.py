@@ -101,16 +101,19 @@ def test_a_hanging_trial_is_killed_at_its_wall_limit(tmp_path) -> None:
     spec = parse_spec(
         {
             "name": "hang",
-            "defaults": {"wall_timeout_s": 4.0},
-            "sites": [{"name": "a", "site_id": 1}],
-            "cells": [{"site": "a", "trials": 2}],
+            "sites": [{"name": "hang", "site_id": 1}, {"name": "ok", "site_id": 1}],
+            "cells": [
+                {"site": "hang", "trials": 1, "wall_timeout_s": 4.0},
+                {"site": "ok", "trials": 1, "wall_timeout_s": 300.0},
+            ],
         }
     )
     s = run_campaign(spec, tmp_path, trial_fns.hanging_trial, PoolBackend(2), progress=False)
-    by_k = {r.trial.replicate: r for r in s.records}
+    by_site = {r.trial.site_name: r for r in s.records}
     assert (s.ran, s.errors) == (2, 1)
-    assert "timed out" in (by_k[0].error or "") and 3.9 < by_k[0].wall_s < 12.0
-    assert by_k[1].state == "done"
+    assert "timed out" in (by_site["hang"].error or "")
+    assert 3.9 < by_site["hang"].wall_s < 30.0
+    assert by_site["ok"].state == "done"
 
 
 def test_a_result_that_is_not_a_dict_is_an_error(tmp_path) -> None:

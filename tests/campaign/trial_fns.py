@@ -62,8 +62,8 @@ def segfault_trial(trial: TrialConfig) -> dict[str, Any]:
 
 
 def hanging_trial(trial: TrialConfig) -> dict[str, Any]:
-    """Never returns on replicate 0 (the runner must kill it at wall_timeout_s)."""
-    if trial.replicate == 0:
+    """Never returns on site "hang" (the runner must kill it at wall_timeout_s)."""
+    if trial.site_name == "hang":
         time.sleep(3600)
     return random_walk_trial(trial)
 
