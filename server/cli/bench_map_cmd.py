@@ -34,7 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _query_rates(tmap: Any, n: int, seed: int) -> dict[str, float]:
-    """Median (of 3) queries/s of distance/gradient/observed on uniform and near-surface points."""
+    """Median (of 3) million queries/s of distance/gradient/observed (wall and per CPU-second),
+    on points uniform in the map box and on points within 0.5 m of the surface."""
     import numpy as np
 
     rng = np.random.default_rng(seed)
@@ -46,12 +47,15 @@ def _query_rates(tmap: Any, n: int, seed: int) -> dict[str, float]:
     for name, pts in (("uniform", uniform), ("near_surface", near)):
         for q in ("distance", "gradient", "observed"):
             fn = getattr(tmap, q)
-            times = []
+            times, cpu = [], []
             for _ in range(3):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 fn(pts)
                 times.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
             out[f"{q}_{name}_mqps"] = n / sorted(times)[1] / 1e6
+            # Per CPU-second of this process (all threads): load-independent.
+            out[f"{q}_{name}_mq_per_cpu_s"] = n / sorted(cpu)[1] / 1e6
     return out
 
 

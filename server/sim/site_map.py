@@ -79,20 +79,20 @@ def build_site_map(
     # Fail before the survey if the grid cannot fit in memory.
     lo, hi = site.vertices.min(axis=0), site.vertices.max(axis=0)
     grid_for_points(np.stack([lo, hi]), params, (0.0, 0.0, site.size_m, site.size_m)).check_memory()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rc = MeshRaycaster(site.vertices, site.triangles)
     scan = simulate_survey(
         site.vertices, site.triangles, site.size_m, spec.survey, spacing_m=spacing_m, seed=s,
         raycaster=rc,
     )
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     grid = grid_for_points(scan.points, params, (0.0, 0.0, site.size_m, site.size_m))
     integ = VoxelIntegrator(grid, params)
     for k, origin in enumerate(scan.station_origins):
         integ.add_rays(origin, scan.station_points(k))
     n_returns = len(scan.points)
     scan.points = np.zeros((0, 3), np.float32)  # free the returns before the ESDF
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     meta = {
         "source": "survey",
         "site_id": site.site_id,
@@ -102,12 +102,17 @@ def build_site_map(
         "cache_version": MAP_CACHE_VERSION,
     }
     tmap = integ.finish(meta)
-    t3 = time.perf_counter()
+    t3, c3 = time.perf_counter(), time.process_time()
     timings = {
         "survey_s": t1 - t0,
         "integrate_s": t2 - t1,
         "esdf_s": t3 - t2,
         "map_s": t3 - t0,
+        # CPU seconds of this process (all threads): comparable on a shared machine.
+        "survey_cpu_s": c1 - c0,
+        "integrate_cpu_s": c2 - c1,
+        "esdf_cpu_s": c3 - c2,
+        "map_cpu_s": c3 - c0,
     }
     tmap.metadata["timings_s"] = timings
     tmap.metadata["rays_cast"] = scan.rays_cast

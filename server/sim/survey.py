@@ -29,7 +29,7 @@ class SurveyScan:
     Attributes:
         station_origins: (S, 3) scanner centres in G (m).
         points: (N, 3) float32 returns in G (m).
-        station_index: (N,) int32 station of each return.
+        station_index: (N,) int32 station of each return, non-decreasing.
         rays_cast: Rays cast in total (hits and misses).
         cast_s: Wall time spent ray casting (s).
     """
@@ -41,8 +41,9 @@ class SurveyScan:
     cast_s: float
 
     def station_points(self, s: int) -> np.ndarray:
-        """(M, 3) returns of station ``s``."""
-        return self.points[self.station_index == s]
+        """(M, 3) returns of station ``s`` (a view: returns are stored station by station)."""
+        lo, hi = np.searchsorted(self.station_index, [s, s + 1])
+        return self.points[lo:hi]
 
 
 def scan_directions(spec: SurveyScannerSpec) -> np.ndarray:

@@ -222,8 +222,10 @@ class VoxelIntegrator:
         self.grid = grid
         self.params = params
         self.state = np.zeros(grid.shape, dtype=np.uint8)
+        # Per batch: occupied voxel ids, sum of their returns (m), number of returns.
         self._hit_lin: list[np.ndarray] = []
-        self._hit_xyz: list[np.ndarray] = []
+        self._hit_sum: list[np.ndarray] = []
+        self._hit_n: list[np.ndarray] = []
         self.rays_integrated = 0
         self.rays_carved = 0
 
@@ -245,16 +247,23 @@ class VoxelIntegrator:
         lin, ok = _linear_index(self.grid, self.grid.index_of(hits))
         lin, hits = lin[ok], hits[ok]
         self.rays_integrated += len(lin)
+        first = self._store_returns(lin, hits)
         if org.ndim == 1:
-            _, first = np.unique(lin, return_index=True)
             carve_o = np.broadcast_to(org, (len(first), 3))
         else:
             first = np.arange(len(lin))
             carve_o = org[ok]
         self.rays_carved += len(first)
         carve_free(self.state.reshape(-1), self.grid, carve_o, hits[first], self.params)
-        self._hit_lin.append(lin)
-        self._hit_xyz.append(hits.astype(np.float32))
+
+    def _store_returns(self, lin: np.ndarray, hits: np.ndarray) -> np.ndarray:
+        """Keep per-voxel sums of the returns; returns the index of one return per voxel."""
+        u, first, inv, n = np.unique(lin, return_index=True, return_inverse=True, return_counts=True)
+        sums = np.stack([np.bincount(inv, hits[:, a], len(u)) for a in range(3)], axis=1)
+        self._hit_lin.append(u)
+        self._hit_sum.append(sums)
+        self._hit_n.append(n)
+        return first
 
     def add_returns(self, hits: np.ndarray) -> None:
         """Add returns without origins (no beam carving; see ``finish(column_free_m=...)``)."""
@@ -263,8 +272,7 @@ class VoxelIntegrator:
             raise InvalidInput("returns contain NaN or inf")
         lin, ok = _linear_index(self.grid, self.grid.index_of(hits))
         self.rays_integrated += int(ok.sum())
-        self._hit_lin.append(lin[ok])
-        self._hit_xyz.append(hits[ok].astype(np.float32))
+        self._store_returns(lin[ok], hits[ok])
 
     def carve_columns(self, free_m: float) -> None:
         """Mark FREE the ``free_m`` above each column's top OCCUPIED voxel (no-origin clouds)."""
@@ -281,17 +289,17 @@ class VoxelIntegrator:
 
     def surface_points(self, flat_state: np.ndarray) -> np.ndarray:
         """Mean return per OCCUPIED voxel, (M, 3) float64 in G (m); marks those voxels."""
-        lin = np.concatenate(self._hit_lin) if self._hit_lin else np.zeros(0, np.int64)
-        xyz = np.concatenate(self._hit_xyz) if self._hit_xyz else np.zeros((0, 3), np.float32)
-        if lin.size == 0:
+        if not self._hit_lin or sum(len(x) for x in self._hit_lin) == 0:
             raise MapBuildError("no returns fell inside the map; check the cloud and the bounds")
-        key = lin.astype(np.int32) if self.grid.voxels < 2**31 - 1 else lin
-        order = np.argsort(key)
-        lin, xyz = lin[order], xyz[order].astype(np.float64)
+        lin = np.concatenate(self._hit_lin)
+        sums = np.concatenate(self._hit_sum)
+        n = np.concatenate(self._hit_n)
+        order = np.argsort(lin.astype(np.int32) if self.grid.voxels < 2**31 - 1 else lin)
+        lin, sums, n = lin[order], sums[order], n[order]
         starts = np.flatnonzero(np.r_[True, lin[1:] != lin[:-1]])
-        counts = np.diff(np.r_[starts, lin.size])
         flat_state[lin[starts]] = OCCUPIED
-        return np.add.reduceat(xyz, starts, axis=0) / counts[:, None]
+        total = np.add.reduceat(n, starts).astype(np.float64)
+        return np.add.reduceat(sums, starts, axis=0) / total[:, None]
 
     def finish(
         self, metadata: dict | None = None, column_free_m: float | None = None
@@ -308,7 +316,7 @@ class VoxelIntegrator:
         surf = self.surface_points(flat)
         if column_free_m is not None:
             self.carve_columns(column_free_m)
-        self._hit_lin, self._hit_xyz = [], []
+        self._hit_lin, self._hit_sum, self._hit_n = [], [], []
         window = 2 * int(round(self.params.truncation_m / self.grid.resolution_m)) + 1
         inside = inside_mask(self.state, window)
         sdf = signed_distance(
