@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from server.autonomy.errors import InvalidInput, MapBuildError
 from server.autonomy.mapping.integrator import build_map_from_rays, inside_mask
@@ -96,3 +98,31 @@ def test_resolution_too_fine_for_memory_says_how_much() -> None:
     with pytest.raises(MapBuildError, match=r"GB") as err:
         build_map_from_rays(np.array([2.0, 2.0, 1.5]), pts, resolution_m=0.0005)
     assert "coarser resolution" in str(err.value)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    a=st.floats(-0.4, 0.4),
+    b=st.floats(-0.4, 0.4),
+    c=st.floats(-1.0, 1.0),
+    seed=st.integers(0, 2**16),
+)
+def test_rays_to_random_plane_give_its_distance(a: float, b: float, c: float, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0.0, 3.0, (50000, 2))
+    pts = np.column_stack([xy, a * xy[:, 0] + b * xy[:, 1] + c])
+    origin = np.array([1.5, 1.5, a * 1.5 + b * 1.5 + c + 1.5])
+    m = build_map_from_rays(origin, pts, RES, bounds_xy=(0.0, 0.0, 3.0, 3.0))
+    q = np.column_stack([rng.uniform(0.5, 2.5, (3000, 2)), np.zeros(3000)])
+    n = np.array([-a, -b, 1.0]) / np.sqrt(1 + a * a + b * b)
+    h = rng.uniform(0.0, 0.9, 3000)
+    q[:, 2] = a * q[:, 0] + b * q[:, 1] + c
+    q += h[:, None] * n
+    d = m.distance(q)
+    seen = m.observed(q) & (d > 0)
+    assert seen.mean() > 0.5
+    assert np.max(np.abs(d[seen] - h[seen])) <= RES
+    g = m.gradient(q[seen & (h > 0.1) & (h < 0.8)])
+    g /= np.linalg.norm(g, axis=1, keepdims=True)
+    # The voxel staircase of a tilted plane quantises the gradient a little.
+    assert np.median(g @ n) > 0.97 and np.mean(g @ n) > 0.95
