@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput, MapBuildError
-from server.autonomy.mapping.surface_normals import pca_normals
+from server.autonomy.mapping.surface_normals import NormalEstimator
 
 UNOBSERVED, FREE, OCCUPIED = 0, 1, 2
 
@@ -89,7 +89,7 @@ class TerrainMap:
         self.surface_normals = np.asarray(self.surface_normals, dtype=np.float64).reshape(-1, 3)
         if len(self.surface_points) != len(self.surface_normals):
             raise InvalidInput("surface_points and surface_normals must have the same length")
-        self._kdtree: Any = None
+        self._normals: Any = None
 
     # ----------------------------------------------------------------- geometry
     @property
@@ -197,20 +197,18 @@ class TerrainMap:
 
         Oriented into free space (along the SDF gradient, or +z where it vanishes). Where fewer
         than 3 surface points lie within the scale, the normalised SDF gradient is returned.
+        For scales above 5 voxels the surface points are thinned to one per ``scale / 5`` cell
+        first (at most 128 neighbours enter each PCA).
         """
         p = _as_points(points)
         if not scale_m > 0:
             raise InvalidInput(f"scale_m must be positive, got {scale_m}")
-        if self._kdtree is None and len(self.surface_points):
-            from scipy.spatial import cKDTree
-
-            self._kdtree = cKDTree(self.surface_points)
+        if self._normals is None:
+            self._normals = NormalEstimator(self.surface_points, self.resolution_m)
         g = self.gradient(p)
         g[np.linalg.norm(g, axis=1) < 1e-9] = (0.0, 0.0, 1.0)
         g /= np.linalg.norm(g, axis=1, keepdims=True)
-        if self._kdtree is None:
-            return g
-        return pca_normals(self._kdtree, self.surface_points, p, scale_m, g)
+        return self._normals.normals(p, scale_m, g)
 
     # ----------------------------------------------------------------- elevation
     def elevation(self, resolution_m: float | None = None) -> Elevation:

@@ -1,54 +1,83 @@
-"""PCA surface normals of a point cloud at a chosen scale (frames: G, metres)."""
+"""PCA surface normals of a point cloud at a chosen scale (frames: G, metres).
+
+For a scale much larger than the point spacing the cloud is first thinned on a grid of
+``scale / 5`` (one point per cell), so each neighbourhood holds at most ~100 points and the
+PCA is a fixed-size, fully vectorised computation.
+"""
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from scipy.spatial import cKDTree
 
 _BLOCK = 8192
+_K = 128
+_CELLS_PER_SCALE = 5.0
 
 
-def pca_normals(
-    tree: Any, cloud: np.ndarray, queries: np.ndarray, scale_m: float, reference: np.ndarray
-) -> np.ndarray:
-    """Normals of ``cloud`` points within ``scale_m`` of each query (smallest PCA axis).
+class NormalEstimator:
+    """Cached thinned clouds and k-d trees of one surface point cloud.
 
     Args:
-        tree: ``scipy.spatial.cKDTree`` built on ``cloud``.
         cloud: (M, 3) surface points in G (m).
-        queries: (N, 3) query points in G (m).
-        scale_m: Neighbourhood radius (m).
-        reference: (N, 3) unit vectors the normals are oriented to agree with; also the
-            answer where fewer than 3 cloud points lie within the radius.
-
-    Returns:
-        (N, 3) unit normals.
+        spacing_m: Typical point spacing (m), e.g. the voxel size.
     """
-    out = np.array(reference, dtype=np.float64, copy=True)
-    for s in range(0, len(queries), _BLOCK):
-        q = queries[s : s + _BLOCK]
-        lists = tree.query_ball_point(q, r=scale_m, return_sorted=False)
-        lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(lists))
-        good = lens >= 3
-        if not good.any():
-            continue
-        idx = np.concatenate([np.asarray(x, dtype=np.int64) for x, g in zip(lists, good, strict=True) if g])
-        sel = np.flatnonzero(good)
-        grp = np.repeat(np.arange(sel.size), lens[good])
-        d = cloud[idx] - q[sel][grp]
-        n = lens[good].astype(np.float64)
-        mu = np.stack([np.bincount(grp, d[:, a], sel.size) for a in range(3)], axis=1) / n[:, None]
-        cov = np.empty((sel.size, 3, 3))
-        for a in range(3):
-            for b in range(a, 3):
-                v = np.bincount(grp, d[:, a] * d[:, b], sel.size) / n - mu[:, a] * mu[:, b]
-                cov[:, a, b] = v
-                cov[:, b, a] = v
-        _, vecs = np.linalg.eigh(cov)
-        nrm = vecs[:, :, 0]
-        ref = out[s + sel]
-        flip = np.sum(nrm * ref, axis=1) < 0
-        nrm[flip] *= -1.0
-        out[s + sel] = nrm
-    return out
+
+    def __init__(self, cloud: np.ndarray, spacing_m: float) -> None:
+        self.cloud = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
+        self.spacing_m = float(spacing_m)
+        self._trees: dict[float, tuple[cKDTree, np.ndarray]] = {}
+
+    def _tree(self, scale_m: float) -> tuple[cKDTree, np.ndarray]:
+        cell = max(self.spacing_m, scale_m / _CELLS_PER_SCALE)
+        key = round(cell, 9)
+        if key not in self._trees:
+            pts = self.cloud
+            if cell > 1.5 * self.spacing_m:
+                ijk = np.floor(pts / cell).astype(np.int64)
+                _, first = np.unique(ijk, axis=0, return_index=True)
+                pts = pts[np.sort(first)]
+            self._trees[key] = (cKDTree(pts), pts)
+        return self._trees[key]
+
+    def normals(self, queries: np.ndarray, scale_m: float, reference: np.ndarray) -> np.ndarray:
+        """Normals (smallest PCA axis) of the cloud points within ``scale_m`` of each query.
+
+        Args:
+            queries: (N, 3) query points in G (m).
+            scale_m: Neighbourhood radius (m).
+            reference: (N, 3) unit vectors the normals are oriented to agree with; also the
+                answer where fewer than 3 cloud points lie within the radius.
+
+        Returns:
+            (N, 3) unit normals.
+        """
+        out = np.array(reference, dtype=np.float64, copy=True)
+        if len(self.cloud) < 3:
+            return out
+        tree, pts = self._tree(scale_m)
+        k = min(_K, len(pts))
+        for s in range(0, len(queries), _BLOCK):
+            q = queries[s : s + _BLOCK]
+            dist, idx = tree.query(q, k=k, distance_upper_bound=scale_m)
+            dist = dist.reshape(len(q), k)
+            idx = idx.reshape(len(q), k)
+            w = np.isfinite(dist)
+            n = w.sum(axis=1)
+            good = n >= 3
+            if not good.any():
+                continue
+            w, idx, qg = w[good], idx[good], q[good]
+            d = pts[np.minimum(idx, len(pts) - 1)] - qg[:, None, :]
+            d *= w[..., None]
+            cnt = n[good].astype(np.float64)
+            mu = d.sum(axis=1) / cnt[:, None]
+            cov = np.einsum("nki,nkj->nij", d, d) / cnt[:, None, None]
+            cov -= mu[:, :, None] * mu[:, None, :]
+            _, vecs = np.linalg.eigh(cov)
+            nrm = vecs[:, :, 0]
+            sel = np.flatnonzero(good) + s
+            flip = np.sum(nrm * out[sel], axis=1) < 0
+            nrm[flip] *= -1.0
+            out[sel] = nrm
+        return out
