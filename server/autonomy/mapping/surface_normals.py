@@ -7,8 +7,9 @@ PCA is a fixed-size, fully vectorised computation.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from scipy.spatial import cKDTree
 
 _BLOCK = 8192
 _K = 128
@@ -26,9 +27,11 @@ class NormalEstimator:
     def __init__(self, cloud: np.ndarray, spacing_m: float) -> None:
         self.cloud = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
         self.spacing_m = float(spacing_m)
-        self._trees: dict[float, tuple[cKDTree, np.ndarray]] = {}
+        self._trees: dict[float, tuple[Any, np.ndarray]] = {}
 
-    def _tree(self, scale_m: float) -> tuple[cKDTree, np.ndarray]:
+    def _tree(self, scale_m: float) -> tuple[Any, np.ndarray]:
+        from scipy.spatial import cKDTree  # lazy: keeps `import server.autonomy` light
+
         cell = max(self.spacing_m, scale_m / _CELLS_PER_SCALE)
         key = round(cell, 9)
         if key not in self._trees:
