@@ -5,8 +5,8 @@ For N poses (x, y, yaw) in the map frame G:
 1. The footprint (``RoverSpec.footprint_m``, in R) is rotated by yaw about gravity and each
    wheel, a sphere of the wheel radius, starts just above the highest occupied voxel under
    it. Wheels are lowered by sphere tracing: each step moves down by the ESDF distance
-   minus the wheel radius (never a fixed increment) until contact. A wheel that ends in,
-   or above, unobserved space is a failed settle.
+   minus the wheel radius (never a fixed increment) until contact. A wheel whose contact
+   has no observed (OCCUPIED) surface voxel at or near it is a failed settle (unobserved).
 2. Roll and pitch come from a least-squares plane through the four contacts.
 3. The safe chassis-height window: start where the limb with the highest contact is at
    its retraction limit; raise the chassis box (covered by spheres, checked against the
@@ -28,7 +28,7 @@ import numpy as np
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import RoverSpec
-from server.autonomy.sdf_lookup import OCCUPIED_STATE, UNOBSERVED_STATE, SdfLookup
+from server.autonomy.sdf_lookup import OCCUPIED_STATE, SdfLookup
 from server.autonomy.settle_types import (
     MODE_ACTIVE,
     MODE_PASSIVE,
@@ -96,6 +96,8 @@ class Settler:
         self.footprint = spec.footprint_array  # (4, 2) in R
         self.body_centres, self.body_radius = body_sphere_cover(spec, self.config.body_cell_m)
         self.coarse_centres, self.coarse_radius = body_sphere_cover(spec, spec.chassis_size_m[0] / 2)
+        g = np.arange(-2.0, 3.0)
+        self._block_offsets = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
         u = self.footprint[:, 0] - self.footprint[:, 0].mean()
         v = self.footprint[:, 1] - self.footprint[:, 1].mean()
         self._u = u
@@ -171,14 +173,7 @@ class Settler:
         found = found.reshape(-1, 4)
         centres[todo, :, 2] = zc
         cpts = centres[todo]
-        below = cpts - np.array([0.0, 0.0, r + 0.5 * lk.resolution_m])
-        # The ground under the wheel is seen when the voxel just below the contact is
-        # observed, or the contact voxel itself is an observed surface: ray-integrated maps
-        # (survey, SLAM) hold a one-voxel OCCUPIED shell over an UNOBSERVED interior, so
-        # "just below" can fall inside the terrain although the surface was scanned.
-        contact_occ = lk.state(cpts - np.array([0.0, 0.0, r])) == OCCUPIED_STATE
-        seen = (lk.state(cpts) != UNOBSERVED_STATE) & (
-            (lk.state(below) != UNOBSERVED_STATE) | contact_occ)
+        seen = self._ground_seen(cpts - np.array([0.0, 0.0, r]))
         wheel_ok = (found & seen).all(axis=1)
         reason[todo[~wheel_ok]] = SettleReason.UNOBSERVED
         contacts = centres - np.array([0.0, 0.0, r])
@@ -227,6 +222,28 @@ class Settler:
             body_z_min_m=h_min, body_z_max_m=h_max, mode=mode.astype(np.int8),
             contact_spread_m=spread, wheel_centres_world=centres,
         )
+
+    def _ground_seen(self, contacts: np.ndarray) -> np.ndarray:
+        """(..., ) True where the ground at a wheel contact was observed.
+
+        Ray-integrated maps (survey, SLAM) hold a one-voxel OCCUPIED shell where rays hit,
+        over an UNOBSERVED interior, and grazing rays can leave the free voxels just above a
+        slope unobserved. The ground is seen when the voxel at the contact or one voxel below
+        it is OCCUPIED (every fully observed map), else when any voxel of the 5x5x5 block
+        around the contact (+-2 voxels) is: the scanned shell beside a contact on a slope, or
+        under a thin unobserved layer that grazing rays left above the ground.
+        """
+        lk = self.lookup
+        res = lk.resolution_m
+        seen = (lk.state(contacts) == OCCUPIED_STATE) | (
+            lk.state(contacts - np.array([0.0, 0.0, res])) == OCCUPIED_STATE)
+        rest = np.flatnonzero(~seen.reshape(-1))
+        if rest.size:
+            flat = contacts.reshape(-1, 3)[rest]
+            block = flat[:, None, :] + self._block_offsets[None] * res
+            hit = (lk.state(block) == OCCUPIED_STATE).any(axis=1)
+            seen.reshape(-1)[rest] = hit
+        return seen
 
     def body_clearance(self, x: np.ndarray, y: np.ndarray, rot: np.ndarray, h: np.ndarray) -> np.ndarray:
         """Smallest ESDF clearance (m) of the chassis sphere cover at body heights h; < 0 collides.

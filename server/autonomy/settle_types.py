@@ -68,10 +68,15 @@ class SettleResult:
     def modes(self) -> list[Mode]:
         return [MODE_BY_CODE[int(m)] for m in self.mode]
 
+    @staticmethod
+    def concat(parts: list[SettleResult]) -> SettleResult:
+        """Results of several batches, in order, as one."""
+        return SettleResult(*(np.concatenate([getattr(p, f) for p in parts]) for f in _FIELDS))
+
     def subset(self, index: np.ndarray) -> SettleResult:
         """The results at ``index`` (bool mask or integer indices)."""
-        return SettleResult(
-            *(getattr(self, f)[index] for f in (
-                "ok", "reason", "world_from_rover", "contacts_world", "body_z_min_m",
-                "body_z_max_m", "mode", "contact_spread_m", "wheel_centres_world"))
-        )
+        return SettleResult(*(getattr(self, f)[index] for f in _FIELDS))
+
+
+_FIELDS = ("ok", "reason", "world_from_rover", "contacts_world", "body_z_min_m",
+           "body_z_max_m", "mode", "contact_spread_m", "wheel_centres_world")

@@ -34,11 +34,14 @@ class MotionConfig:
         linear_resolution_m: Spacing of settled poses along a straight line (m).
         angular_resolution_rad: Spacing of settled yaws while turning on the spot (rad).
         cache_size: Motions remembered (validity and cost) so planners asking twice pay once.
+        batch_poses: Poses settled per batch; a motion longer than this is settled batch by
+            batch in driving order and rejected at the first batch holding a failed pose.
     """
 
     linear_resolution_m: float = 0.05
     angular_resolution_rad: float = 0.10
     cache_size: int = 200_000
+    batch_poses: int = 128
 
 
 @dataclass
@@ -134,13 +137,21 @@ class MotionChecker:
         """Settle every pose of the motion and decide validity and cost (not cached)."""
         self.motions_checked += 1
         poses = self.discretise(s0, s1)
-        res = self.settler.settle(poses.x, poses.y, poses.yaw)
-        mode = res.mode
-        if not res.ok.all():
-            bad = int(np.flatnonzero(~res.ok)[0])
-            return MotionCheck(False, np.inf, poses, res, f"pose {bad}: {_reason(res, bad)}")
-        if self.modes == 1 and (mode == MODE_ACTIVE).any():
-            return MotionCheck(False, np.inf, poses, res, "active-suspension pose with modes=1")
+        parts: list[SettleResult] = []
+        batch = self.config.batch_poses
+        for k in range(0, poses.x.size, batch):
+            part = self.settler.settle(poses.x[k:k + batch], poses.y[k:k + batch], poses.yaw[k:k + batch])
+            parts.append(part)
+            bad_mode = self.modes == 1 and bool((part.mode == MODE_ACTIVE).any())
+            if not part.ok.all() or bad_mode:
+                res = SettleResult.concat(parts)
+                done = MotionPoses(poses.x[:res.ok.size], poses.y[:res.ok.size],
+                                   poses.yaw[:res.ok.size], poses.kind[:res.ok.size])
+                if not part.ok.all():
+                    bad = int(np.flatnonzero(~res.ok)[0])
+                    return MotionCheck(False, np.inf, done, res, f"pose {bad}: {_reason(res, bad)}")
+                return MotionCheck(False, np.inf, done, res, "active-suspension pose with modes=1")
+        res = parts[0] if len(parts) == 1 else SettleResult.concat(parts)
         c = res.contacts_world
         rise = np.diff(c[..., 2], axis=0)
         if rise.size and rise.max() > self.spec.conformable_feature_m:
