@@ -53,3 +53,26 @@ def test_motion_checker_rejects_the_approach_under_the_lip_and_accepts_the_ramp(
     off = mc.check((5.0, 4.0, np.pi), (2.0, 4.0, np.pi))  # off the lip: settling decides
     assert off.valid == bool(off.result.ok.all()), off.failure
     assert off.valid
+
+
+@pytest.fixture(scope="module")
+def surveyed_undercut() -> tuple[TerrainMap, dict]:
+    from server.sim.site_map import build_site_map
+    from server.sim.sites.scenarios import undercut_site
+
+    site = undercut_site(size_m=10.0)
+    return build_site_map(site, seed=0).tmap, dict(site.stats)
+
+
+def test_surveyed_undercut_site_rejects_the_approach_under_the_plate(surveyed_undercut: tuple[TerrainMap, dict]) -> None:
+    tmap, st = surveyed_undercut
+    mc = MotionChecker(Settler(tmap, SPEC), modes=2)
+    y = 5.0
+    under = mc.check((st["edge_x_m"] - 2.0, y, 0.0), (st["edge_x_m"] + 1.0, y, 0.0))
+    assert not under.valid and "overhang" in under.failure
+    # From the plateau the same ground is left over the lip: settling decides, and it settles.
+    off = mc.check((st["face_x_m"] + 0.5, y, np.pi), (st["edge_x_m"] - 2.0, y, np.pi))
+    assert off.valid, off.failure
+    # Up the ramp onto the plateau, towards the lip from above.
+    ramp = mc.check((st["ramp_side_start"][0], y, np.pi), (st["face_x_m"] + 0.5, y, np.pi))
+    assert ramp.valid, ramp.failure
