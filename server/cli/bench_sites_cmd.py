@@ -33,16 +33,18 @@ def _run(args: argparse.Namespace) -> int:
     out: dict[str, object] = {"size_m": args.size, "resolution_m": args.resolution, "runs": args.runs,
                               "load_avg_1min": round(psutil.getloadavg()[0], 2)}
     for sid in args.sites:
-        walls = []
+        walls, cpus = [], []
         site = None
         for _ in range(args.runs):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             site = generate_site(sid, seed=args.seed, size_m=args.size, resolution_m=args.resolution)
             walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
         assert site is not None
         out[f"site{sid}"] = {
             "wall_s_median": round(statistics.median(walls), 3),
             "wall_s_all": [round(w, 3) for w in walls],
+            "cpu_s_median": round(statistics.median(cpus), 3),
             "stages_s_last": site.stats["timings_s"],
             "n_vertices": len(site.vertices),
             "n_triangles": len(site.triangles),

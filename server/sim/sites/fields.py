@@ -90,9 +90,9 @@ def smooth_noise(rng: np.random.Generator, grid: SiteGrid, feature_m: float) -> 
         f = ndimage.gaussian_filter(white, sigma_px, mode="wrap").astype(np.float64)
     else:
         n_coarse = int(np.ceil(grid.size_m / feature_m)) + 4
-        knots = rng.standard_normal((n_coarse, n_coarse))
-        w = _bspline_matrix(n, grid.resolution_m / feature_m, n_coarse)
-        f = w @ knots @ w.T
+        knots = rng.standard_normal((n_coarse, n_coarse)).astype(np.float32)
+        w = _bspline_matrix(n, grid.resolution_m / feature_m, n_coarse).astype(np.float32)
+        f = (w @ knots @ w.T).astype(np.float64)
     std = float(f.std())
     return (f - float(f.mean())) / (std if std > 0 else 1.0)
 

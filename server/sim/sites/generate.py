@@ -32,6 +32,9 @@ from server.sim.sites.stats import (
 )
 from server.sim.sites.undercuts import place_undercuts
 
+# Bump whenever the terrain a given (site_id, seed, size, resolution) produces changes, so
+# caches keyed on those arguments (e.g. survey maps) can tell they are stale.
+GENERATOR_VERSION = 3
 MIN_SIZE_M = 5.0
 MAX_SIZE_M = 100.0
 MIN_RESOLUTION_M = 0.02
@@ -158,6 +161,7 @@ def generate_site(site_id: int, seed: int = 0, size_m: float = 40.0, resolution_
     slab_tops = [s.z_top_m - float(crust_surface[tuple(grid.to_index(s.polygon_xy_m.mean(axis=0, keepdims=True))[0])]) for s in slabs]
     stats: dict[str, object] = {
         "site_name": prof.name,
+        "generator_version": GENERATOR_VERSION,
         "size_m": grid.size_m,
         "resolution_m": grid.resolution_m,
         "grid_nodes": [grid.n, grid.n],

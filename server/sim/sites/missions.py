@@ -109,6 +109,8 @@ def plan_mission(
     if len(cand) < 3 or leg_min < 2.0:
         return None
     xy = cand[:, :2]
+    if len(xy) > 20000:  # plenty of choice; keeps the search cheap on 100 m sites
+        xy = xy[np.sort(rng.choice(len(xy), 20000, replace=False))]
     for n_goals in range(int(rng.integers(2, 5)), 1, -1):
         for _ in range(60):
             pts = [xy[int(rng.integers(len(xy)))]]

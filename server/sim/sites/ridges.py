@@ -144,15 +144,11 @@ def rasterise_ridges(grid: SiteGrid, rs: RidgeSamples, crest_noise: np.ndarray) 
     prof = np.where(core, h, np.where(back, h * slope, 0.0))
     heights = np.zeros(grid.shape)
     heights[ni, nj] = prof
-    on = heights > 0.0
     ridge_id = np.full(grid.shape, -1, dtype=np.int32)
     ridge_id[ni, nj] = np.where(prof > 0.0, rs.ridge[k], -1)
     distance = dist_px * res
     distance[ni, nj] = d
     crest = np.zeros(rs.n_ridges)
-    if on.any():
-        crest = np.asarray(
-            ndimage.maximum(heights, labels=ridge_id + 1, index=np.arange(1, rs.n_ridges + 1)),
-            dtype=np.float64,
-        )
+    hit = prof > 0.0
+    np.maximum.at(crest, rs.ridge[k][hit], prof[hit])  # measured crest height per ridge
     return RidgeLayer(heights, ridge_id, distance, crest)
