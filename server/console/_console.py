@@ -1,0 +1,170 @@
+"""The viser operator console: one scene shared by every browser, driven by a MissionManager.
+
+A sync thread polls ``manager.snapshot()`` at 10 Hz and redraws only what changed (goal list,
+plan, telemetry), so what one browser does, every browser sees.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import deque
+from typing import Any
+
+import numpy as np
+import viser
+
+from server.autonomy.rover_spec import RoverSpec
+from server.autonomy.transforms import Pose
+from server.console._display_mesh import display_mesh
+from server.console._panel import ControlPanel
+from server.console._picking import GoalPicker
+from server.console._scene import SceneLayers
+
+log = logging.getLogger(__name__)
+PLOT_KEEP = 600  # telemetry samples kept for the plots
+
+
+class Console:
+    """The 3-D console.
+
+    Args:
+        manager: The server's MissionManager.
+        spec: The rover (drawn from it).
+        host: Bind address of the viser server.
+        port: Port of the viser server.
+        rate_hz: Scene sync rate (Hz).
+    """
+
+    def __init__(self, manager: Any, spec: RoverSpec, host: str = "127.0.0.1",
+                 port: int = 8080, rate_hz: float = 10.0) -> None:
+        self.manager = manager
+        self.spec = spec
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.server.scene.set_up_direction("+z")
+        self.layers = SceneLayers(self.server, spec)
+        self.panel = ControlPanel(self.server, manager)
+        self.picker: GoalPicker | None = None
+        self.ready = threading.Event()
+        self._period_s = 1.0 / rate_hz
+        self._stop = threading.Event()
+        self._seen = {"goals": -1, "plan": -1, "telemetry": -1}
+        self._plots: deque[tuple[float, float, float, float, float, float]] = deque(
+            maxlen=PLOT_KEEP)
+        self.server.scene.on_click()(self._on_click)
+        self._thread = threading.Thread(target=self._run, name="console-sync", daemon=True)
+        self._thread.start()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.server.get_host()}:{self.server.get_port()}/"
+
+    # ---- clicks ---------------------------------------------------------------------------
+    def _on_click(self, event: Any) -> None:
+        if self.picker is None:
+            return
+        hit = self.picker.pick(event.ray_origin, event.ray_direction)
+        if hit is None:
+            self.panel.status.content = "click missed the terrain"
+            return
+        from server.api.goal_list import Goal
+
+        try:
+            self.manager.goals.add(Goal(hit[0], hit[1]))
+            self.panel.status.content = f"goal added at ({hit[0]:.2f}, {hit[1]:.2f}) m"
+        except Exception as exc:
+            self.panel.status.content = f"**goal not added:** {exc}"
+
+    # ---- sync loop ------------------------------------------------------------------------
+    def _load_terrain(self) -> None:
+        site_id = self.manager.settings.site
+        site = self.manager.site_maps.site(site_id)
+        self.picker = GoalPicker(site.vertices, site.triangles)
+        self.layers.terrain(display_mesh(site.vertices, site.triangles))
+        cx = cy = site.size_m / 2.0
+        cam = self.server.initial_camera
+        cam.position = (cx - 0.55 * site.size_m, cy - 0.55 * site.size_m, 0.45 * site.size_m)
+        cam.look_at = (cx, cy, 0.0)
+        start = site.mission.start if site.mission is not None else (cx, cy, 0.0)
+        z0 = self._terrain_z(start[0], start[1])
+        self.layers.rover(Pose.from_xyz_rpy(start[0], start[1], z0 - self.spec.contact_z_nominal_m
+                                            + self.spec.wheel_radius_m * 0, 0, 0, start[2]))
+
+    def _terrain_z(self, x: float, y: float) -> float:
+        assert self.picker is not None
+        hit = self.picker.pick((x, y, 100.0), (0.0, 0.0, -1.0))
+        return 0.0 if hit is None else hit[2]
+
+    def _run(self) -> None:
+        try:
+            self._load_terrain()
+        except Exception:
+            log.exception("console: could not load the terrain")
+        self.ready.set()
+        while not self._stop.wait(self._period_s):
+            try:
+                self.sync()
+            except Exception:
+                log.exception("console: sync failed")
+
+    def sync(self) -> None:
+        """Redraw whatever changed in the manager since the last call."""
+        snap = self.manager.snapshot()
+        if snap.goals_version != self._seen["goals"]:
+            self._seen["goals"] = snap.goals_version
+            self._draw_goals(snap.goals)
+        if snap.plan_version != self._seen["plan"]:
+            self._seen["plan"] = snap.plan_version
+            self.layers.plan(snap.plan)
+        if snap.telemetry_seq != self._seen["telemetry"] and snap.telemetry is not None:
+            self._seen["telemetry"] = snap.telemetry_seq
+            self._draw_telemetry(snap.telemetry, snap.track, snap.running_id)
+
+    def _draw_goals(self, goals: list[Any]) -> None:
+        pts = [(g.x, g.y, self._terrain_z(g.x, g.y) if self.picker else 0.0) for g in goals]
+        self.layers.goals(pts)
+        lines = [f"{k + 1}. ({g.x:.2f}, {g.y:.2f}) m" for k, g in enumerate(goals)]
+        self.panel.goal_list.content = "\n".join(lines) if lines else "_click the terrain_"
+
+    def _draw_telemetry(self, tel: dict[str, Any], track: list[Any], running: int | None) -> None:
+        pose = tel.get("world_from_rover")
+        if isinstance(pose, dict):
+            contacts = tel.get("contacts_world")
+            c = None if contacts is None else np.asarray(
+                [[p["x"], p["y"], p["z"]] for p in contacts], float)
+            self.layers.rover(Pose.from_dict(pose), c)
+        self.layers.track(track)
+        self.panel.telemetry.content = "\n".join([
+            f"mission: {running if running is not None else 'ended'}",
+            f"t: {tel.get('t_s', 0.0):.1f} s, tracker: **{tel.get('tracker_state')}**, "
+            f"mode: {tel.get('mode')}",
+            f"distance: {tel.get('distance_m', 0.0):.2f} m, "
+            f"energy: {tel.get('energy_kj_per_m', 0.0):.1f} kJ/m",
+            f"disengagements: {tel.get('failures', 0)}, recoveries: {tel.get('recoveries', 0)}",
+            f"localization: {tel.get('localization_health')}",
+        ])
+        planned = tel.get("wheel4_planned_z_m")
+        self._plots.append((
+            float(tel.get("t_s", 0.0)),
+            float("nan") if planned is None else float(planned),
+            float(tel.get("wheel4_contact_z_m", float("nan"))),
+            float(tel.get("speed_mps", 0.0)),
+            float(tel.get("motor_current_max_a", 0.0)),
+            float(tel.get("motor_current_mean_a", 0.0)),
+        ))
+        if len(self._plots) >= 2:
+            a = np.asarray(self._plots, float).T
+            self.panel.wheel_plot.data = (a[0], a[1], a[2])
+            self.panel.speed_plot.data = (a[0], a[3])
+            self.panel.current_plot.data = (a[0], a[4], a[5])
+
+    def stop(self) -> None:
+        """Stop the sync thread and the viser server."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.server.stop()
+
+
+def start_console(manager: Any, spec: RoverSpec, host: str, port: int) -> Console:
+    """Start the console on ``host:port`` (used by ``rover serve``); returns a handle with stop()."""
+    return Console(manager, spec, host=host, port=port)

@@ -1,0 +1,51 @@
+"""The console on a real MissionManager: clicks add goals, plans are drawn, state is shared."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.console import Console
+from tests.console.conftest import free_port
+
+
+@dataclass(frozen=True)
+class ClickEvent:
+    """What viser hands a click callback: only a ray (viser 1.1.1)."""
+
+    ray_origin: tuple[float, float, float]
+    ray_direction: tuple[float, float, float]
+
+
+def test_click_plan_and_shared_state(manager) -> None:
+    console = Console(manager, DEFAULT_SPEC, host="127.0.0.1", port=free_port())
+    try:
+        assert console.ready.wait(60.0)
+        assert console.picker is not None
+        site = manager.site_maps.site(manager.settings.site)
+        gx, gy = site.mission.goals[0]
+        z = console.picker.pick((gx, gy, 50.0), (0.0, 0.0, -1.0))[2]
+        origin = np.array([gx - 3.0, gy - 3.0, z + 5.0])
+        console._on_click(ClickEvent(tuple(origin), tuple(np.array([gx, gy, z]) - origin)))
+        goals, _ = manager.goals.snapshot()
+        assert len(goals) == 1
+        assert abs(goals[0].x - gx) < 0.05 and abs(goals[0].y - gy) < 0.05
+        # A miss changes nothing and says so.
+        console._on_click(ClickEvent((gx, gy, 50.0), (0.0, 0.0, 1.0)))
+        assert len(manager.goals.snapshot()[0]) == 1
+        assert "missed" in console.panel.status.content
+        console.sync()
+        assert console.panel.goal_list.content.startswith("1. (")
+        # Plan through the manager (as the Plan button does); the console draws it.
+        _, path = manager.plan_goal_list(planner="abitstar", plan_time_s=2.0, modes=2)
+        assert path["status"] in ("exact", "approximate")
+        console.sync()
+        assert console.layers.plans_drawn == 1
+        # Another client (the REST API) clears the goal list: the console follows.
+        manager.goals.clear()
+        console.sync()
+        assert "click the terrain" in console.panel.goal_list.content
+    finally:
+        console.stop()
