@@ -12,7 +12,7 @@ from fastapi.testclient import TestClient
 from server.api.app import create_app
 from server.api.settings import Settings
 
-SITE_SIZE_M = 12.0
+SITE_SIZE_M = 16.0
 
 
 def free_port() -> int:

@@ -19,13 +19,31 @@ class ClickEvent:
     ray_direction: tuple[float, float, float]
 
 
+def _settleable_goal(manager) -> tuple[float, float]:
+    """A point the planner accepts as a goal, a few metres from the start."""
+    from server.api.goal_list import Goal
+
+    sx, sy, _ = manager.site_maps.suggested_start(manager.settings.site)
+    size = manager.settings.site_size_m
+    for r in (4.0, 3.0, 5.0, 2.5):
+        for a in np.linspace(0, 2 * np.pi, 12, endpoint=False):
+            gx, gy = sx + r * np.cos(a), sy + r * np.sin(a)
+            if not (1.5 < gx < size - 1.5 and 1.5 < gy < size - 1.5):
+                continue
+            try:
+                manager.site_maps.check_goals(manager.settings.site, [Goal(gx, gy)])
+            except Exception:
+                continue
+            return float(gx), float(gy)
+    raise AssertionError("no settleable goal near the start")
+
+
 def test_click_plan_and_shared_state(manager) -> None:
     console = Console(manager, DEFAULT_SPEC, host="127.0.0.1", port=free_port())
     try:
         assert console.ready.wait(60.0)
         assert console.picker is not None
-        site = manager.site_maps.site(manager.settings.site)
-        gx, gy = site.mission.goals[0]
+        gx, gy = _settleable_goal(manager)
         z = console.picker.pick((gx, gy, 50.0), (0.0, 0.0, -1.0))[2]
         origin = np.array([gx - 3.0, gy - 3.0, z + 5.0])
         console._on_click(ClickEvent(tuple(origin), tuple(np.array([gx, gy, z]) - origin)))
