@@ -26,7 +26,7 @@ from server.sim.site import Site
 from server.sim.survey import DEFAULT_STATION_SPACING_M, simulate_survey
 
 # Bump when the map pipeline changes so stale caches are rebuilt.
-MAP_CACHE_VERSION = 1
+MAP_CACHE_VERSION = 2  # 2: survey tripods keep clear of the mission points
 MESH_FILE = "terrain_mesh.ply"
 SITE_IDS = (1, 2, 3)
 
@@ -81,9 +81,12 @@ def build_site_map(
     grid_for_points(np.stack([lo, hi]), params, (0.0, 0.0, site.size_m, site.size_m)).check_memory()
     t0, c0 = time.perf_counter(), time.process_time()
     rc = MeshRaycaster(site.vertices, site.triangles)
+    mission_xy = None
+    if site.mission is not None:
+        mission_xy = np.array([site.mission.start[:2], *site.mission.goals], dtype=float)
     scan = simulate_survey(
         site.vertices, site.triangles, site.size_m, spec.survey, spacing_m=spacing_m, seed=s,
-        raycaster=rc,
+        raycaster=rc, keep_clear_xy=mission_xy,
     )
     t1, c1 = time.perf_counter(), time.process_time()
     grid = grid_for_points(scan.points, params, (0.0, 0.0, site.size_m, site.size_m))

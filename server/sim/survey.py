@@ -73,11 +73,16 @@ def station_layout(
     spacing_m: float = DEFAULT_STATION_SPACING_M,
     seed: int = 0,
     height_m: float = DEFAULT_SPEC.survey.height_m,
+    keep_clear_xy: np.ndarray | None = None,
+    clear_radius_m: float = 2.5,
 ) -> np.ndarray:
     """Jittered grid of stations over [0, size_m]^2, ``height_m`` above the ground (G, m).
 
     ``ceil(size / spacing)`` stations per side (at least 2), each jittered by up to 15 % of
-    the spacing with ``np.random.default_rng(seed)``.
+    the spacing with ``np.random.default_rng(seed)``. Stations are then pushed at least
+    ``clear_radius_m`` away from each ``keep_clear_xy`` point (N, 2): the ground under a
+    tripod lies in its blind cone, so a surveyor sets up away from where the rover will start
+    and where its goals lie.
     """
     if not (size_m > 0 and spacing_m > 0):
         raise InvalidInput("size_m and spacing_m must be positive")
@@ -87,9 +92,27 @@ def station_layout(
     xy = np.stack(np.meshgrid(c, c, indexing="ij"), axis=2).reshape(-1, 2)
     rng = np.random.default_rng(seed)
     xy = xy + rng.uniform(-0.15, 0.15, xy.shape) * step
+    if keep_clear_xy is not None and len(keep_clear_xy):
+        xy = _push_clear(xy, np.asarray(keep_clear_xy, float).reshape(-1, 2), clear_radius_m)
+        xy = np.clip(xy, 0.0, size_m)
     z = ground_height(raycaster, xy, z_top)
     keep = np.isfinite(z)
     return np.column_stack([xy[keep], z[keep] + height_m])
+
+
+def _push_clear(xy: np.ndarray, points: np.ndarray, radius_m: float) -> np.ndarray:
+    """Move each station radially out of the ``radius_m`` disc of every point (a few passes)."""
+    xy = xy.copy()
+    for _ in range(4):
+        d = xy[:, None, :] - points[None, :, :]  # (S, P, 2)
+        dist = np.linalg.norm(d, axis=2)
+        near = dist < radius_m
+        if not near.any():
+            break
+        for s, p in zip(*np.nonzero(near), strict=True):
+            v = d[s, p] if dist[s, p] > 1e-6 else np.array([1.0, 0.0])
+            xy[s] = points[p] + v / np.linalg.norm(v) * radius_m * 1.01
+    return xy
 
 
 def simulate_survey(
@@ -101,6 +124,7 @@ def simulate_survey(
     spacing_m: float = DEFAULT_STATION_SPACING_M,
     seed: int = 0,
     raycaster: MeshRaycaster | None = None,
+    keep_clear_xy: np.ndarray | None = None,
 ) -> SurveyScan:
     """Survey a mesh from a station grid (or the given stations).
 
@@ -113,6 +137,7 @@ def simulate_survey(
         spacing_m: Station grid spacing (m) when ``stations`` is None.
         seed: Seeds the station jitter and the range noise.
         raycaster: Reuse an existing MeshRaycaster of the same mesh.
+        keep_clear_xy: (N, 2) places no tripod may stand on (see :func:`station_layout`).
 
     Returns:
         The returns of every station (misses and hits beyond max range dropped).
@@ -120,7 +145,8 @@ def simulate_survey(
     rc = raycaster if raycaster is not None else MeshRaycaster(vertices, triangles)
     z_top = float(np.max(vertices[:, 2])) + 10.0
     if stations is None:
-        stations = station_layout(rc, size_m, z_top, spacing_m, seed, spec.height_m)
+        stations = station_layout(rc, size_m, z_top, spacing_m, seed, spec.height_m,
+                                  keep_clear_xy=keep_clear_xy)
     stations = np.asarray(stations, dtype=np.float64).reshape(-1, 3)
     if len(stations) == 0:
         raise InvalidInput("no survey station stands on the mesh; check the site bounds")

@@ -62,3 +62,13 @@ def test_station_layout_is_seeded_grid_on_the_ground() -> None:
     assert a.shape == (9, 3) and np.array_equal(a, b) and not np.array_equal(a, c)
     on_box = np.all((a[:, :2] > 6) & (a[:, :2] < 7), axis=1)
     assert np.allclose(a[~on_box, 2], DEFAULT_SPEC.survey.height_m)
+
+
+def test_stations_keep_clear_of_mission_points() -> None:
+    v = np.array([[0, 0, 0], [20, 0, 0], [20, 20, 0], [0, 20, 0]], float)
+    rc = MeshRaycaster(v, np.array([[0, 1, 2], [0, 2, 3]]))
+    free = station_layout(rc, 20.0, 10.0, spacing_m=10.0, seed=1)
+    keep = free[:2, :2] + 0.3  # right beside two tripods
+    moved = station_layout(rc, 20.0, 10.0, spacing_m=10.0, seed=1, keep_clear_xy=keep)
+    d = np.linalg.norm(moved[:, None, :2] - keep[None], axis=2)
+    assert d.min() >= 2.5 and len(moved) == len(free)
