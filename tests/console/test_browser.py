@@ -73,8 +73,9 @@ def test_click_terrain_then_plan_in_chromium(served, tmp_path: Path) -> None:  #
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.set_default_timeout(120_000)  # a loaded 2-core machine renders slowly
             page.goto(console_url)
-            page.get_by_text("Plan", exact=True).first.wait_for(timeout=60_000)
+            page.get_by_text("Plan", exact=True).first.wait_for()
             time.sleep(4.0)  # let the terrain mesh arrive and render
             boxes = [b for c in page.locator("canvas").all() if (b := c.bounding_box())]
             assert boxes, "the console shows no canvas"
