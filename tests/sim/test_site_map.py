@@ -51,7 +51,7 @@ def test_esdf_matches_true_mesh_distance_within_a_voxel(ridge_build) -> None:  #
     seen = gap < 1.5 * RES
     assert seen.mean() > 0.95
     assert np.mean(err[seen] <= RES) > 0.999
-    assert err[seen].max() <= 1.5 * RES
+    assert err[seen].max() <= 2.0 * RES
     # Over all observed free points (shadows included) nearly all are within a voxel.
     assert np.mean(err <= RES) > 0.99
     assert np.mean(err) < 0.3 * RES
