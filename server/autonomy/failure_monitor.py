@@ -121,6 +121,9 @@ class FailureMonitor:
         m = spec.drive_motor
         self.drive_current_limit_a = spec.wheel_torque_limit_nm / (m.k_emf_vs_per_rad * m.gear_ratio)
         self.events: list[FailureEvent] = []
+        self._clear_state()
+
+    def _clear_state(self) -> None:
         self._hist: deque[tuple[float, float, float, float, float, float]] = deque()
         self._loads: deque[tuple[float, np.ndarray]] = deque()
         self._rates: deque[tuple[float, float]] = deque()
@@ -130,8 +133,8 @@ class FailureMonitor:
         self._sat_since: float | None = None
 
     def reset(self) -> None:
-        """Forget history and re-arm every kind (after a recovery)."""
-        self.__init__(self.spec, self.config)  # type: ignore[misc]
+        """Forget history and re-arm every kind (after a recovery); ``events`` is kept."""
+        self._clear_state()
 
     def update(self, frame: SensorFrame, odom_pose: Pose, commanded_vx_mps: float | None = None,
                commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None) -> list[FailureEvent]:

@@ -1,9 +1,10 @@
 """``rover bench sim``: real-time factor of the PyBullet rover (JSON on stdout).
 
 Drives the rover (active suspension, 0.1 m/s) on a generated site with the LiDAR at its
-10 Hz rate and reports the real-time factor = simulated time / wall time, median of
---repeat runs, plus the same without the LiDAR and the process CPU-time factor (less
-sensitive to other jobs on a shared machine).
+10 Hz rate and reports the real-time factor = simulated time / wall time of the drive
+loop (world set-up reported apart as setup_s), median of --repeat runs, plus the same
+without the LiDAR and the process CPU-time factor (less sensitive to other jobs on a
+shared machine).
 """
 
 from __future__ import annotations
@@ -33,11 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _one(site: Any, args: argparse.Namespace, lidar: bool) -> dict[str, float]:
     from server.sim.drive import run_drive
 
-    cpu0 = time.process_time()
     r = run_drive(site, args.mode, args.seconds, 0.1, seed=args.seed, lidar=lidar)
-    cpu = time.process_time() - cpu0
-    return {"rtf": r.rtf, "cpu_rtf": r.sim_s / cpu if cpu > 0 else float("inf"),
-            "sim_s": r.sim_s, "wall_s": r.wall_s, "distance_m": r.distance_m}
+    return {"rtf": r.rtf, "cpu_rtf": r.cpu_rtf, "sim_s": r.sim_s, "wall_s": r.wall_s,
+            "setup_s": r.setup_s, "distance_m": r.distance_m}
 
 
 def _bench(args: argparse.Namespace) -> int:

@@ -44,7 +44,10 @@ class DriveResult:
         wheel_lift_s: Time with fewer than four wheels in contact (s).
         failures: Monitor events as dicts (kind, t_s, x, y, detail).
         collapses: Fragile patches broken (truth).
-        sim_s, wall_s, rtf: Simulated and wall time (s) and their ratio.
+        sim_s, wall_s: Simulated time driven and total wall time incl. set-up (s).
+        rtf: Real-time factor of the drive loop: sim_s / loop wall time (set-up excluded).
+        cpu_rtf: sim_s / process CPU time of the loop (less sensitive to other jobs).
+        setup_s: Wall time to build the world (terrain bodies, LiDAR BVH) and settle (s).
         final_pose: x, y, z, qw, qx, qy, qz of R in G at the end.
         peak_hub_contact: Whether a fork or hub touched the terrain at any tick (truth).
         final_contacts_z: Wheel contact heights in G at the end, limbs 1..4 (m, truth).
@@ -64,6 +67,8 @@ class DriveResult:
     sim_s: float
     wall_s: float
     rtf: float
+    cpu_rtf: float = float("nan")
+    setup_s: float = 0.0
     final_pose: dict[str, float] = field(default_factory=dict)
     peak_hub_contact: bool = False
     final_contacts_z: list[float] = field(default_factory=list)
@@ -112,6 +117,8 @@ def run_drive(site: Site, mode: Mode | str, seconds: float, vx_mps: float, wz_ra
         hub = False
         events: list[dict[str, object]] = []
         sim0 = rover.t_s
+        setup_s = time.perf_counter() - wall0
+        loop_wall0, loop_cpu0 = time.perf_counter(), time.process_time()
         heading_err = 0.0
         while rover.t_s < t_end - 1e-9:
             frame = rover.read()
@@ -148,6 +155,8 @@ def run_drive(site: Site, mode: Mode | str, seconds: float, vx_mps: float, wz_ra
         final_truth = rover.truth()
         final = final_truth.world_from_rover
         sim_s = rover.t_s - sim0
+        loop_wall = time.perf_counter() - loop_wall0
+        loop_cpu = time.process_time() - loop_cpu0
         wall = time.perf_counter() - wall0
         return DriveResult(
             distance_m=distance,
@@ -163,7 +172,9 @@ def run_drive(site: Site, mode: Mode | str, seconds: float, vx_mps: float, wz_ra
             collapses=len(rover.collapses),
             sim_s=sim_s,
             wall_s=wall,
-            rtf=sim_s / wall if wall > 0 else float("inf"),
+            rtf=sim_s / loop_wall if loop_wall > 0 else float("inf"),
+            cpu_rtf=sim_s / loop_cpu if loop_cpu > 0 else float("inf"),
+            setup_s=setup_s,
             final_pose=final.to_dict(),
             peak_hub_contact=hub,
             final_contacts_z=[float(z) for z in final_truth.contacts_world[:, 2]],

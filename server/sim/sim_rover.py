@@ -139,6 +139,7 @@ class SimRover:
         self._lidar_period = 1.0 / spec.lidar.rate_hz
         self._next_lidar_t = 0.0
         self._pending_scan: LidarScan | None = None
+        self._settling = False
         if lidar:
             from server.sim.lidar import LidarModel
 
@@ -172,11 +173,15 @@ class SimRover:
                 q = self._hold_limbs[i, j] if j < 3 else 0.0
                 p.resetJointState(self.body, int(self.joint_idx[i, j]), q, 0.0, physicsClientId=self.client)
         # Free-rolling wheels first, so the drop does not lock stress into the wheel contacts.
+        # No LiDAR sweeps while settling; the first comes at the first step after it.
+        self._settling = True
         self.command(JointCommand(limb_positions_rad=self._hold_limbs.copy()))
         self._wheel_force_nm(FREE_WHEEL_TORQUE_NM)
         self.step(duration_s / 2.0)
         self.command(JointCommand(limb_positions_rad=self._hold_limbs.copy()))
         self.step(duration_s / 2.0)
+        self._settling = False
+        self._next_lidar_t = self.t_s
 
     # ----------------------------------------------------------------------------- RoverIO
     def command(self, cmd: JointCommand) -> None:
@@ -235,7 +240,7 @@ class SimRover:
             if self.t_s + 1e-9 >= self._next_imu_t:
                 self._sample_imu()
                 self._next_imu_t += self._imu_period
-            if self._lidar is not None and self.t_s + 1e-9 >= self._next_lidar_t:
+            if self._lidar is not None and not self._settling and self.t_s + 1e-9 >= self._next_lidar_t:
                 self._pending_scan = self._lidar.scan(self._world_from_rover_matrix(), self.t_s)
                 self._next_lidar_t += self._lidar_period
             if self.terrain.patches and self._steps % BREAK_CHECK_STEPS == 0:

@@ -100,3 +100,12 @@ def test_rearms_after_the_condition_clears_and_rejects_bad_time() -> None:
     assert run(mon, seq, vx=0.0) == ["overheating", "overheating"]
     with pytest.raises(InvalidInput):
         mon.update(frame(float("nan")), Pose(0, 0, 0))
+
+
+def test_reset_rearms_but_keeps_the_event_log() -> None:
+    mon = FailureMonitor(SPEC)
+    hot = [frame(k * DT, temp_c=SPEC.thermal.limit_c + 1.0) for k in range(5)]
+    assert run(mon, hot, vx=0.0) == ["overheating"]
+    mon.reset()
+    assert run(mon, hot, vx=0.0) == ["overheating"]
+    assert len(mon.events) == 2
