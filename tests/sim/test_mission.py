@@ -1,0 +1,82 @@
+"""One short real mission: generated site, cached global map, SimRover, truth localizer,
+OMPL planner, tracker, mobility controller and failure monitor, with an MCAP log."""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+
+import pytest
+
+from server.sim.mission import MissionConfig, MissionControl, run_mission
+from server.sim.run_log import read_run_log
+
+SITE, SEED, SIZE = 1, 0, 12.0
+
+
+def _goal_ahead(dist_m: float) -> tuple[float, float]:
+    from server.sim.sites import generate_site
+
+    site = generate_site(SITE, SEED, SIZE)
+    assert site.mission is not None
+    sx, sy, _ = site.mission.start
+    gx, gy = site.mission.goals[0]
+    b = math.atan2(gy - sy, gx - sx)
+    return sx + dist_m * math.cos(b), sy + dist_m * math.sin(b)
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory: pytest.TempPathFactory):
+    out = tmp_path_factory.mktemp("mission")
+    cfg = MissionConfig(site_id=SITE, seed=SEED, size_m=SIZE, goals=[_goal_ahead(2.0)],
+                        localizer="truth", plan_time_s=2.0, max_sim_s=120.0, out_dir=out)
+    tele = []
+    return cfg, run_mission(cfg, on_telemetry=tele.append), tele
+
+
+def test_short_mission_completes_with_metrics(mission) -> None:
+    cfg, res, tele = mission
+    assert res.status == "completed", res.message
+    m = res.metrics
+    assert 1.5 <= m["distance_m"] <= 3.0  # 2 m goal within the 0.35 m tolerance
+    assert m["failures"] == 0 and m["raw_events"] == 0 and res.failure_class is None
+    assert m["rmse_wheel_contact_m"] is not None and m["rmse_wheel_contact_m"] <= 0.11
+    assert m["energy_kj_per_m"] > 0 and m["hotel_kj"] > 0
+    assert m["time_to_goal_s"] is not None and m["time_to_goal_s"] >= m["distance_m"] / 0.2
+    assert len(res.plans) >= 1 and res.plans[0].status == "exact"
+    g = cfg.goals[0]
+    end = res.track[-1]
+    assert math.hypot(end.x - g[0], end.y - g[1]) <= 0.5
+    # Telemetry ~2 Hz of sim time, the first plan attached once.
+    assert len(tele) >= m["loop_sim_s"] / 0.5 - 2
+    assert sum(t.new_plan is not None for t in tele) == len(res.plans)
+    assert {t.tracker_state for t in tele} & {"steer", "drive"}
+
+
+def test_run_log_and_summary(mission) -> None:
+    cfg, res, _ = mission
+    summary = json.loads((cfg.out_dir / "summary.json").read_text())
+    for k in ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
+              "recoveries", "energy_kj_per_m", "wall_s"):
+        assert k in summary
+    assert summary["distance_m"] == pytest.approx(res.metrics["distance_m"])
+    log = read_run_log(res.log_path)
+    assert len(log["/rover/truth"]) == len(log["/telemetry"]) >= 5
+    assert len(log["/plan"]) == len(res.plans) and "/lidar" in log
+
+
+def test_cancel_from_another_thread_stops_the_rover(tmp_path) -> None:
+    control = MissionControl()
+    seen = []
+
+    def on_tele(t) -> None:
+        seen.append(t)
+        if len(seen) == 6:
+            threading.Thread(target=control.cancel).start()
+
+    cfg = MissionConfig(site_id=SITE, seed=SEED, size_m=SIZE, goals=[_goal_ahead(2.0)],
+                        localizer="truth", plan_time_s=2.0, max_sim_s=120.0)
+    res = run_mission(cfg, control, on_telemetry=on_tele)
+    assert res.status == "cancelled" and res.metrics["failures"] == 0
+    assert res.metrics["distance_m"] < 1.5
