@@ -27,6 +27,8 @@ class LocalGoalParams:
         max_bearing_deg: Widest bearing offset tried (deg).
         clear_radius_m: Disk around a candidate that must be observed (m).
         min_observed_fraction: Fraction of that disk with an observed surface.
+        grid_m: Elevation cell size for the observed test (m); coarser than the map so the
+            gaps between LiDAR rings do not count as unobserved.
         max_candidates: How many candidates to hand to the planner, best first.
     """
 
@@ -36,8 +38,9 @@ class LocalGoalParams:
     bearing_step_deg: float = 15.0
     max_bearing_deg: float = 90.0
     clear_radius_m: float = 0.8
-    min_observed_fraction: float = 0.9
+    min_observed_fraction: float = 0.7
     max_candidates: int = 4
+    grid_m: float = 0.25
 
 
 def _observed_fraction(heights: np.ndarray, x0: float, y0: float, res: float,
@@ -71,7 +74,7 @@ def local_subgoals(terrain_map: Any, start: tuple[float, float, float],
     p = params or LocalGoalParams()
     if terrain_map is None:
         return []
-    elev = terrain_map.elevation()
+    elev = terrain_map.elevation(max(p.grid_m, float(terrain_map.resolution_m)))
     h, x0, y0, res = elev.heights, elev.x0, elev.y0, elev.resolution_m
     sx, sy = start[0], start[1]
     dx, dy = goal[0] - sx, goal[1] - sy

@@ -67,6 +67,7 @@ class NavigatorParams:
         goal_tolerance_m: R within this xy distance of a goal reaches it (m).
         replan_every_m: Local-only: replan after driving this far on one plan (m).
         off_path_replan_m: Replan when R is this far (xy) from the planned path (m).
+        plan_retry_wait_s: Wait (standing still) after a failed plan before the next (s).
         max_plan_failures: Consecutive failed plans (each a new planner seed) before the
             trial fails; a failure during a recovery is then a failed recovery.
         lost_timeout_s: Localization "lost" for this long ends the trial (s).
@@ -82,6 +83,7 @@ class NavigatorParams:
     replan_every_m: float = 2.0
     off_path_replan_m: float = 1.0
     max_plan_failures: int = 3
+    plan_retry_wait_s: float = 2.0
     lost_timeout_s: float = 10.0
     map_wait_s: float = 10.0
     tracker: TrackerParams = field(default_factory=TrackerParams)
@@ -171,6 +173,7 @@ class Navigator:
                                             "control": 0.0, "rover": 0.0}
         self._next_map_check_s = 0.0
         self._last_cmd: tuple[float, float, Mode] = (0.0, 0.0, Mode.PASSIVE)
+        self._plan_retry_t = -math.inf
         self._last_motion_t = -math.inf  # last time a non-zero twist was commanded (s)
 
     # ----------------------------------------------------------------- helpers
@@ -276,13 +279,14 @@ class Navigator:
             elif t - self._t0 > p.map_wait_s:
                 self._fail("planning", "no local map after waiting "
                            f"{p.map_wait_s} s: is the LiDAR running?")
-        if not lost and self.status is None and self.phase == "plan":
+        if not lost and self.status is None and self.phase == "plan" and t >= self._plan_retry_t:
             c4 = time.perf_counter()
             new_plan = self._plan(pose)
             tm["plan"] += time.perf_counter() - c4
             c3 += time.perf_counter() - c4  # keep planning out of "control"
             if new_plan is None:
                 self._plan_failures += 1
+                self._plan_retry_t = t + p.plan_retry_wait_s  # let the local map grow
                 recovering = self._pending_event is not None
                 if self._plan_failures >= p.max_plan_failures:
                     kind = _kind(self._pending_event) if recovering else "planning"
