@@ -20,7 +20,9 @@ class SlamConfig:
         odom_voxel_m: Voxel size of odometry's Gaussian voxel map (VGICP target).
         odom_max_correspondence_m: VGICP correspondence cut-off.
         odom_map_horizon: Keyframe insertions a voxel survives unobserved in the odometry map.
-        keyframe_distance_m, keyframe_angle_rad: A scan becomes a keyframe past either.
+        keyframe_distance_m, keyframe_angle_rad: A scan becomes a keyframe past either ...
+        keyframe_interval_s: ... or this long after the previous keyframe (wheel slip makes
+            distance unreliable; every keyframe gets a global registration).
         odom_min_fitness: Odometry with fewer inliers than this is a failure.
         global_downsample_m: Voxel size of the global-map target and of registered clouds.
         global_every_keyframes: Register to the global map every this many keyframes.
@@ -54,6 +56,7 @@ class SlamConfig:
     odom_map_horizon: int = 40
     keyframe_distance_m: float = 0.5
     keyframe_angle_rad: float = math.radians(5.0)
+    keyframe_interval_s: float = 1.0
     odom_min_fitness: float = 0.3
     global_downsample_m: float = 0.15
     global_every_keyframes: int = 1
@@ -66,7 +69,7 @@ class SlamConfig:
     max_correction_rad: float = math.radians(5.0)
     global_sigma_xyz_m: float = 0.005
     global_sigma_rot_rad: float = math.radians(0.1)
-    odom_sigma_per_m: float = 0.01
+    odom_sigma_per_m: float = 0.2
     odom_sigma_rot_per_rad: float = 0.01
     lost_after_rejections: int = 5
     reloc_search_m: float = 1.5

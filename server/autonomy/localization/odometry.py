@@ -87,8 +87,8 @@ class ScanOdometry:
         self._last_t: float | None = None
 
     def update(self, points_rover: np.ndarray, motion: np.ndarray | None = None,
-               motion_cov: np.ndarray | None = None, translation_known: bool = True
-               ) -> OdometryStep:
+               motion_cov: np.ndarray | None = None, translation_known: bool = True,
+               force_keyframe: bool = False) -> OdometryStep:
         """Register one scan (already in R and range-cropped), fused with a motion prior.
 
         Args:
@@ -98,6 +98,8 @@ class ScanOdometry:
             motion_cov: Its 6x6 covariance in (rotation, translation) order; None: loose.
             translation_known: False if ``motion`` carries only a rotation (no encoders):
                 the translation is then predicted by constant velocity.
+            force_keyframe: Make this scan a keyframe if it registered (time-based
+                keyframes, so slow or slipping drives still get global corrections).
 
         The VGICP result and the prediction are fused in the tangent space at the
         prediction, weighting VGICP by its Hessian (information), so directions the
@@ -143,7 +145,7 @@ class ScanOdometry:
         self._delta = np.linalg.inv(self.pose) @ new_pose
         self.pose = new_pose
         rel = np.linalg.inv(self._keyframe_pose) @ new_pose
-        keyframe = ok and (float(np.linalg.norm(rel[:3, 3])) > cfg.keyframe_distance_m
+        keyframe = ok and (force_keyframe or float(np.linalg.norm(rel[:3, 3])) > cfg.keyframe_distance_m
                            or rotation_angle(rel[:3, :3]) > cfg.keyframe_angle_rad)
         if keyframe:
             self._voxelmap.insert(cloud, new_pose)

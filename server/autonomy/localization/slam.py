@@ -80,6 +80,7 @@ class SlamLocalizer:
         self._last_t: float | None = None
         self._scans_since_reloc = 0
         self._sweeps = 0
+        self._last_kf_t = 0.0
         self._rejections = 0
         self._odom_failures = 0
         self._lost_reason = ""
@@ -157,8 +158,11 @@ class SlamLocalizer:
     # -- tracking -----------------------------------------------------------------------
     def _track(self, pts: np.ndarray, motion: np.ndarray, motion_cov: np.ndarray) -> None:
         assert self._odom is not None
+        assert self._last_t is not None
+        due = self._last_t - self._last_kf_t >= self.config.keyframe_interval_s
         step = self._odom.update(pts, motion, motion_cov,
-                                 translation_known=self.config.use_wheel_odometry)
+                                 translation_known=self.config.use_wheel_odometry,
+                                 force_keyframe=due)
         self._odom_pose = step.odom_from_rover
         if not step.ok:
             self._odom_failures += 1
@@ -199,6 +203,7 @@ class SlamLocalizer:
     def _add_keyframe(self, odom_pose: np.ndarray, pts_full: np.ndarray, pts_ds: np.ndarray,
                       sig_rot: float, sig_xyz: float, rel: np.ndarray | None = None) -> int:
         key = self._graph.add_keyframe(self._map_from_odom @ odom_pose, rel, sig_rot, sig_xyz)
+        self._last_kf_t = self._last_t if self._last_t is not None else 0.0
         self._kf_odom.append(odom_pose.copy())
         self._kf_clouds.append(pts_ds)
         self._window.add(key, pts_full)
