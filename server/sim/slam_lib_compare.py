@@ -133,7 +133,9 @@ def compare_odometry(site: Site, spec: RoverSpec, seconds: float, seed: int = 0,
             est = fn(s.frame, pts)
             ms.append((time.perf_counter() - t0) * 1e3)
             errs.append(float(np.linalg.norm(est[:3, 3] - s.world_from_rover[:3, 3])))
+        finite = bool(np.all(np.isfinite(errs)))
         out["backends"][name] = {
-            "drift_pct": 100.0 * errs[-1] / max(samples[-1].distance_m, 1e-9),
-            "max_error_m": max(errs), "mean_scan_ms": float(np.mean(ms[1:]))}
+            "drift_pct": 100.0 * errs[-1] / max(samples[-1].distance_m, 1e-9) if finite else None,
+            "max_error_m": max(errs) if finite else None, "diverged": not finite,
+            "mean_scan_ms": float(np.mean(ms[1:]))}
     return out

@@ -10,6 +10,6 @@ def test_every_backend_runs_on_the_same_drive() -> None:
     assert set(out["backends"]) == set(BACKENDS)
     for name, b in out["backends"].items():
         assert b["mean_scan_ms"] > 0.0, name
-        assert b["max_error_m"] >= 0.0, name
+        assert b["diverged"] or b["max_error_m"] >= 0.0, name
     # The chosen pipeline stays within a few cm over this short drive.
     assert out["backends"]["ours"]["max_error_m"] < 0.05

@@ -56,7 +56,7 @@ class SlamConfig:
     odom_map_horizon: int = 40
     keyframe_distance_m: float = 0.5
     keyframe_angle_rad: float = math.radians(5.0)
-    keyframe_interval_s: float = 1.0
+    keyframe_interval_s: float = 5.0
     odom_min_fitness: float = 0.3
     global_downsample_m: float = 0.15
     global_every_keyframes: int = 1
