@@ -14,9 +14,9 @@ TRACK_COLOR = (30, 220, 90)
 GOAL_COLOR = (230, 30, 60)
 WINDOW_COLOR = (200, 200, 255)
 
-# Salt-crust palette: dark hollows to bright crests.
+# Elevation palette: deep blue-grey hollows, teal, sand, to bright salt crests.
 _RAMP = np.array(
-    [[70, 62, 58], [130, 118, 104], [190, 180, 160], [235, 230, 215], [255, 252, 245]],
+    [[35, 45, 90], [60, 120, 150], [175, 165, 120], [225, 205, 160], [255, 250, 240]],
     dtype=float,
 )
 

@@ -103,6 +103,7 @@ def build_site_map(
         "size_m": site.size_m,
         "stations": [list(map(float, o)) for o in scan.station_origins],
         "cache_version": MAP_CACHE_VERSION,
+        "generator_version": site.stats.get("generator_version"),
     }
     tmap = integ.finish(meta)
     t3, c3 = time.perf_counter(), time.process_time()
@@ -181,7 +182,7 @@ def load_or_build_site_map(
     if not rebuild and (final / "map.npz").is_file():
         try:
             tmap = TerrainMap.load(final)
-            if tmap.metadata.get("cache_version") == MAP_CACHE_VERSION:
+            if _cache_is_current(tmap.metadata):
                 tmap.metadata["cache_dir"] = str(final)
                 tmap.metadata["from_cache"] = True
                 return tmap
@@ -209,6 +210,14 @@ def load_or_build_site_map(
     build.tmap.metadata["cache_dir"] = str(final)
     build.tmap.metadata["from_cache"] = False
     return build.tmap
+
+
+def _cache_is_current(metadata: dict[str, object]) -> bool:
+    """A cached map is reused only if both the map builder and the terrain generator match."""
+    from server.sim.sites.generate import GENERATOR_VERSION
+
+    return (metadata.get("cache_version") == MAP_CACHE_VERSION
+            and metadata.get("generator_version") == GENERATOR_VERSION)
 
 
 def site_map_summary(tmap: TerrainMap) -> dict[str, object]:
