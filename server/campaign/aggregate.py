@@ -26,6 +26,10 @@ from typing import Any
 from server.campaign.paper_table import FAILURE_CLASSES, ConfigKey, failure_class
 from server.campaign.trials import TrialRecord
 
+MIN_DISTANCE_M = 0.5
+"""Below this distance (m) a rate per 10 m or an energy per metre is not computed ('-'):
+a rover that settled and never drove has millimetres of jitter, which would blow them up."""
+
 
 @dataclass(frozen=True)
 class TrialRow:
@@ -120,12 +124,14 @@ class CellStats:
     @property
     def rate_per_10m(self) -> float:
         """Pooled disengagement rate: failures / distance x 10 (NaN with no distance)."""
-        return 10.0 * self.failures / self.distance_m if self.distance_m > 0 else math.nan
+        return 10.0 * self.failures / self.distance_m if self.distance_m >= MIN_DISTANCE_M \
+            else math.nan
 
     @property
     def raw_rate_per_10m(self) -> float:
         """Raw failure events (recovered or not) per 10 m."""
-        return 10.0 * self.raw_events / self.distance_m if self.distance_m > 0 else math.nan
+        return 10.0 * self.raw_events / self.distance_m if self.distance_m >= MIN_DISTANCE_M \
+            else math.nan
 
 
 def cell_stats(rows: Sequence[TrialRow]) -> CellStats:
@@ -141,7 +147,8 @@ def cell_stats(rows: Sequence[TrialRow]) -> CellStats:
     s.failures = sum(r.failures for r in counted)
     s.raw_events = sum(r.raw_events for r in counted)
     s.recoveries = sum(r.recoveries for r in counted)
-    s.energy_kj_per_m = _mean(r.energy_kj_per_m for r in counted if r.distance_m > 0)
+    s.energy_kj_per_m = _mean(r.energy_kj_per_m for r in counted
+                              if r.distance_m >= MIN_DISTANCE_M)
     s.rmse_wheel_contact_m = _mean(r.rmse_wheel_contact_m for r in counted)
     for r in counted:
         if r.failures:
@@ -158,7 +165,7 @@ def site_average_rate(cells: Sequence[CellStats]) -> float:
 
 def site_average_energy(rows: Sequence[TrialRow]) -> float:
     """The paper's site 'Avg.' energy efficiency: the mean over all its trials (kJ/m)."""
-    return _mean(r.energy_kj_per_m for r in rows if r.counted and r.distance_m > 0)
+    return _mean(r.energy_kj_per_m for r in rows if r.counted and r.distance_m >= MIN_DISTANCE_M)
 
 
 def weighted_average_rate(cells: Sequence[CellStats]) -> float:

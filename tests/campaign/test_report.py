@@ -130,3 +130,24 @@ def test_the_paper_averaging_conventions_reproduce_its_printed_averages() -> Non
 def test_report_of_an_empty_folder_says_what_to_do(tmp_path) -> None:
     with pytest.raises(InvalidInput, match="rover campaign run"):
         write_report(tmp_path)
+
+
+def test_a_cell_that_never_drove_has_no_rate_or_energy() -> None:
+    from server.campaign.aggregate import MIN_DISTANCE_M, cell_stats
+
+    rows = [r for r in _rows_with_distance(0.0002)]
+    s = cell_stats(rows)
+    assert s.trials == 1 and s.failures == 1
+    assert math.isnan(s.rate_per_10m) and math.isnan(s.energy_kj_per_m)
+    s = cell_stats(list(_rows_with_distance(MIN_DISTANCE_M * 4)))
+    assert s.rate_per_10m == pytest.approx(10.0 / (MIN_DISTANCE_M * 4))
+
+
+def _rows_with_distance(d: float):
+    from server.campaign.aggregate import trial_row
+    from server.campaign.trials import TrialRecord, expand_trials
+
+    t = expand_trials(SPEC)[0]
+    result = {"status": "failed", "distance_m": d, "rot_distance_m": 0.0, "failures": 1,
+              "energy_kj_per_m": 5.0 / max(d, 1e-9), "failure_class": "hub_snag", "events": []}
+    yield trial_row(TrialRecord(t, "done", result, None, "", 1.0, "pool"))
