@@ -27,3 +27,13 @@ def test_motor_current_and_power() -> None:
     p = m.power_w(2.0, 1.0)
     assert float(p) == pytest.approx(4 * 0.30 + 2.0 * 0.030 * 160 * 1.0)
     assert np.allclose(DEFAULT_SPEC.lidar.elevations_rad()[[0, -1]], np.deg2rad([10.67, -30.67]))
+
+
+def test_thermal_model_holds_on_flat_ground_but_a_stall_overheats() -> None:
+    th = DEFAULT_SPEC.thermal
+    r = DEFAULT_SPEC.limb_motor.resistance_ohm
+    hold_w, stall_w = 22.0**2 * r, 60.0**2 * r  # hip current holding the rover / stalled
+    assert th.ambient_c + th.k_per_w * hold_w < th.limit_c - 20.0
+    steady = th.ambient_c + th.k_per_w * stall_w
+    t_to_limit = -th.time_constant_s * np.log(1 - (th.limit_c - th.ambient_c) / (steady - th.ambient_c))
+    assert t_to_limit < 40.0
