@@ -23,6 +23,7 @@ from server.api.settings import Settings
 from server.api.site_maps import SiteMaps
 from server.api.store import Store, json_safe
 from server.autonomy.errors import InvalidInput
+from server.sim.mission_types import MissionConfig
 
 log = logging.getLogger(__name__)
 TRACK_KEEP = 5000  # live track points kept in memory for the console
@@ -30,15 +31,18 @@ TRACK_KEEP = 5000  # live track points kept in memory for the console
 
 @dataclass
 class MissionOptionsSpec:
-    """Engine-side mission options (the API's MissionOptions without pydantic)."""
+    """Engine-side mission options (the API's MissionOptions without pydantic).
 
-    modes: int = 2
-    map_kind: str = "global"
-    localizer: str = "slam"
-    recovery: bool = True
-    planner: str = "abitstar"
-    plan_time_s: float = 5.0
-    max_sim_s: float = 1200.0
+    Defaults are the navigator's own (:class:`MissionConfig`), so they live in one place.
+    """
+
+    modes: int = MissionConfig.modes
+    map_kind: str = MissionConfig.map_kind
+    localizer: str = MissionConfig.localizer
+    recovery: bool = MissionConfig.recovery
+    planner: str = MissionConfig.planner
+    plan_time_s: float = MissionConfig.plan_time_s
+    max_sim_s: float = MissionConfig.max_sim_s
     seed: int | None = None
 
 
@@ -214,8 +218,6 @@ class MissionManager:
             "planner": options.planner, "plan_time_s": options.plan_time_s,
             "max_sim_s": options.max_sim_s,
         }
-        from server.sim.mission_types import MissionConfig
-
         MissionConfig(**config).validate()  # the navigator's own checks, as 422s
         with self._lock:
             if self._closed:
