@@ -1,7 +1,8 @@
 """``rover bench planner`` and ``rover bench settle`` (JSON on stdout).
 
-- planner: N feasible queries per site (start/goal 15-25 m apart, both settle) from the
-  seed, each planned by every planner for --time seconds under the same checkers.
+- planner: N feasible queries per site (start/goal 15-25 m apart, connected in a coarse
+  traversability graph of settled poses and valid motions) from the seed, each planned by
+  every planner for --time seconds under the same checkers (--workers N: N processes).
 - settle: batched settling throughput (poses/s) on a site map, median of --repeat runs,
   for one big batch and for motion-sized batches.
 """
@@ -13,6 +14,7 @@ import json
 import statistics
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 from server.cli.bench import bench_subparsers
@@ -30,6 +32,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--size", type=float, default=40.0, help="site size (m)")
     p.add_argument("--planners", default=",".join(PLANNER_NAMES), help="comma-separated names")
     p.add_argument("--modes", type=int, default=2, choices=(1, 2))
+    p.add_argument("--workers", type=int, default=1,
+                   help="plan in N worker processes (default 1: in this process)")
+    p.add_argument("--query-file", default=None,
+                   help="JSON file of the picked queries: read if it exists, else written (saves "
+                        "rebuilding the feasibility graphs when a benchmark is split into runs)")
     p.add_argument("--rows", action="store_true", help="include per-query rows in the JSON")
     p.add_argument("--json", action="store_true", help="(output is always JSON)")
     p.set_defaults(func=_planner)
@@ -45,32 +52,60 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _planner(args: argparse.Namespace) -> int:
     from server.autonomy.planner import Planner
-    from server.autonomy.planner.benchmark import pick_queries, run_planner_benchmark
+    from server.autonomy.planner.bench_pool import run_in_workers
+    from server.autonomy.planner.benchmark import (
+        Query,
+        pick_queries,
+        run_planner_benchmark,
+        summarize,
+    )
     from server.sim.site_map import load_or_build_site_map
 
     sites = [int(v) for v in args.sites.split(",") if v]
     names = [v for v in args.planners.split(",") if v]
     planners: dict[str, Any] = {}
-    queries = []
+    map_dirs: dict[str, str] = {}
+    queries: list[Query] = []
+    qfile = Path(args.query_file) if args.query_file else None
+    stored = json.loads(qfile.read_text()) if qfile is not None and qfile.exists() else None
+    t0 = time.perf_counter()
     for sid in sites:
         tmap = load_or_build_site_map(sid, seed=args.seed, size_m=args.size)
         key = f"site{sid}"
+        map_dirs[key] = str(tmap.metadata["cache_dir"])
+        if stored is not None and key in stored["queries"]:
+            queries += [Query(key, tuple(q["start"]), tuple(q["goal"])) for q in stored["queries"][key]]
+            continue
         planners[key] = Planner(tmap)
-        queries += pick_queries(planners[key], key, args.queries, seed=args.seed * 1000 + sid)
+        queries += pick_queries(planners[key], key, args.queries, seed=args.seed * 1000 + sid, modes=args.modes)
+    pick_s = time.perf_counter() - t0
+    if qfile is not None and stored is None:
+        by_site: dict[str, list[dict[str, Any]]] = {}
+        for q in queries:
+            by_site.setdefault(q.map_name, []).append({"start": q.start, "goal": q.goal})
+        qfile.write_text(json.dumps({"seed": args.seed, "modes": args.modes, "queries": by_site}, indent=1))
 
     def progress(row: dict[str, Any]) -> None:
         print(f"{row['planner']:>10} {row['map']} q{row['query']:02d} ok={row['success']} "
-              f"first={row['first_solution_s']} motions={row['motions_checked']}", file=sys.stderr)
+              f"first={row['first_solution_s']} motions={row['motions_checked']}", file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
-    out = run_planner_benchmark(planners, queries, names, args.time, args.seed, args.modes, progress)
+    if args.workers > 1:
+        rows = run_in_workers(map_dirs, queries, names, args.time, args.seed, args.modes, args.workers, progress)
+        summary = summarize(rows, names)
+    else:
+        for key in map_dirs:
+            if key not in planners:
+                planners[key] = Planner(load_or_build_site_map(int(key[4:]), seed=args.seed, size_m=args.size))
+        out = run_planner_benchmark(planners, queries, names, args.time, args.seed, args.modes, progress)
+        rows, summary = out["rows"], out["planners"]
     result: dict[str, Any] = {
         "bench": "planner", "sites": sites, "queries_per_site": args.queries, "seed": args.seed,
-        "time_s": args.time, "size_m": args.size, "modes": args.modes,
-        "planners": out["planners"], "wall_s": time.perf_counter() - t0,
+        "time_s": args.time, "size_m": args.size, "modes": args.modes, "workers": args.workers,
+        "query_pick_s": pick_s, "planners": summary, "wall_s": time.perf_counter() - t0,
     }
     if args.rows:
-        result["rows"] = out["rows"]
+        result["rows"] = rows
     print(json.dumps(result, indent=2))
     return 0
 

@@ -1,7 +1,7 @@
 """Planner benchmark: feasible queries per map, every planner under the same checkers.
 
-``pick_queries`` draws start/goal pairs 15-25 m apart whose endpoints both settle, from a
-seed. ``run_planner_benchmark`` plans each query with each planner for ``time_s`` and
+``pick_queries`` draws, from a seed, start/goal pairs 15-25 m apart that are connected in a
+coarse traversability graph (settled grid poses and valid motions, see ``traversability``). ``run_planner_benchmark`` plans each query with each planner for ``time_s`` and
 reports, per planner, the success rate, the median first-solution time, the median best
 cost after 1 s and after 10 s (after ``time_s`` if that is shorter), and the median number
 of motions checked. Unsolved queries count as +inf in the medians (None if the median is).
@@ -19,47 +19,75 @@ import numpy as np
 
 from server.autonomy.errors import EuropaNavError, InvalidInput
 from server.autonomy.path import PlannedPath
+from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.planner import Planner
+from server.autonomy.planner.sampler import StateValidity
+from server.autonomy.planner.traversability import (
+    GraphConfig,
+    TraversabilityGraph,
+    build_traversability_graph,
+)
 
 
 @dataclass(frozen=True)
 class Query:
-    """One planning query: start (x, y, yaw) and goal (x, y) in G (m, rad)."""
+    """One planning query: start (x, y, yaw) and goal (x, y, yaw) in G (m, rad)."""
 
     map_name: str
     start: tuple[float, float, float]
-    goal: tuple[float, float]
+    goal: tuple[float, float, float]
+
+
+def feasibility_graph(planner: Planner, modes: int = 2, config: GraphConfig | None = None) -> TraversabilityGraph:
+    """The traversability graph of ``planner``'s map under its own settle and motion rules."""
+    validity = StateValidity(planner.settler, modes)
+    checker = MotionChecker(planner.settler, modes, planner.motion_config)
+    return build_traversability_graph(validity, checker, planner.bounds_xy, config)
 
 
 def pick_queries(
     planner: Planner, map_name: str, n: int, seed: int,
-    min_dist_m: float = 15.0, max_dist_m: float = 25.0, margin_m: float = 1.5, max_tries: int = 4000,
+    min_dist_m: float = 15.0, max_dist_m: float = 25.0, modes: int = 2,
+    graph: TraversabilityGraph | None = None, max_tries: int = 2000,
 ) -> list[Query]:
-    """``n`` queries whose start and goal both settle (modes=2) and lie 15-25 m apart."""
+    """``n`` feasible queries: both ends settle, ``min_dist_m``-``max_dist_m`` apart, connected.
+
+    Feasibility is decided by the coarse traversability graph (``traversability``), built
+    with the planner's own settle and motion checkers but no OMPL planner: the start is a
+    graph node (seeded draw), the goal a node reachable from it along valid motions, with
+    the reachable yaw closest to the start-to-goal direction. Starts are distinct.
+
+    Raises:
+        InvalidInput: bad arguments, or fewer than ``n`` feasible queries exist.
+    """
+    if n < 0 or not 0 <= min_dist_m <= max_dist_m:
+        raise InvalidInput(f"need n >= 0 and 0 <= min_dist_m <= max_dist_m, got {n}, {min_dist_m}, {max_dist_m}")
+    g = graph if graph is not None else feasibility_graph(planner, modes)
     rng = np.random.default_rng(seed)
-    (x0, y0), (x1, y1) = planner.bounds_xy
-    lo = np.array([x0 + margin_m, y0 + margin_m])
-    hi = np.array([x1 - margin_m, y1 - margin_m])
-    if np.any(hi - lo < min_dist_m / np.sqrt(2)):
-        raise InvalidInput(f"map {map_name} is too small for {min_dist_m:g}-{max_dist_m:g} m queries")
+    xy = g.poses[:, :2]
     out: list[Query] = []
-    for _ in range(max_tries):
+    used: set[tuple[float, float]] = set()
+    for s in rng.permutation(g.node_count)[:max_tries].tolist():
         if len(out) == n:
             break
-        s = rng.uniform(lo, hi)
-        ang = rng.uniform(-np.pi, np.pi)
-        d = rng.uniform(min_dist_m, max_dist_m)
-        g = s + d * np.array([np.cos(ang), np.sin(ang)])
-        if np.any(g < lo) or np.any(g > hi):
+        sx, sy, syaw = (float(v) for v in g.poses[s])
+        if (sx, sy) in used:
             continue
-        yaw = float(rng.uniform(-np.pi, np.pi))
-        res = planner.settler.settle(np.array([s[0], g[0], g[0], g[0], g[0]]),
-                                     np.array([s[1], g[1], g[1], g[1], g[1]]),
-                                     np.array([yaw, 0.0, np.pi / 2, np.pi, -np.pi / 2]))
-        if res.ok[0] and res.ok[1:].any():
-            out.append(Query(map_name, (float(s[0]), float(s[1]), yaw), (float(g[0]), float(g[1]))))
+        reach = g.reachable_from(s)
+        d = np.hypot(xy[reach, 0] - sx, xy[reach, 1] - sy)
+        cand = reach[(d >= min_dist_m) & (d <= max_dist_m)]
+        if cand.size == 0:
+            continue
+        gx, gy = (float(v) for v in xy[int(rng.choice(cand))])
+        at_goal = cand[(xy[cand, 0] == gx) & (xy[cand, 1] == gy)]
+        heading = np.arctan2(gy - sy, gx - sx)
+        off = np.abs(np.angle(np.exp(1j * (g.poses[at_goal, 2] - heading))))
+        gyaw = float(g.poses[int(at_goal[int(np.argmin(off))]), 2])
+        used.add((sx, sy))
+        out.append(Query(map_name, (sx, sy, syaw), (gx, gy, gyaw)))
     if len(out) < n:
-        raise InvalidInput(f"found only {len(out)} of {n} feasible queries on {map_name}")
+        raise InvalidInput(f"found only {len(out)} of {n} connected {min_dist_m:g}-{max_dist_m:g} m "
+                           f"queries on {map_name}; ask for fewer or shorter queries")
     return out
 
 
@@ -80,37 +108,34 @@ def _median(values: Sequence[float]) -> float | None:
     return float(m) if np.isfinite(m) else None
 
 
-def run_planner_benchmark(
-    planners: dict[str, Planner], queries: Sequence[Query], planner_names: Sequence[str],
-    time_s: float, seed: int, modes: int = 2, progress: Any = None,
+def plan_row(
+    planner: Planner, name: str, index: int, query: Query, time_s: float, seed: int, modes: int = 2,
 ) -> dict[str, Any]:
-    """Plan every query with every planner; per-planner summary and per-query rows."""
-    rows: list[dict[str, Any]] = []
-    for name in planner_names:
-        for i, q in enumerate(queries):
-            t0 = time.perf_counter()
-            try:
-                path = planners[q.map_name].plan(q.start, [q.goal], planner=name, time_s=time_s,
-                                                 modes=modes, seed=seed + i)
-                err = ""
-            except EuropaNavError as exc:
-                path, err = None, f"{type(exc).__name__}: {exc}"
-            row = {
-                "planner": name, "map": q.map_name, "query": i, "start": q.start, "goal": q.goal,
-                "success": bool(path is not None and path.status == "exact"),
-                "first_solution_s": None if path is None else path.first_solution_s,
-                "cost_1s": None if path is None else _finite(cost_at(path, 1.0)),
-                "cost_10s": None if path is None else _finite(cost_at(path, 10.0)),
-                "motions_checked": 0 if path is None else int(path.counters.get("motions_checked", 0)),
-                "wall_s": time.perf_counter() - t0, "error": err,
-            }
-            rows.append(row)
-            if progress is not None:
-                progress(row)
+    """Plan one query with one planner (OMPL seed ``seed + index``); its benchmark row."""
+    t0 = time.perf_counter()
+    try:
+        path = planner.plan(query.start, [query.goal], planner=name, time_s=time_s, modes=modes,
+                            seed=seed + index)
+        err = ""
+    except EuropaNavError as exc:
+        path, err = None, f"{type(exc).__name__}: {exc}"
+    return {
+        "planner": name, "map": query.map_name, "query": index, "start": query.start, "goal": query.goal,
+        "success": bool(path is not None and path.status == "exact"),
+        "first_solution_s": None if path is None else path.first_solution_s,
+        "cost_1s": None if path is None else _finite(cost_at(path, 1.0)),
+        "cost_10s": None if path is None else _finite(cost_at(path, 10.0)),
+        "motions_checked": 0 if path is None else int(path.counters.get("motions_checked", 0)),
+        "wall_s": time.perf_counter() - t0, "error": err,
+    }
+
+
+def summarize(rows: Sequence[dict[str, Any]], planner_names: Sequence[str]) -> dict[str, Any]:
+    """Per-planner success rate and medians (unsolved = +inf; None when the median is)."""
     summary: dict[str, Any] = {}
+    inf = float("inf")
     for name in planner_names:
         mine = [r for r in rows if r["planner"] == name]
-        inf = float("inf")
         summary[name] = {
             "queries": len(mine),
             "success_rate": sum(r["success"] for r in mine) / max(1, len(mine)),
@@ -119,7 +144,22 @@ def run_planner_benchmark(
             "median_cost_10s": _median([r["cost_10s"] if r["cost_10s"] is not None else inf for r in mine]),
             "median_motions_checked": float(statistics.median([r["motions_checked"] for r in mine])) if mine else None,
         }
-    return {"planners": summary, "rows": rows}
+    return summary
+
+
+def run_planner_benchmark(
+    planners: dict[str, Planner], queries: Sequence[Query], planner_names: Sequence[str],
+    time_s: float, seed: int, modes: int = 2, progress: Any = None,
+) -> dict[str, Any]:
+    """Plan every query with every planner in this process; summary and per-query rows."""
+    rows: list[dict[str, Any]] = []
+    for name in planner_names:
+        for i, q in enumerate(queries):
+            row = plan_row(planners[q.map_name], name, i, q, time_s, seed, modes)
+            rows.append(row)
+            if progress is not None:
+                progress(row)
+    return {"planners": summarize(rows, planner_names), "rows": rows}
 
 
 def _finite(v: float) -> float | None:

@@ -163,6 +163,57 @@ class MotionChecker:
                 return MotionCheck(False, np.inf, poses, res, "overhang: a wheel would drive under it")
         return MotionCheck(True, self.cost_of(poses, res), poses, res)
 
+    def check_batch(self, starts: np.ndarray, ends: np.ndarray, chunk_poses: int = 20_000) -> np.ndarray:
+        """Validity of M motions at once, by the same rules as ``check`` (not cached).
+
+        The poses of all motions are settled in large batches (fast, vectorised), then each
+        motion is judged exactly as ``check`` judges it: every pose settles, the mode is
+        allowed, no wheel rises more than ``conformable_feature_m`` between two of its poses
+        and no straight step drives a wheel under an overhang. Counts M motions checked.
+
+        Args:
+            starts: (M, 3) motion starts (x, y, yaw) in G (m, m, rad).
+            ends: (M, 3) motion ends.
+            chunk_poses: Poses settled per batch.
+
+        Returns:
+            (M,) bool validity.
+        """
+        starts = np.asarray(starts, dtype=float).reshape(-1, 3)
+        ends = np.asarray(ends, dtype=float).reshape(-1, 3)
+        m = starts.shape[0]
+        self.motions_checked += m
+        parts = [self.discretise(tuple(a), tuple(b)) for a, b in zip(starts.tolist(), ends.tolist(), strict=True)]
+        if m == 0:
+            return np.zeros(0, dtype=bool)
+        sizes = np.array([p.x.size for p in parts])
+        owner = np.repeat(np.arange(m), sizes)
+        x, y, yaw, kind = (np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "y", "yaw", "kind"))
+        ok = np.empty(x.size, dtype=bool)
+        active = np.empty(x.size, dtype=bool)
+        contacts = np.empty((x.size, 4, 3))
+        for k in range(0, x.size, chunk_poses):
+            res = self.settler.settle(x[k:k + chunk_poses], y[k:k + chunk_poses], yaw[k:k + chunk_poses])
+            ok[k:k + chunk_poses] = res.ok
+            active[k:k + chunk_poses] = res.mode == MODE_ACTIVE
+            contacts[k:k + chunk_poses] = res.contacts_world
+        bad = (~ok | active) if self.modes == 1 else ~ok
+        valid = np.bincount(owner, weights=bad, minlength=m) == 0
+        same = owner[1:] == owner[:-1]  # step k-1 -> k inside one motion
+        with np.errstate(invalid="ignore"):
+            rise = np.nan_to_num(np.diff(contacts[..., 2], axis=0).max(axis=1), nan=0.0)
+        too_high = same & (rise > self.spec.conformable_feature_m)
+        valid &= np.bincount(owner[1:][too_high], minlength=m) == 0
+        straight = np.flatnonzero(kind == 1)
+        s_owner = owner[straight]
+        live = valid[s_owner]
+        straight, s_owner = straight[live], s_owner[live]
+        if straight.size >= 2:
+            flags = overhang_steps(self.settler.lookup, contacts[straight], self.spec.wheel_radius_m, self.overhang)
+            inner = np.r_[False, s_owner[1:] == s_owner[:-1]]  # a motion's first straight pose has no step
+            valid &= np.bincount(s_owner[flags & inner], minlength=m) == 0
+        return valid
+
     def cost_of(self, poses: MotionPoses, res: SettleResult) -> float:
         """Mode-weighted 3-D chassis length of the straight part of a settled motion (m).
 

@@ -24,7 +24,7 @@ from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.settle import SettleConfig, Settler
 from server.autonomy.settle_types import MODE_BY_CODE
-from server.autonomy.transforms import Pose
+from server.autonomy.transforms import Pose, wrap_angle
 
 
 @dataclass
@@ -115,12 +115,13 @@ class Planner:
                                  perturb_m=self.settler.lookup.resolution_m, bounds_xy=self.bounds_xy)
         settles0 = self.settler.settles
         sx, sy, syaw = (float(v) for v in start)
+        syaw = float(wrap_angle(syaw))  # OMPL's SO(2) holds [-pi, pi): a start at yaw +pi fails at once
         endpoints = [(sx, sy, settle_endpoint(validity, "start", sx, sy, syaw, syaw))]
         for i, g in enumerate(goals):
             gx, gy = float(g[0]), float(g[1])
             px, py, _ = endpoints[-1]
             hint = float(np.arctan2(gy - py, gx - px))
-            gyaw = float(g[2]) if len(g) == 3 else None
+            gyaw = float(wrap_angle(float(g[2]))) if len(g) == 3 else None
             endpoints.append((gx, gy, settle_endpoint(validity, f"goal {i + 1}", gx, gy, gyaw, hint)))
 
         legs: list[LegOutcome] = []
