@@ -8,9 +8,17 @@ sweep at its nominal speed, below the range noise.
 The rover's own body is masked with a fixed per-ray mask computed once from the body mesh
 in its nominal pose (server/sim/rover_body.py): rays that would hit the chassis, limbs,
 hubs or wheels are removed, as a real driver's self-filter does.
+
+Cost: one sweep of 32 x 1024 rays on a 1.28 M-triangle site is one open3d ``cast_rays`` on a
+BVH built once (warmed at construction, so the build is set-up time, not sweep time); the
+ray batch is assembled in float32 and only the hit distances are converted. ``start_scan``
+runs a sweep on a worker thread (open3d releases the GIL while casting), so the caller can
+step the physics meanwhile; the result is identical to ``scan``.
 """
 
 from __future__ import annotations
+
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
@@ -46,18 +54,24 @@ class LidarModel:
         triangles: (T, 3) vertex indices.
         seed: Noise seed. A sweep's noise is drawn from ``(seed, t_s)``, so the same seed
             and time give the same sweep whatever the call order.
+        raycaster: A MeshRaycaster already built on this same mesh, to share its BVH
+            (vertices and triangles are then not read); None builds one.
     """
 
     def __init__(self, spec: RoverSpec, vertices: np.ndarray, triangles: np.ndarray,
-                 seed: int) -> None:
+                 seed: int, raycaster: MeshRaycaster | None = None) -> None:
         self.spec = spec
         self.seed = int(seed)
-        self._raycaster = MeshRaycaster(vertices, triangles)
+        self._raycaster = raycaster if raycaster is not None else MeshRaycaster(vertices, triangles)
+        self._raycaster.warm_up()
         self.directions_lidar = beam_directions(spec)
         self.rover_from_lidar = np.eye(4)
         self.rover_from_lidar[:3, 3] = spec.lidar.mount_in_rover_m
         self.body_mask = self._compute_body_mask()
         self._keep = ~self.body_mask
+        self._dirs_keep = np.ascontiguousarray(self.directions_lidar[self._keep])
+        self._dirs_keep32 = self._dirs_keep.astype(np.float32)
+        self._worker: ThreadPoolExecutor | None = None
 
     def _compute_body_mask(self) -> np.ndarray:
         """(rays,) bool: True where the ray hits the rover's body in its nominal pose."""
@@ -96,13 +110,29 @@ class LidarModel:
             raise InvalidInput("world_from_rover's rotation block is not orthonormal; "
                                "build it with Pose.matrix() or rpy_to_matrix")
         w_l = t @ self.rover_from_lidar
-        dirs_l = self.directions_lidar[self._keep]
-        dirs_w = dirs_l @ w_l[:3, :3].T
-        origins = np.broadcast_to(w_l[:3, 3], dirs_w.shape)
-        rng, _ = self._raycaster.cast(origins, dirs_w, max_range_m=self.spec.lidar.max_range_m)
-        hit = np.isfinite(rng)
+        rays = np.empty((len(self._dirs_keep32), 6), dtype=np.float32)
+        rays[:, :3] = w_l[:3, 3].astype(np.float32)
+        np.matmul(self._dirs_keep32, w_l[:3, :3].T.astype(np.float32), out=rays[:, 3:])
+        rng = self._raycaster.cast_unit_rays(rays)
+        hit = rng <= self.spec.lidar.max_range_m
         gen = np.random.default_rng([self.seed, int(round(float(t_s) * 1e6)) & 0x7FFFFFFF])
-        noisy = rng[hit] + gen.normal(0.0, self.spec.lidar.range_noise_m, int(hit.sum()))
+        noisy = rng[hit].astype(np.float64) + gen.normal(0.0, self.spec.lidar.range_noise_m, int(hit.sum()))
         noisy = np.maximum(noisy, 0.0)
-        points = dirs_l[hit] * noisy[:, None]
+        points = self._dirs_keep[hit] * noisy[:, None]
         return LidarScan(t_s=float(t_s), points_sensor=points)
+
+    def start_scan(self, world_from_rover: np.ndarray, t_s: float) -> Future[LidarScan]:
+        """Start ``scan(world_from_rover, t_s)`` on this model's worker thread.
+
+        The pose is copied now; the sweep equals ``scan``'s. Take the result with
+        ``future.result()`` (it re-raises ``scan``'s errors). Call ``close`` when done.
+        """
+        if self._worker is None:
+            self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="lidar")
+        return self._worker.submit(self.scan, np.array(world_from_rover, dtype=float), float(t_s))
+
+    def close(self) -> None:
+        """Stop the worker thread, if any (waits for a running sweep; idempotent)."""
+        if self._worker is not None:
+            self._worker.shutdown(wait=True)
+            self._worker = None

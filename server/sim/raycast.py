@@ -25,6 +25,7 @@ class MeshRaycaster:
             o3d.core.Tensor.from_numpy(np.ascontiguousarray(vertices, dtype=np.float32)),
             o3d.core.Tensor.from_numpy(np.ascontiguousarray(triangles, dtype=np.uint32)),
         )
+        self._warm = False
 
     def cast(
         self, origins: np.ndarray, directions: np.ndarray, max_range_m: float = np.inf
@@ -60,6 +61,14 @@ class MeshRaycaster:
         """
         r = o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays, dtype=np.float32))
         return self._scene.cast_rays(r)["t_hit"].numpy()
+
+    def warm_up(self) -> None:
+        """Build the BVH now (open3d builds it lazily at the first query, ~0.6 s for 1.3 M
+        triangles), so that the first real cast does not pay for it."""
+        if not self._warm:
+            self._scene.cast_rays(o3d.core.Tensor.from_numpy(
+                np.array([[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]], dtype=np.float32)))
+            self._warm = True
 
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Unsigned distance from each (N, 3) point to the mesh (m)."""

@@ -7,6 +7,13 @@ temperatures (server/sim/sensors.py), a 6-axis force/torque sensor at each steer
 a 100 Hz IMU, and the LiDAR (server/sim/lidar.py) at its 10 Hz rate. Ground truth
 (``truth()``) is for metrics only.
 
+LiDAR timing: sweeps are taken every 0.1 s from one physics step after the rover comes to
+rest, i.e. at the first physics step of every other 20 Hz control tick. A sweep is cast on
+the LiDAR's worker thread while the rest of that ``step`` call runs the physics, and the
+next ``read`` hands it out with its own ``t_s`` (the instant of the sweep, up to one tick
+before the frame's ``t_s``: the sensor's latency). The result does not depend on thread
+timing.
+
 Frames: world G (z up), rover R (base link, chassis centre). Units SI.
 """
 
@@ -14,6 +21,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,6 +50,12 @@ BREAK_CHECK_STEPS = 4
 """Fragile lids are checked for breaking every this many physics steps (60 Hz)."""
 SETTLE_S = 1.5
 """Time given to ``settle_start`` to come to rest (s)."""
+CONTACT_PROCESSING_THRESHOLD_M = 0.0
+"""Rover contact points with a separation above this (m) are not handed to the solver.
+Bullet's default (unbounded) also solves the speculative points within its 2 cm breaking
+threshold; 0 keeps only touching points: ~25 % less time per step on site 2 with the same
+motion on the tests' drives (measured). (Pyramid instead of cone friction would save ~15 %
+more but lets the wheels out-run their no-slip distance by 3 %, so it stays off.)"""
 
 
 @dataclass(frozen=True)
@@ -125,6 +139,9 @@ class SimRover:
                              physicsClientId=c)
             p.enableJointForceTorqueSensor(self.body, int(self.joint_idx[i, 3]), True, physicsClientId=c)
         p.changeDynamics(self.body, -1, lateralFriction=0.6, physicsClientId=c)
+        for link in range(-1, p.getNumJoints(self.body, physicsClientId=c)):
+            p.changeDynamics(self.body, link, contactProcessingThreshold=CONTACT_PROCESSING_THRESHOLD_M,
+                             physicsClientId=c)
         self.table = LimbLookupTable.build(spec)
         self.imu = ImuModel(spec, self.rng)
         self.motors = MotorModel(spec, self.faults.heat_array())
@@ -139,11 +156,14 @@ class SimRover:
         self._lidar_period = 1.0 / spec.lidar.rate_hz
         self._next_lidar_t = 0.0
         self._pending_scan: LidarScan | None = None
+        self._scan_future: Future[LidarScan] | None = None
         self._settling = False
+        # One BVH of the site mesh, shared by the start placement and the LiDAR.
+        self._caster = MeshRaycaster(site.vertices, site.triangles)
         if lidar:
             from server.sim.lidar import LidarModel
 
-            self._lidar = LidarModel(spec, site.vertices, site.triangles, seed)
+            self._lidar = LidarModel(spec, site.vertices, site.triangles, seed, raycaster=self._caster)
         self._hold_limbs = self.table.nominal_angles(spec)
         self._cmd = JointCommand(limb_positions_rad=self._hold_limbs.copy())
         self.command(self._cmd)
@@ -157,9 +177,8 @@ class SimRover:
         x, y, yaw = self.start
         rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
         contacts = (rot @ self.spec.footprint_array.T).T + np.array([x, y])
-        caster = MeshRaycaster(self.site.vertices, self.site.triangles)
         origins = np.column_stack([contacts, np.full(4, 1e3)])
-        rng_m, _ = caster.cast(origins, np.tile([0.0, 0.0, -1.0], (4, 1)))
+        rng_m, _ = self._caster.cast(origins, np.tile([0.0, 0.0, -1.0], (4, 1)))
         if not np.all(np.isfinite(rng_m)):
             raise InvalidInput(f"no terrain under the start ({x:.2f}, {y:.2f}); pick a start on the site")
         ground_z = float(np.max(1e3 - rng_m))
@@ -181,7 +200,7 @@ class SimRover:
         self.command(JointCommand(limb_positions_rad=self._hold_limbs.copy()))
         self.step(duration_s / 2.0)
         self._settling = False
-        self._next_lidar_t = self.t_s
+        self._next_lidar_t = self.t_s + self.dt_phys
 
     # ----------------------------------------------------------------------------- RoverIO
     def command(self, cmd: JointCommand) -> None:
@@ -241,7 +260,10 @@ class SimRover:
                 self._sample_imu()
                 self._next_imu_t += self._imu_period
             if self._lidar is not None and not self._settling and self.t_s + 1e-9 >= self._next_lidar_t:
-                self._pending_scan = self._lidar.scan(self._world_from_rover_matrix(), self.t_s)
+                # The sweep is cast on the LiDAR's worker thread while the physics goes on;
+                # read() hands it out (a newer sweep replaces an unread one, as before).
+                self._collect_scan()
+                self._scan_future = self._lidar.start_scan(self._world_from_rover_matrix(), self.t_s)
                 self._next_lidar_t += self._lidar_period
             if self.terrain.patches and self._steps % BREAK_CHECK_STEPS == 0:
                 pos, _ = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
@@ -255,6 +277,7 @@ class SimRover:
         qd = np.array([st[1] for st in states]).reshape(4, 5)
         tau = self._torques.copy()
         wrench = self._steer_wrenches_rover(np.array([states[i * 5 + 3][2] for i in range(4)], float))
+        self._collect_scan()
         scan, self._pending_scan = self._pending_scan, None
         return SensorFrame(
             t_s=self.t_s,
@@ -310,7 +333,10 @@ class SimRover:
         return list(self.terrain.collapses)
 
     def close(self) -> None:
-        """Disconnect the physics client (idempotent)."""
+        """Stop the LiDAR worker and disconnect the physics client (idempotent)."""
+        if self._lidar is not None:
+            self._collect_scan()
+            self._lidar.close()
         if self.client >= 0:
             p.disconnect(physicsClientId=self.client)
             self.client = -1
@@ -322,6 +348,12 @@ class SimRover:
         self.close()
 
     # ----------------------------------------------------------------------------- internals
+    def _collect_scan(self) -> None:
+        """Wait for the sweep in flight, if any, and make it the pending scan."""
+        if self._scan_future is not None:
+            self._pending_scan = self._scan_future.result()
+            self._scan_future = None
+
     def _wheel_force_nm(self, torque_nm: float) -> None:
         p.setJointMotorControlArray(self.body, self.joint_idx[:, 4].tolist(), p.VELOCITY_CONTROL,
                                     targetVelocities=[0.0] * 4, forces=[torque_nm] * 4,

@@ -98,3 +98,23 @@ def test_bad_pose_is_rejected(model: LidarModel) -> None:
     nan[0, 3] = np.nan
     with pytest.raises(InvalidInput):
         model.scan(nan, 0.0)
+
+
+def test_threaded_sweep_equals_the_direct_one_and_shares_the_bvh() -> None:
+    v, t = _plane()
+    caster = MeshRaycaster(v, t)
+    model = LidarModel(SPEC, v, t, seed=3, raycaster=caster)
+    try:
+        pose = _pose(0.5, -0.2, yaw=0.3)
+        futures = [model.start_scan(pose, t_s=0.1 * k) for k in range(3)]
+        direct = [model.scan(pose, t_s=0.1 * k) for k in range(3)]
+        for fut, ref in zip(futures, direct, strict=True):
+            got = fut.result()
+            assert got.t_s == ref.t_s
+            assert np.array_equal(got.points_sensor, ref.points_sensor)
+        assert model._raycaster is caster
+        with pytest.raises(InvalidInput, match="4x4"):
+            model.start_scan(np.eye(3), 0.0).result()
+    finally:
+        model.close()
+        model.close()

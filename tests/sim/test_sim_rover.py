@@ -52,6 +52,29 @@ def test_drives_straight_and_is_deterministic() -> None:
     assert abs(runs[0][-1, 1] - 4.0) < 0.02
 
 
+def test_lidar_sweeps_come_at_10_hz_in_the_frame_of_their_pose() -> None:
+    """The sweep cast on the worker thread is the one LidarModel.scan gives at that pose."""
+    from server.sim.lidar import LidarModel
+
+    site = make_site(flat(8.0, 0.1), 0.1)
+    with SimRover(site, start=(4.0, 4.0, 0.0), seed=5, lidar=True) as rover:
+        ref = LidarModel(SPEC, site.vertices, site.triangles, seed=5)
+        got = []
+        for _ in range(6):
+            pose = None
+            rover.step(1.0 / 240.0)  # the sweep is taken at the first physics step of a tick
+            if rover._scan_future is not None:
+                pose = rover._world_from_rover_matrix()
+            rover.step(0.05 - 1.0 / 240.0)
+            f = rover.read()
+            got.append(f.lidar is not None)
+            if f.lidar is not None:
+                assert pose is not None
+                assert np.array_equal(f.lidar.points_sensor, ref.scan(pose, f.lidar.t_s).points_sensor)
+                assert f.lidar.points_sensor.shape[0] > 10_000
+    assert got == [True, False] * 3
+
+
 def test_bad_start_and_dt() -> None:
     site = make_site(flat(8.0, 0.1), 0.1)
     with pytest.raises(InvalidInput, match="outside the site"):
