@@ -47,6 +47,11 @@ class Planner:
         motion_config: Motion discretisation (5 cm lines, 0.1 rad turns by default).
         waypoint_spacing_m: Spacing of the returned path poses along straight segments (m);
             segment ends are always kept.
+        active_sample_keep: Fraction of valid active-suspension samples the sampler keeps
+            (see ``SurfaceSampler``; 1 = uniform over the valid surface).
+        informed_sampling: After each better solution of a leg, draw samples directly from
+            its informed set (``SurfaceSampler.restrict_to_informed``); False samples the
+            whole surface throughout (OMPL then rejects the samples that cannot help).
     """
 
     def __init__(
@@ -56,7 +61,11 @@ class Planner:
         motion_config: MotionConfig | None = None,
         settle_config: SettleConfig | None = None,
         waypoint_spacing_m: float = 0.25,
+        active_sample_keep: float = 1.0,
+        informed_sampling: bool = True,
     ) -> None:
+        self.active_sample_keep = float(active_sample_keep)
+        self.informed_sampling = bool(informed_sampling)
         self.map = terrain_map
         self.spec = spec
         self.settler = Settler(terrain_map, spec, settle_config)
@@ -112,7 +121,8 @@ class Planner:
         validity = StateValidity(self.settler, modes)
         checker = MotionChecker(self.settler, modes, self.motion_config)
         sampler = SurfaceSampler(self.map, validity, np.random.default_rng(seed),
-                                 perturb_m=self.settler.lookup.resolution_m, bounds_xy=self.bounds_xy)
+                                 perturb_m=self.settler.lookup.resolution_m, bounds_xy=self.bounds_xy,
+                                 active_keep=self.active_sample_keep)
         settles0 = self.settler.settles
         sx, sy, syaw = (float(v) for v in start)
         syaw = float(wrap_angle(syaw))  # OMPL's SO(2) holds [-pi, pi): a start at yaw +pi fails at once
@@ -145,8 +155,12 @@ class Planner:
         history: list[tuple[float, float]] = []
         t0 = time.perf_counter()
 
+        sampler.clear_informed()
+
         def on_solution(_planner: Any, _states: Any, cost: Any) -> None:
             history.append((time.perf_counter() - t0, float(cost.value())))
+            if self.informed_sampling:
+                sampler.restrict_to_informed(start[:2], goal[:2], float(cost.value()))
 
         callback = ob.ReportIntermediateSolutionFn(on_solution)
         problem.pdef.setIntermediateSolutionCallback(callback)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE
 
@@ -29,13 +30,18 @@ class StateValidity:
 
     def verdicts(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         """(N,) validity of a batch of poses (settles them all, fills the cache)."""
+        return self.verdicts_and_modes(x, y, yaw)[0]
+
+    def verdicts_and_modes(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) validity and (N,) "settles in active suspension" of a batch (fills the cache)."""
         res = self.settler.settle(x, y, yaw)
+        active = res.mode == MODE_ACTIVE
         ok = res.ok.copy()
         if self.modes == 1:
-            ok &= res.mode != MODE_ACTIVE
+            ok &= ~active
         for xi, yi, ai, v in zip(x.tolist(), y.tolist(), yaw.tolist(), ok.tolist(), strict=True):
             self.remember((xi, yi, ai), v)
-        return ok
+        return ok, active & ok
 
     def remember(self, key: tuple[float, float, float], valid: bool) -> None:
         self._cache[key] = valid
@@ -60,6 +66,11 @@ class SurfaceSampler:
         perturb_m: Std-dev of the horizontal perturbation of a surface point (m).
         batch: Candidates settled per batch.
         bounds_xy: ((xmin, ymin), (xmax, ymax)) of the state space (m).
+        active_keep: Fraction of valid active-suspension samples handed to the planner (the
+            rest are dropped, seeded). 1 samples the valid surface uniformly;
+            ``1 / active_suspension_cost_weight`` makes the sample density inversely
+            proportional to the cost per metre, so the costlier mode does not crowd the
+            batches of an informed planner. Active poses stay reachable (never 0).
     """
 
     def __init__(
@@ -70,7 +81,11 @@ class SurfaceSampler:
         perturb_m: float,
         bounds_xy: tuple[tuple[float, float], tuple[float, float]],
         batch: int = 256,
+        active_keep: float = 1.0,
     ) -> None:
+        if not 0.0 < active_keep <= 1.0:
+            raise InvalidInput(f"active_keep must be in (0, 1], got {active_keep}")
+        self.active_keep = float(active_keep)
         self.validity = validity
         self.rng = rng
         self.perturb_m = float(perturb_m)
@@ -83,11 +98,44 @@ class SurfaceSampler:
         ) if len(pts) else np.zeros(0, dtype=bool)
         self.points_xy = pts[inside, :2] if len(pts) else np.zeros((0, 2))
         self._queue: list[tuple[float, float, float]] = []
+        self._informed: np.ndarray | None = None  # indices of points_xy in the informed set
         self.states_sampled = 0
+
+    def restrict_to_informed(self, start_xy: tuple[float, float], goal_xy: tuple[float, float],
+                             max_cost: float) -> None:
+        """Sample only where a path through the point could cost less than ``max_cost``.
+
+        Every motion costs at least its horizontal Euclidean length (the objective's
+        admissible heuristic), so a path start -> p -> goal costs at least
+        |p - start| + |p - goal|: states outside that ellipse cannot improve a solution
+        of cost ``max_cost``. Planners call this after each better solution (informed
+        sampling drawn directly from the ellipse, not by rejection over the whole map).
+        Queued valid states outside the ellipse are dropped.
+        """
+        if not np.isfinite(max_cost) or len(self.points_xy) == 0:
+            return
+        sx, sy = start_xy
+        gx, gy = goal_xy
+        p = self.points_xy
+        d = np.hypot(p[:, 0] - sx, p[:, 1] - sy) + np.hypot(p[:, 0] - gx, p[:, 1] - gy)
+        inside = np.flatnonzero(d <= max_cost + 2 * self.perturb_m)
+        if inside.size == 0:
+            return
+        self._informed = inside
+        self._queue = [q for q in self._queue
+                       if np.hypot(q[0] - sx, q[1] - sy) + np.hypot(q[0] - gx, q[1] - gy) <= max_cost]
+
+    def clear_informed(self) -> None:
+        """Sample the whole surface again (a new leg)."""
+        self._informed = None
+        self._queue = []
 
     def candidates(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """n raw candidates (x, y, yaw): perturbed surface points and random yaws."""
-        if len(self.points_xy):
+        if self._informed is not None:
+            idx = self._informed[self.rng.integers(0, self._informed.size, size=n)]
+            xy = self.points_xy[idx] + self.rng.normal(0.0, self.perturb_m, size=(n, 2))
+        elif len(self.points_xy):
             idx = self.rng.integers(0, len(self.points_xy), size=n)
             xy = self.points_xy[idx] + self.rng.normal(0.0, self.perturb_m, size=(n, 2))
         else:
@@ -105,7 +153,9 @@ class SurfaceSampler:
             if self._queue:
                 return self._queue.pop()
             x, y, yaw = self.candidates(self.batch)
-            ok = self.validity.verdicts(x, y, yaw)
+            ok, active = self.validity.verdicts_and_modes(x, y, yaw)
+            if self.active_keep < 1.0:
+                ok &= ~active | (self.rng.uniform(size=ok.size) < self.active_keep)
             self._queue = list(zip(x[ok].tolist(), y[ok].tolist(), yaw[ok].tolist(), strict=True))
             self._queue.reverse()
         return self._queue.pop() if self._queue else None
