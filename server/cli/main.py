@@ -59,7 +59,10 @@ def run(argv: Sequence[str] | None = None) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    code = run(argv)
+    try:
+        code = run(argv)
+    except SystemExit as exc:  # argparse's --help and usage errors
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
