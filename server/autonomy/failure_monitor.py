@@ -8,7 +8,9 @@ pose (world_from_rover in G) and the commanded twist:
 - overhang_stuck: drive currents high and little progress with no such steering torque
   (a wheel pushed back by a vertical face or held under an overhang).
 - collapse: one wheel's load collapses within a fraction of a second while the body
-  rotates fast (the crust gave way, paper Fig. 6b).
+  rotates fast and that wheel sinks relative to the other three (the crust gave way,
+  paper Fig. 6b). A wheel that merely lifts off (a locked-limb stance rocking onto its
+  other diagonal) also loses its load fast, but its corner rises: not a collapse.
 - overheating: a winding temperature past the thermal limit.
 - tip_over: roll or pitch past the rover's tip-over limit.
 - limb_saturation: a limb held at its stroke limit (active suspension).
@@ -87,7 +89,9 @@ class MonitorConfig:
         no_progress_s: Stalled this long without high currents -> no_progress (s).
         collapse_drop_fraction: A wheel load falling below this fraction of its recent level...
         collapse_window_s: ...within this time...
-        collapse_rate_rad_s: ...while |roll or pitch rate| exceeds this -> collapse.
+        collapse_rate_rad_s: ...while |roll or pitch rate| exceeds this...
+        collapse_sink_m: ...and the unloaded wheel sank at least this much relative to the
+            mean of the four (levelled: gyro-integrated tilt plus limb encoders) -> collapse.
         saturation_margin_m: A contact this close to a stroke limit is saturated (m).
         saturation_s: Saturated this long -> limb_saturation (s).
         rearm_s: A kind is reported again only after its condition was clear this long (s).
@@ -102,6 +106,7 @@ class MonitorConfig:
     collapse_drop_fraction: float = 0.35
     collapse_window_s: float = 0.5
     collapse_rate_rad_s: float = 0.15
+    collapse_sink_m: float = 0.03
     saturation_margin_m: float = 0.01
     saturation_s: float = 1.0
     rearm_s: float = 5.0
@@ -125,7 +130,9 @@ class FailureMonitor:
 
     def _clear_state(self) -> None:
         self._hist: deque[tuple[float, float, float, float, float, float]] = deque()
-        self._loads: deque[tuple[float, np.ndarray]] = deque()
+        self._loads: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
+        self._tilt = np.zeros(2)  # gyro-integrated roll, pitch (rad), relative
+        self._last_t: float | None = None
         self._rates: deque[tuple[float, float]] = deque()
         self._active: dict[FailureKind, bool] = {}
         self._clear_since: dict[FailureKind, float] = {}
@@ -188,24 +195,34 @@ class FailureMonitor:
         else:
             self._stall_since = None
 
-        # Collapse: a wheel's load falls away fast while the body rotates fast.
+        # Collapse: a wheel's load falls away fast while the body rotates fast and that
+        # wheel sinks relative to the others.
         load = np.asarray(frame.wheel_wrenches_rover[:, 2], dtype=float)
-        self._loads.append((t, load))
+        gyro = np.asarray(frame.gyro_rad_s, dtype=float)
+        if self._last_t is not None:
+            self._tilt = self._tilt + gyro[:2] * max(t - self._last_t, 0.0)
+        self._last_t = t
+        heights = self._wheel_heights(frame)
+        self._loads.append((t, load, heights))
         self._rates.append((t, float(np.max(np.abs(frame.gyro_rad_s[:2])))))
         while self._loads and self._loads[0][0] < t - 3.0 * cfg.collapse_window_s:
             self._loads.popleft()
         while self._rates and self._rates[0][0] < t - cfg.collapse_window_s:
             self._rates.popleft()
-        before = [ld for (tt, ld) in self._loads if tt <= t - cfg.collapse_window_s]
+        before = [(ld, h) for (tt, ld, h) in self._loads if tt <= t - cfg.collapse_window_s]
         if before:
-            ref = np.mean(before, axis=0)
+            ref = np.mean([b[0] for b in before], axis=0)
+            sink = heights - np.mean([b[1] for b in before], axis=0)
+            sink -= sink.mean()
             share = (spec.total_mass_kg - 4 * spec.mass_below_force_sensor_kg) * 9.81 / 4.0
-            dropped = (ref > 0.5 * share) & (load < cfg.collapse_drop_fraction * ref)
+            dropped = (ref > 0.5 * share) & (load < cfg.collapse_drop_fraction * ref) & \
+                (sink <= -cfg.collapse_sink_m)
             rate = max(r for _, r in self._rates)
             if dropped.any() and rate >= cfg.collapse_rate_rad_s:
                 i = int(np.argmax(dropped))
                 found[FailureKind.COLLAPSE] = (f"limb {i + 1} load {ref[i]:.0f} -> {load[i]:.0f} N "
-                                               f"in {cfg.collapse_window_s} s, body rate {rate:.2f} rad/s")
+                                               f"in {cfg.collapse_window_s} s, sank {-sink[i]:.3f} m, "
+                                               f"body rate {rate:.2f} rad/s")
 
         # Overheating, tip-over, limb saturation.
         hot = np.unravel_index(int(np.argmax(frame.winding_temps_c)), frame.winding_temps_c.shape)
@@ -228,6 +245,17 @@ class FailureMonitor:
             else:
                 self._sat_since = None
         return self._latch(found, t, x, y)
+
+    def _wheel_heights(self, frame: SensorFrame) -> np.ndarray:
+        """(4,) wheel contact heights (m) in a frame levelled by the gyro-integrated tilt.
+
+        Small-angle: a contact at (x, y, z) in R moves by roll * y - pitch * x; z comes from
+        the limb encoders. Only changes over the collapse window are used.
+        """
+        fp = self.spec.footprint_array
+        z = contact_heights_m(self.spec, frame.joint_positions_rad[:, :3])
+        roll, pitch = float(self._tilt[0]), float(self._tilt[1])
+        return np.asarray(z + roll * fp[:, 1] - pitch * fp[:, 0], dtype=float)
 
     def _latch(self, found: dict[FailureKind, str | None], t: float, x: float, y: float) -> list[FailureEvent]:
         new: list[FailureEvent] = []

@@ -235,9 +235,14 @@ class MobilityController:
             self._last_speed = np.zeros(4)
             self._drive_sign = np.zeros(4)
             return self._steer.copy(), np.zeros(4)
-        # Pick angle or angle +- pi (driving backwards), whichever is nearer the current one.
+        # Pick angle or angle +- pi (driving backwards), whichever is nearer the current one
+        # and inside the steering range (one of the two always is: the range exceeds 90 deg).
+        # An unreachable target would hold the wheels still forever (scale 0 below).
         alt = angle - np.pi * np.sign(angle)
-        use_alt = np.abs(alt - steer_now) < np.abs(angle - steer_now)
+        lim = self.spec.steer_limit_rad
+        ok, ok_alt = np.abs(angle) <= lim, np.abs(alt) <= lim
+        nearer = np.abs(alt - steer_now) < np.abs(angle - steer_now)
+        use_alt = np.where(ok & ok_alt, nearer, ok_alt)
         angle = np.where(use_alt, alt, angle)
         speed = np.where(use_alt, -speed, speed)
         err = np.abs(angle - steer_now)

@@ -169,6 +169,8 @@ class RoverSpec:
     limb_speed_limit_rad_s: float = 1.0
     steer_speed_limit_rad_s: float = 1.5
     wheel_speed_limit_rad_s: float = 2.0
+    # Steering range (rad, +-): beyond 90 deg so arcs and turn-on-the-spot angles fit.
+    steer_limit_rad: float = 1.9
     # Wheel-terrain Coulomb friction coefficient (salt crust).
     wheel_friction: float = 0.9
     # Planning: steepest chassis tilt (roll or pitch plane angle) a settled pose may have,

@@ -178,6 +178,9 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
         loop_wall_s = time.perf_counter() - loop0
         loop_cpu_s = time.process_time() - cpu0
         nav.stop_rover()
+        # Simulator truth, for scoring only: which fragile patches really broke.
+        truth_collapses = [{"t_s": float(c.t_s), "patch": int(c.patch_index), "x": float(c.x),
+                            "y": float(c.y), "load_n": float(c.load_n)} for c in rover.collapses]
     finally:
         if log is not None:
             log.close()
@@ -189,7 +192,8 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
     m.update({"wall_s": time.perf_counter() - wall0, "sim_s": rec.t_s[-1] if rec.t_s else 0.0,
               "goals_reached": nav.goal_index, "n_plans": len(nav.plans),
               "keep_outs": [k.to_dict() for k in nav.keep_outs],
-              "loop_wall_s": loop_wall_s, "timings_s": dict(nav.timings_s)})
+              "loop_wall_s": loop_wall_s, "timings_s": dict(nav.timings_s),
+              "truth_collapses": truth_collapses})
     loop_sim_s = rec.t_s[-1] - rec.t_s[0] if len(rec.t_s) > 1 else 0.0
     m["loop_sim_s"] = loop_sim_s
     m["realtime_factor"] = loop_sim_s / loop_wall_s if loop_wall_s > 0 else None

@@ -172,7 +172,7 @@ def rover_urdf(spec: RoverSpec) -> str:
                             (0, 1, 0), (lim[2, 0], lim[2, 1]), spec.limb_torque_limit_nm,
                             spec.limb_speed_limit_rad_s))
         parts.append(_joint(joint_name(i, 3), "revolute", f"ankle_{n}", f"fork_{n}", (0.0, 0.0, 0.0),
-                            (0, 0, 1), (-STEER_LIMIT_RAD, STEER_LIMIT_RAD),
+                            (0, 0, 1), (-spec.steer_limit_rad, spec.steer_limit_rad),
                             spec.steer_torque_limit_nm, spec.steer_speed_limit_rad_s))
         parts.append(_joint(joint_name(i, 4), "continuous", f"fork_{n}", f"wheel_{n}", (0.0, 0.0, -ls),
                             (0, 1, 0), None, spec.wheel_torque_limit_nm, spec.wheel_speed_limit_rad_s))
@@ -180,8 +180,6 @@ def rover_urdf(spec: RoverSpec) -> str:
     return "\n".join(parts)
 
 
-STEER_LIMIT_RAD = 1.9
-"""Steering range (rad): beyond +-90 deg so arcs and turn-on-the-spot angles fit."""
 
 
 def _rot_x_inertia(i: tuple[float, float, float]) -> tuple[float, float, float]:

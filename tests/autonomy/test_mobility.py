@@ -110,3 +110,34 @@ def test_bad_inputs() -> None:
         ctrl.update(frame(), 0.1, 0.0, Mode.ACTIVE, body_z_window=(1.0, 0.5))
     with pytest.raises(ValueError):
         ctrl.update(frame(), 0.1, 0.0, "walking")
+
+
+@settings(max_examples=80, deadline=None)
+@given(now=st.lists(st.floats(-SPEC.steer_limit_rad, SPEC.steer_limit_rad), min_size=4, max_size=4),
+       vx=st.floats(-0.2, 0.2), wz=st.floats(-0.15, 0.15))
+def test_steering_targets_stay_inside_the_steering_range(now: list[float], vx: float, wz: float) -> None:
+    # Seen in a site-1 mission: wheels left at the -1.9 rad stop after a turn on the spot were
+    # sent to -170 deg (nearer than +10 deg) for the next drive, never got there, and the
+    # controller held every wheel still waiting for them. Targets must be reachable.
+    if abs(vx) < 1e-3 and abs(wz) < 1e-3:
+        return
+    ctrl = MobilityController(SPEC)
+    cmd = ctrl.update(frame(steer=tuple(now)), vx, wz, Mode.PASSIVE, dt=0.05)
+    assert np.all(np.abs(cmd.steer_angles_rad) <= SPEC.steer_limit_rad + 1e-9)
+    # Same wheel motion either way: the wheel's rolling direction matches the twist.
+    angle, speed = wheel_kinematics(SPEC, vx, wz)
+    fwd = np.stack([np.cos(angle), np.sin(angle)], 1) * speed[:, None]
+    got = np.stack([np.cos(cmd.steer_angles_rad), np.sin(cmd.steer_angles_rad)], 1)
+    assert np.all(np.sum(fwd * got, axis=1) * np.sign(cmd.wheel_speeds_rad_s + 1e-12) >= -1e-9) or \
+        np.all(cmd.wheel_speeds_rad_s == 0.0)
+
+
+def test_a_wheel_at_its_steering_stop_drives_off_after_a_turn_on_the_spot() -> None:
+    ctrl = MobilityController(SPEC)
+    stop = SPEC.steer_limit_rad
+    f = frame(steer=(-0.88, -stop, stop, 0.88))  # where the turn on the spot left them
+    for k in range(40):  # the steering reaches its targets; the wheels must then turn
+        cmd = ctrl.update(f, 0.1, 0.03, Mode.PASSIVE, dt=0.05)
+        # The joints follow their targets but stop at the steering range, as the real ones do.
+        f = frame(t=0.05 * (k + 1), steer=tuple(np.clip(cmd.steer_angles_rad, -stop, stop)))
+    assert np.all(np.abs(cmd.wheel_speeds_rad_s) > 0.5 * 0.1 / SPEC.wheel_radius_m)

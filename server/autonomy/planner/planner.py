@@ -213,35 +213,39 @@ class Planner:
             unverified += align_vertex_yaws(leg.states, checker)
         counters["turns_unverified"] = unverified
         states = [s for leg in legs for s in leg.states]
-        for i, leg in enumerate(legs):
-            last_leg = i == len(legs) - 1
-            for j, (a, b) in enumerate(zip(leg.states[:-1], leg.states[1:], strict=True)):
-                final = last_leg and j == len(leg.states) - 2
-                cost += self._append_motion(poses, checker, a, b, final)
+        for leg in legs:
+            for a, b in zip(leg.states[:-1], leg.states[1:], strict=True):
+                cost += self._append_motion(poses, checker, a, b)
         counters["motions_checked"] = checker.motions_checked
         if not poses and states:
-            cost += self._append_motion(poses, checker, states[0], states[0], True)
+            cost += self._append_motion(poses, checker, states[0], states[0])
         length = polyline_length_m(np.array([[p.pose.x, p.pose.y, p.pose.z] for p in poses]))
         status = "exact" if exact else "approximate"
         return PlannedPath(poses, status, planner, cost, length, first, plan_time, counters, history)
 
     def _append_motion(
         self, out: list[PathPose], checker: MotionChecker, a: tuple[float, float, float],
-        b: tuple[float, float, float], final: bool,
+        b: tuple[float, float, float],
     ) -> float:
-        """Append the straight (and, for the final motion, the last turn) poses; return its cost."""
+        """Append the motion's poses and return its cost.
+
+        Kept: every turn-on-the-spot pose (at the checker's angular resolution), so the SE(3)
+        path holds the turns the tracker drives and the planned wheel-contact track follows
+        the arcs the wheels sweep; the straight part at ``waypoint_spacing_m``.
+        """
         chk = checker.check_kept(a, b)
-        straight = np.flatnonzero(chk.poses.kind == 1)
-        if straight.size == 0:
-            straight = np.array([0])
+        kind = chk.poses.kind
+        straight = np.flatnonzero(kind == 1)
         step = max(1, int(round(self.waypoint_spacing_m / checker.config.linear_resolution_m)))
-        keep = list(straight[::step])
-        if keep[-1] != straight[-1]:
-            keep.append(int(straight[-1]))
+        keep_straight = list(straight[::step])
+        if straight.size and keep_straight[-1] != straight[-1]:
+            keep_straight.append(int(straight[-1]))
+        keep = [int(k) for k in np.flatnonzero(kind == 0)] + [int(k) for k in keep_straight] + \
+            [int(k) for k in np.flatnonzero(kind == 2)]
+        if not keep:
+            keep = [0]
         if out:
-            keep = keep[1:]  # the segment's first pose is the previous segment's last
-        if final and chk.poses.kind[-1] == 2:
-            keep.append(int(chk.poses.kind.size - 1))
+            keep = keep[1:]  # the motion's first pose is the previous motion's last
         res = chk.result
         for k in keep:
             out.append(PathPose(

@@ -87,3 +87,26 @@ def test_every_planner_name_plans_a_short_query(bumpy_map: TerrainMap, name: str
     assert path.status == "exact", f"{name}: {path.counters}"
     assert path.counters["motions_checked"] > 0
     assert path.first_solution_s is not None and path.plan_time_s < 4.0 + 0.5
+
+
+def test_the_path_holds_its_turns_on_the_spot(bumpy_map: TerrainMap) -> None:
+    # Start facing away from the goal: the path must begin with the turn the tracker drives,
+    # pose by pose at the checker's angular resolution, not jump from yaw pi to the heading.
+    from server.autonomy.planner.motion import MotionConfig
+    from server.autonomy.transforms import wrap_angle
+
+    res_rad = MotionConfig().angular_resolution_rad
+    path = Planner(bumpy_map, SPEC).plan((1.2, 1.2, np.pi), [GOAL], planner="rrtconnect",
+                                         time_s=4.0, seed=5)
+    assert path.status == "exact"  # a yaw of exactly +pi once failed at once in OMPL
+    xy = path.positions()[:, :2]
+    yaws = np.array([p.pose.yaw for p in path.poses])
+    at_start = np.linalg.norm(xy - xy[0], axis=1) < 1e-9
+    first_move = int(np.argmin(at_start))
+    assert first_move >= 3  # a ~3 rad turn at the start, several poses
+    heading = np.arctan2(*(xy[first_move] - xy[0])[::-1])
+    assert abs(wrap_angle(yaws[first_move - 1] - heading)) < 1e-6
+    # Everywhere: consecutive poses at one spot differ by at most one angular step.
+    same = np.linalg.norm(np.diff(xy, axis=0), axis=1) < 1e-9
+    dyaw = np.abs(wrap_angle(np.diff(yaws)))
+    assert np.all(dyaw[same] <= res_rad + 1e-6)
