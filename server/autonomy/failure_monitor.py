@@ -26,6 +26,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum
+from typing import Any
 
 import numpy as np
 
@@ -90,8 +91,10 @@ class MonitorConfig:
         collapse_drop_fraction: A wheel load falling below this fraction of its recent level...
         collapse_window_s: ...within this time...
         collapse_rate_rad_s: ...while |roll or pitch rate| exceeds this...
-        collapse_sink_m: ...and the unloaded wheel sank at least this much relative to the
-            mean of the four (levelled: gyro-integrated tilt plus limb encoders) -> collapse.
+        collapse_sink_m: ...and, within collapse_confirm_s of the drop, the unloaded wheel
+            sank at least this much relative to the mean of the four (levelled:
+            gyro-integrated tilt plus limb encoders) -> collapse.
+        collapse_confirm_s: How long after a load drop the sink may come (s).
         saturation_margin_m: A contact this close to a stroke limit is saturated (m).
         saturation_s: Saturated this long -> limb_saturation (s).
         rearm_s: A kind is reported again only after its condition was clear this long (s).
@@ -107,6 +110,7 @@ class MonitorConfig:
     collapse_window_s: float = 0.5
     collapse_rate_rad_s: float = 0.15
     collapse_sink_m: float = 0.03
+    collapse_confirm_s: float = 2.5
     saturation_margin_m: float = 0.01
     saturation_s: float = 1.0
     rearm_s: float = 5.0
@@ -133,6 +137,8 @@ class FailureMonitor:
         self._loads: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
         self._tilt = np.zeros(2)  # gyro-integrated roll, pitch (rad), relative
         self._last_t: float | None = None
+        # wheel -> [t of the load drop, heights before, load before, load after, peak rate]
+        self._drops: dict[int, list[Any]] = {}
         self._rates: deque[tuple[float, float]] = deque()
         self._active: dict[FailureKind, bool] = {}
         self._clear_since: dict[FailureKind, float] = {}
@@ -210,19 +216,30 @@ class FailureMonitor:
         while self._rates and self._rates[0][0] < t - cfg.collapse_window_s:
             self._rates.popleft()
         before = [(ld, h) for (tt, ld, h) in self._loads if tt <= t - cfg.collapse_window_s]
+        rate = max(r for _, r in self._rates)
         if before:
             ref = np.mean([b[0] for b in before], axis=0)
-            sink = heights - np.mean([b[1] for b in before], axis=0)
-            sink -= sink.mean()
             share = (spec.total_mass_kg - 4 * spec.mass_below_force_sensor_kg) * 9.81 / 4.0
-            dropped = (ref > 0.5 * share) & (load < cfg.collapse_drop_fraction * ref) & \
-                (sink <= -cfg.collapse_sink_m)
-            rate = max(r for _, r in self._rates)
-            if dropped.any() and rate >= cfg.collapse_rate_rad_s:
-                i = int(np.argmax(dropped))
-                found[FailureKind.COLLAPSE] = (f"limb {i + 1} load {ref[i]:.0f} -> {load[i]:.0f} N "
-                                               f"in {cfg.collapse_window_s} s, sank {-sink[i]:.3f} m, "
-                                               f"body rate {rate:.2f} rad/s")
+            dropped = (ref > 0.5 * share) & (load < cfg.collapse_drop_fraction * ref)
+            h_ref = np.mean([b[1] for b in before], axis=0)
+            for w in np.flatnonzero(dropped).tolist():
+                # A candidate: the wheel lost its load; the corner's sink may come later
+                # (a locked stance first balances on its other diagonal, then tips).
+                self._drops.setdefault(w, [t, h_ref, float(ref[w]), float(load[w]), 0.0])
+        for i, cand in list(self._drops.items()):
+            if t - cand[0] > cfg.collapse_confirm_s:
+                del self._drops[i]
+                continue
+            cand[4] = max(cand[4], rate)
+            sink = heights - cand[1]
+            sink -= sink.mean()
+            if sink[i] <= -cfg.collapse_sink_m and cand[4] >= cfg.collapse_rate_rad_s:
+                found[FailureKind.COLLAPSE] = (
+                    f"limb {i + 1} load {cand[2]:.0f} -> {cand[3]:.0f} N in "
+                    f"{cfg.collapse_window_s} s, then sank {-sink[i]:.3f} m in {t - cand[0]:.1f} s, "
+                    f"body rate {cand[4]:.2f} rad/s")
+                del self._drops[i]
+                break
 
         # Overheating, tip-over, limb saturation.
         hot = np.unravel_index(int(np.argmax(frame.winding_temps_c)), frame.winding_temps_c.shape)

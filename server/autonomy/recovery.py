@@ -134,21 +134,35 @@ class RecoveryParams:
 
 
 def reverse_track(track_xy: np.ndarray, start_pose: Pose, length_m: float) -> np.ndarray:
-    """The executed track walked backwards from the rover for length_m (m), (K, 2) in G.
+    """The executed track walked backwards from the rover to length_m (m) away, (K, 2) in G.
 
-    Starts at the rover's xy, follows the track points newest first, and ends exactly
-    length_m along it; a track shorter than that is extended straight behind the rover.
+    Starts at the rover's xy and follows the track points newest first, keeping only points
+    farther from the rover than every point kept before (the jitter of a stalled rover
+    zig-zags the newest track, and walking it would end the back-off a few cm away); it
+    ends exactly length_m from the rover. A track that never gets that far is extended
+    straight behind the rover's last kept point.
     """
     start = np.array([start_pose.x, start_pose.y])
-    pts = np.vstack([start, np.asarray(track_xy, dtype=float).reshape(-1, 2)[::-1]])
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    if s[-1] >= length_m:
-        j = int(np.searchsorted(s, length_m))  # first index with s >= length_m
-        f = (length_m - s[j - 1]) / max(s[j] - s[j - 1], 1e-12)
-        end = pts[j - 1] + f * (pts[j] - pts[j - 1])
-        return np.vstack([pts[:j], end])
+    kept = [start]
+    best = 0.0
+    for q in np.asarray(track_xy, dtype=float).reshape(-1, 2)[::-1]:
+        d = float(np.linalg.norm(q - start))
+        if d <= best:
+            continue
+        if d >= length_m:
+            a = kept[-1]
+            # The point on segment a -> q at distance length_m from the start.
+            u = q - a
+            b = float(a @ u - start @ u)
+            c = float((a - start) @ (a - start)) - length_m ** 2
+            uu = float(u @ u)
+            f = (-b + math.sqrt(max(b * b - uu * c, 0.0))) / max(uu, 1e-12)
+            kept.append(a + min(max(f, 0.0), 1.0) * u)
+            return np.vstack(kept)
+        kept.append(q)
+        best = d
     behind = np.array([math.cos(start_pose.yaw), math.sin(start_pose.yaw)])
-    return np.vstack([pts, pts[-1] - (length_m - s[-1]) * behind])
+    return np.vstack([*kept, kept[-1] - (length_m - best) * behind])
 
 
 class BackAway:

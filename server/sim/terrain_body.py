@@ -152,13 +152,19 @@ class TerrainBody:
         return events
 
 
+PIT_WALL_BELOW_SURFACE_M = 0.01
+"""The pit's ring wall ends this far below the surrounding surface (m)."""
+
+
 def _pit_mesh(lid_v: np.ndarray, lid_t: np.ndarray, fp: FragilePatch) -> tuple[np.ndarray, np.ndarray]:
     """The hole under a lid: the lid surface lowered by the depth, plus a ring wall."""
     floor_v = lid_v - np.array([0.0, 0.0, fp.depth_m])
     ang = np.linspace(0.0, 2.0 * math.pi, PIT_WALL_SEGMENTS, endpoint=False)
     ring = np.stack([fp.x + fp.radius_m * np.cos(ang), fp.y + fp.radius_m * np.sin(ang)], axis=1)
     nearest = np.argmin(np.linalg.norm(lid_v[None, :, :2] - ring[:, None, :], axis=2), axis=1)
-    top_z = lid_v[nearest, 2] + 0.05
+    # The wall's top stays 1 cm under the surface: at +5 cm (as first written) it was an
+    # invisible fence round every patch, unseen by the survey, that snagged wheels and hubs.
+    top_z = lid_v[nearest, 2] - PIT_WALL_BELOW_SURFACE_M
     bot_z = lid_v[nearest, 2] - fp.depth_m - 0.05
     top = np.column_stack([ring, top_z])
     bot = np.column_stack([ring, bot_z])

@@ -47,6 +47,19 @@ def test_reverse_track_walks_back_exactly() -> None:
     assert r[-1] == pytest.approx([1.0, 0.2])
 
 
+def test_reverse_track_ignores_the_jitter_of_a_stalled_rover() -> None:
+    # Seen in a site-1 mission: the track's newest points zig-zagged 5-15 cm around the
+    # stall, walking 0.8 m along them ended 0.26 m away, and the back-off stopped there.
+    rng = np.random.default_rng(0)
+    approach = np.stack([np.linspace(0.0, 3.0, 61), np.zeros(61)], 1)
+    jitter = np.array([3.0, 0.0]) + rng.uniform(-0.12, 0.12, (12, 2))
+    r = reverse_track(np.vstack([approach, jitter]), Pose(3.0, 0.0, 0.0), 0.8)
+    assert np.linalg.norm(r[-1] - [3.0, 0.0]) == pytest.approx(0.8, abs=1e-6)
+    assert r[-1][0] == pytest.approx(2.2, abs=0.15)  # back along the approach
+    d = np.linalg.norm(r - [3.0, 0.0], axis=1)
+    assert np.all(np.diff(d) > 0)
+
+
 def test_back_away_reverses_along_the_track() -> None:
     p = RecoveryParams(backoff_m=0.8)
     track = np.stack([np.linspace(0, 3, 31), np.zeros(31)], 1)
