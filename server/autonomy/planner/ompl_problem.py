@@ -17,7 +17,6 @@ from ompl import geometric as og
 
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
-from server.autonomy.transforms import wrap_angle
 
 PLANNER_CLASSES: dict[str, str] = {
     "abitstar": "ABITstar",
@@ -161,9 +160,7 @@ def build_leg_problem(
     for st, v in ((s_state, start), (g_state, goal)):
         st().setX(float(v[0]))
         st().setY(float(v[1]))
-        # [-pi, pi): OMPL's SO(2) treats a yaw of exactly +pi as out of bounds, and the
-        # planner then fails at once with no message.
-        st().setYaw(float(wrap_angle(float(v[2]))))
+        st().setYaw(float(v[2]))
     pdef.setStartAndGoalStates(s_state, g_state)
     pdef.setOptimizationObjective(objective)
     keep += [sampler_alloc, validity_fn, mv, heuristic, s_state, g_state]
