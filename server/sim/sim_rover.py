@@ -14,6 +14,10 @@ next ``read`` hands it out with its own ``t_s`` (the instant of the sweep, up to
 before the frame's ``t_s``: the sensor's latency). The result does not depend on thread
 timing.
 
+Actuators: limbs and steering are position servos; wheels are velocity servos while any
+wheel is commanded to turn, and are braked at their angles (position hold) while all are
+commanded to stand still, so a locked-limb stance does not creep and wind up.
+
 Frames: world G (z up), rover R (base link, chassis centre). Units SI.
 """
 
@@ -44,6 +48,8 @@ SOLVER_ITERATIONS = 30
 LIMB_POSITION_GAIN = 0.3
 STEER_POSITION_GAIN = 0.3
 VELOCITY_GAIN = 1.0
+WHEEL_BRAKE_POSITION_GAIN = 0.3
+"""Position gain of the wheel brake: wheels commanded to stand still hold their angle."""
 FREE_WHEEL_TORQUE_NM = 0.5
 """Drive friction while the wheels roll freely during ``settle_start`` (N m)."""
 BREAK_CHECK_STEPS = 4
@@ -131,6 +137,7 @@ class SimRover:
                  for j in range(p.getNumJoints(self.body, physicsClientId=c))}
         self.joint_idx = np.array([[names[joint_name(i, j)] for j in range(5)] for i in range(4)])
         self._flat_idx = self.joint_idx.reshape(-1).tolist()
+        self._brake_rad: list[float] | None = None
         for i in range(4):
             p.changeDynamics(self.body, int(self.joint_idx[i, 3]), lateralFriction=spec.wheel_friction,
                              physicsClientId=c)
@@ -237,10 +244,22 @@ class SimRover:
                                     positionGains=[STEER_POSITION_GAIN] * 4, velocityGains=[VELOCITY_GAIN] * 4,
                                     physicsClientId=c)
         wheel = np.clip(wheel, -s.wheel_speed_limit_rad_s, s.wheel_speed_limit_rad_s)
-        p.setJointMotorControlArray(b, self.joint_idx[:, 4].tolist(), p.VELOCITY_CONTROL,
-                                    targetVelocities=wheel.tolist(),
-                                    forces=[s.wheel_torque_limit_nm * self.faults.wheel_torque_scale] * 4,
-                                    physicsClientId=c)
+        wheel_torque = [s.wheel_torque_limit_nm * self.faults.wheel_torque_scale] * 4
+        wheels = self.joint_idx[:, 4].tolist()
+        if np.any(wheel != 0.0):
+            p.setJointMotorControlArray(b, wheels, p.VELOCITY_CONTROL, targetVelocities=wheel.tolist(),
+                                        forces=wheel_torque, physicsClientId=c)
+            self._brake_rad = None
+        elif self._brake_rad is None:
+            # Standing: brake the wheels at their angles. A zero-speed velocity motor creeps,
+            # and with the limbs locked the wheels creeping against each other wind the
+            # limb torques up towards their limits (statically indeterminate stance).
+            states = p.getJointStates(b, wheels, physicsClientId=c)
+            self._brake_rad = [float(st[0]) for st in states]
+            p.setJointMotorControlArray(b, wheels, p.POSITION_CONTROL, targetPositions=self._brake_rad,
+                                        targetVelocities=[0.0] * 4, forces=wheel_torque,
+                                        positionGains=[WHEEL_BRAKE_POSITION_GAIN] * 4,
+                                        velocityGains=[VELOCITY_GAIN] * 4, physicsClientId=c)
         self._cmd = cmd
 
     def step(self, dt: float) -> None:
@@ -355,9 +374,11 @@ class SimRover:
             self._scan_future = None
 
     def _wheel_force_nm(self, torque_nm: float) -> None:
+        """Let the wheels roll freely against a drive friction ``torque_nm`` (N m)."""
         p.setJointMotorControlArray(self.body, self.joint_idx[:, 4].tolist(), p.VELOCITY_CONTROL,
                                     targetVelocities=[0.0] * 4, forces=[torque_nm] * 4,
                                     physicsClientId=self.client)
+        self._brake_rad = None
 
     def _world_from_rover_matrix(self) -> np.ndarray:
         pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)

@@ -75,6 +75,31 @@ def test_lidar_sweeps_come_at_10_hz_in_the_frame_of_their_pose() -> None:
     assert got == [True, False] * 3
 
 
+def test_passive_stance_on_flat_ground_carries_its_weight_without_winding_up() -> None:
+    """Limbs locked, wheels braked, 4 s: the joints carry the weight well under their
+    limits and the four wheels share it (no wheel creep winding up internal torques)."""
+    from server.autonomy.mobility import MobilityController
+
+    site = make_site(flat(8.0, 0.1), 0.1)
+    ctrl = MobilityController(SPEC)
+    peak = np.zeros((4, 5))
+    with SimRover(site, start=(4.0, 4.0, 0.2), seed=1, lidar=False) as rover:
+        for _ in range(int(4.0 / 0.05)):
+            f = rover.read()
+            rover.command(ctrl.update(f, 0.0, 0.0, "passive", dt=0.05))
+            rover.step(0.05)
+            peak = np.maximum(peak, np.abs(f.joint_torques_nm))
+        f = rover.read()
+        tr = rover.truth()
+    loads = f.wheel_wrenches_rover[:, 2]
+    print(f"passive stance: peak limb torques {peak[:, :3].max(axis=1).round(1)} N m, "
+          f"peak wheel torques {peak[:, 4].round(2)} N m, wheel loads {loads.round(1)} N")
+    assert peak[:, :3].max() < 0.2 * SPEC.limb_torque_limit_nm
+    assert peak[:, 4].max() < 0.1 * SPEC.wheel_torque_limit_nm
+    assert loads.max() - loads.min() < 0.15 * loads.mean()
+    assert tr.in_contact.all()
+
+
 def test_bad_start_and_dt() -> None:
     site = make_site(flat(8.0, 0.1), 0.1)
     with pytest.raises(InvalidInput, match="outside the site"):
