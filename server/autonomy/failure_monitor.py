@@ -109,7 +109,7 @@ class MonitorConfig:
     collapse_drop_fraction: float = 0.35
     collapse_window_s: float = 0.5
     collapse_rate_rad_s: float = 0.15
-    collapse_sink_m: float = 0.03
+    collapse_sink_m: float = 0.05
     collapse_confirm_s: float = 2.5
     saturation_margin_m: float = 0.01
     saturation_s: float = 1.0

@@ -30,6 +30,8 @@ def _common(p: argparse.ArgumentParser, site: int) -> None:
     p.add_argument("--site", type=int, default=site, choices=(1, 2, 3))
     p.add_argument("--size", type=float, default=40.0)
     p.add_argument("--goal", action="append", default=None, metavar="X,Y")
+    p.add_argument("--goals", dest="goal_count", default="all", choices=("all", "first"),
+                   help="with no --goal: all of each seed's suggested goals, or the first only")
     p.add_argument("--localizer", default="slam", choices=("slam", "truth"))
     p.add_argument("--plan-time", type=float, default=5.0)
     p.add_argument("--max-sim", type=float, default=900.0)
@@ -59,6 +61,12 @@ def _run(args: argparse.Namespace, **over: Any) -> dict[str, Any]:
     from server.sim.mission_types import MissionConfig
 
     goals = None if not args.goal else [parse_goal(g) for g in args.goal]
+    if goals is None and getattr(args, "goal_count", "all") == "first":
+        from server.sim.sites import generate_site
+
+        site = generate_site(args.site, over.get("seed", 0), args.size)
+        if site.mission is not None and site.mission.goals:
+            goals = [tuple(site.mission.goals[0])]
     kw: dict[str, Any] = {"site_id": args.site, "size_m": args.size, "goals": goals,
                           "localizer": args.localizer, "plan_time_s": args.plan_time,
                           "max_sim_s": args.max_sim}
