@@ -7,7 +7,7 @@ pose (world_from_rover in G) and the commanded twist:
   large yaw torque (the snag acts on the hub, beside the steering axis).
 - overhang_stuck: drive currents high and little progress with no such steering torque
   (a wheel pushed back by a vertical face or held under an overhang).
-- collapse: one wheel's load collapses within a fraction of a second while the body
+- collapse: while driving, one wheel's load collapses within a fraction of a second while the body
   rotates fast and that wheel sinks relative to the other three (the crust gave way,
   paper Fig. 6b). A wheel that merely lifts off (a locked-limb stance rocking onto its
   other diagonal) also loses its load fast, but its corner rises: not a collapse.
@@ -139,6 +139,7 @@ class FailureMonitor:
         self._last_t: float | None = None
         # wheel -> [t of the load drop, heights before, load before, load after, peak rate]
         self._drops: dict[int, list[Any]] = {}
+        self._last_motion_t = -math.inf
         self._rates: deque[tuple[float, float]] = deque()
         self._active: dict[FailureKind, bool] = {}
         self._clear_since: dict[FailureKind, float] = {}
@@ -210,6 +211,8 @@ class FailureMonitor:
         self._last_t = t
         heights = self._wheel_heights(frame)
         self._loads.append((t, load, heights))
+        if abs(commanded_vx_mps) > 1e-6 or abs(commanded_wz_rad_s) > 1e-6:
+            self._last_motion_t = t
         self._rates.append((t, float(np.max(np.abs(frame.gyro_rad_s[:2])))))
         while self._loads and self._loads[0][0] < t - 3.0 * cfg.collapse_window_s:
             self._loads.popleft()
@@ -222,7 +225,10 @@ class FailureMonitor:
             share = (spec.total_mass_kg - 4 * spec.mass_below_force_sensor_kg) * 9.81 / 4.0
             dropped = (ref > 0.5 * share) & (load < cfg.collapse_drop_fraction * ref)
             h_ref = np.mean([b[1] for b in before], axis=0)
-            for w in np.flatnonzero(dropped).tolist():
+            # Only under a rolling or turning rover: standing still (planning, and the stance
+            # settling at the start) loads no crust anew and gave false collapses.
+            driven = t - self._last_motion_t <= cfg.collapse_confirm_s
+            for w in (np.flatnonzero(dropped).tolist() if driven else []):
                 # A candidate: the wheel lost its load; the corner's sink may come later
                 # (a locked stance first balances on its other diagonal, then tips).
                 self._drops.setdefault(w, [t, h_ref, float(ref[w]), float(load[w]), 0.0])

@@ -70,19 +70,22 @@ def test_collapse_is_a_sudden_load_loss_with_body_rotation() -> None:
     frames = [frame(k * DT) for k in range(40)]
     frames += [frame((40 + k) * DT, load_1=10.0, gyro=(-0.4, 0.1, 0.0)) for k in range(8)]
     mon = FailureMonitor(SPEC)
-    assert run(mon, frames, vx=0.0) == ["collapse"]
+    assert run(mon, frames, vx=0.1) == ["collapse"]
     assert "limb 1" in mon.events[0].detail and "sank" in mon.events[0].detail
+    # The same signals while commanded to stand still (planning; the stance settling at
+    # the start gave false collapses) are not judged.
+    assert run(FailureMonitor(SPEC), frames, vx=0.0) == []
     # The same fast unloading while that corner rises (the locked stance rocking onto its
     # other diagonal, the wheel lifting off) is not a collapse.
     lift = [frame(k * DT) for k in range(40)]
     lift += [frame((40 + k) * DT, load_1=10.0, gyro=(0.4, -0.1, 0.0)) for k in range(8)]
-    assert run(FailureMonitor(SPEC), lift, vx=0.0) == []
+    assert run(FailureMonitor(SPEC), lift, vx=0.1) == []
     # A 3.5 cm dip of the unloaded corner (rough ground, the stance settling at the start:
     # seen as false collapses on sites 2 and 3) is below the 5 cm sink threshold.
     dip = [frame(k * DT) for k in range(40)]
     dip += [frame((40 + k) * DT, load_1=10.0, gyro=(-0.4, 0.1, 0.0)) for k in range(3)]
     dip += [frame((43 + k) * DT, load_1=10.0) for k in range(40)]
-    assert run(FailureMonitor(SPEC), dip, vx=0.0) == []
+    assert run(FailureMonitor(SPEC), dip, vx=0.1) == []
     # A slow unloading with a still body (a wheel lifting off a nodule) is not a collapse.
     slow = [frame(k * DT, load_1=max(240.0 - 4.0 * k, 0.0)) for k in range(80)]
     assert run(FailureMonitor(SPEC), slow, vx=0.0) == []
