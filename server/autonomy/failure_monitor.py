@@ -95,6 +95,8 @@ class MonitorConfig:
             sank at least this much relative to the mean of the four (levelled:
             gyro-integrated tilt plus limb encoders) -> collapse.
         collapse_confirm_s: How long after a load drop the sink may come (s).
+        collapse_below_map_m: With the map's contact heights given, the sunk wheel must lie
+            this far below them (m); the site's fragile patches hide 8-20 cm pits.
         saturation_margin_m: A contact this close to a stroke limit is saturated (m).
         saturation_s: Saturated this long -> limb_saturation (s).
         rearm_s: A kind is reported again only after its condition was clear this long (s).
@@ -111,6 +113,7 @@ class MonitorConfig:
     collapse_rate_rad_s: float = 0.15
     collapse_sink_m: float = 0.05
     collapse_confirm_s: float = 2.5
+    collapse_below_map_m: float = 0.06
     saturation_margin_m: float = 0.01
     saturation_s: float = 1.0
     rearm_s: float = 5.0
@@ -151,7 +154,8 @@ class FailureMonitor:
         self._clear_state()
 
     def update(self, frame: SensorFrame, odom_pose: Pose, commanded_vx_mps: float | None = None,
-               commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None) -> list[FailureEvent]:
+               commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None,
+               mapped_contact_z: np.ndarray | None = None) -> list[FailureEvent]:
         """Fold in one frame; returns the failures newly detected at it.
 
         Args:
@@ -160,6 +164,10 @@ class FailureMonitor:
             commanded_vx_mps: Commanded forward speed (m/s); None infers it from the wheel rates.
             commanded_wz_rad_s: Commanded yaw rate (rad/s).
             mode: Mobility mode; limb saturation is only checked in ACTIVE (None: always).
+            mapped_contact_z: (4,) the map's wheel-contact heights in G where the rover is
+                (e.g. the planned contacts at the nearest path pose), or None. Given, a
+                collapse also needs the sunk wheel to lie ``collapse_below_map_m`` below
+                it: a crest or hollow the map holds is terrain, a hole it lacks is not.
         """
         t = frame.t_s
         if not math.isfinite(t):
@@ -239,7 +247,9 @@ class FailureMonitor:
             cand[4] = max(cand[4], rate)
             sink = heights - cand[1]
             sink -= sink.mean()
-            if sink[i] <= -cfg.collapse_sink_m and cand[4] >= cfg.collapse_rate_rad_s:
+            below = self._below_map_m(odom_pose, frame, mapped_contact_z)
+            if sink[i] <= -cfg.collapse_sink_m and cand[4] >= cfg.collapse_rate_rad_s and \
+                    (below is None or below[i] >= cfg.collapse_below_map_m):
                 found[FailureKind.COLLAPSE] = (
                     f"limb {i + 1} load {cand[2]:.0f} -> {cand[3]:.0f} N in "
                     f"{cfg.collapse_window_s} s, then sank {-sink[i]:.3f} m in {t - cand[0]:.1f} s, "
@@ -268,6 +278,17 @@ class FailureMonitor:
             else:
                 self._sat_since = None
         return self._latch(found, t, x, y)
+
+    def _below_map_m(self, odom_pose: Pose, frame: SensorFrame,
+                     mapped_contact_z: np.ndarray | None) -> np.ndarray | None:
+        """(4,) how far each wheel contact (odometry + encoders) lies below the map (m)."""
+        if mapped_contact_z is None:
+            return None
+        fp = self.spec.footprint_array
+        z = contact_heights_m(self.spec, frame.joint_positions_rad[:, :3])
+        contacts_r = np.column_stack([fp, z])
+        z_world = (odom_pose.matrix()[:3, :3] @ contacts_r.T)[2] + odom_pose.z
+        return np.asarray(mapped_contact_z, dtype=float) - z_world
 
     def _wheel_heights(self, frame: SensorFrame) -> np.ndarray:
         """(4,) wheel contact heights (m) in a frame levelled by the gyro-integrated tilt.

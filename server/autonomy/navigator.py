@@ -53,8 +53,8 @@ class MobilityLike(Protocol):
 
 class FailureMonitorLike(Protocol):
     def update(self, frame: SensorFrame, odom_pose: Pose, commanded_vx_mps: float | None = None,
-               commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None
-               ) -> list[Any]: ...  # FailureEvent
+               commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None,
+               mapped_contact_z: np.ndarray | None = None) -> list[Any]: ...  # FailureEvent
 
 
 @dataclass(frozen=True)
@@ -173,6 +173,7 @@ class Navigator:
                                             "control": 0.0, "rover": 0.0}
         self._next_map_check_s = 0.0
         self._last_cmd: tuple[float, float, Mode] = (0.0, 0.0, Mode.PASSIVE)
+        self._last_near = 0
         self._plan_retry_t = -math.inf
         self._last_motion_t = -math.inf  # last time a non-zero twist was commanded (s)
 
@@ -217,6 +218,14 @@ class Navigator:
         self.message = last_err
         return None
 
+    def _mapped_contact_z(self) -> np.ndarray | None:
+        """Planned (map-settled) wheel-contact heights at the path pose nearest the rover."""
+        path = self.tracker.path
+        if self.phase != "track" or path is None or not path.poses:
+            return None
+        i = min(max(self._last_near, 0), len(path.poses) - 1)
+        return np.asarray(path.poses[i].contacts_world, dtype=float)[:, 2]
+
     def _goal_reached(self, pose: Pose) -> bool:
         g = self.goals[self.goal_index]
         return math.hypot(pose.x - g[0], pose.y - g[1]) <= self.params.goal_tolerance_m
@@ -253,7 +262,7 @@ class Navigator:
             self._track_xy.append(xy)
         events = [] if self.monitor is None else list(self.monitor.update(
             frame, pose, commanded_vx_mps=self._last_cmd[0], commanded_wz_rad_s=self._last_cmd[1],
-            mode=self._last_cmd[2]))
+            mode=self._last_cmd[2], mapped_contact_z=self._mapped_contact_z()))
         c3 = time.perf_counter()
         tm["monitor"] += c3 - c2
         new_plan: PlannedPath | None = None
@@ -298,12 +307,14 @@ class Navigator:
                 self._plan_failures = 0
                 self.plans.append(new_plan)
                 self.tracker.set_path(new_plan)
+                self._last_near = 0
                 self._dist_since_plan = 0.0
                 self.phase = "track"
         if not lost and self.status is None and self.phase == "track":
             cmd = self.tracker.update(pose)
             vx, wz, mode, window = cmd.vx_mps, cmd.wz_rad_s, cmd.mode, cmd.body_z_window
             wp, near = cmd.waypoint_index, cmd.nearest_index
+            self._last_near = near
             if self._goal_reached(pose) or cmd.done:
                 if self._goal_reached(pose) or (p.map_kind == "global" and
                                                 self.plans[-1].status == "exact"):

@@ -66,7 +66,8 @@ def _run(args: argparse.Namespace, **over: Any) -> dict[str, Any]:
 
         site = generate_site(args.site, over.get("seed", 0), args.size)
         if site.mission is not None and site.mission.goals:
-            goals = [tuple(site.mission.goals[0])]
+            gx, gy = site.mission.goals[0]
+            goals = [(float(gx), float(gy))]
     kw: dict[str, Any] = {"site_id": args.site, "size_m": args.size, "goals": goals,
                           "localizer": args.localizer, "plan_time_s": args.plan_time,
                           "max_sim_s": args.max_sim}

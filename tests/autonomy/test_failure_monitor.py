@@ -127,3 +127,22 @@ def test_reset_rearms_but_keeps_the_event_log() -> None:
     mon.reset()
     assert run(mon, hot, vx=0.0) == ["overheating"]
     assert len(mon.events) == 2
+
+
+def test_a_collapse_needs_the_wheel_below_the_map_when_the_map_is_known() -> None:
+    frames = [frame(k * DT) for k in range(40)]
+    frames += [frame((40 + k) * DT, load_1=10.0, gyro=(-0.4, 0.1, 0.0)) for k in range(8)]
+    pose = Pose(1.0, 2.0, 0.75)
+    # Where the wheels are by odometry + encoders (flat stance): the map says the same
+    # (a crest the map holds, the wheel rolling down it) -> terrain, not a collapse.
+    mon = FailureMonitor(SPEC)
+    contact_z = 0.75 + SPEC.contact_z_nominal_m
+    on_map = np.full(4, contact_z)
+    kinds = [e.kind.value for f in frames
+             for e in mon.update(f, pose, commanded_vx_mps=0.1, mapped_contact_z=on_map)]
+    assert kinds == []
+    # The map puts the ground 10 cm higher than the wheels are: a hole the map lacks.
+    mon = FailureMonitor(SPEC)
+    kinds = [e.kind.value for f in frames
+             for e in mon.update(f, pose, commanded_vx_mps=0.1, mapped_contact_z=on_map + 0.10)]
+    assert kinds == ["collapse"]

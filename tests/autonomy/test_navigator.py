@@ -93,7 +93,8 @@ class Monitor:
         self.rover = rover
         self.reported = False
 
-    def update(self, frame, odom_pose, commanded_vx_mps=None, commanded_wz_rad_s=0.0, mode=None):
+    def update(self, frame, odom_pose, commanded_vx_mps=None, commanded_wz_rad_s=0.0, mode=None,
+               mapped_contact_z=None):
         out = []
         if self.rover.snagged and not self.reported:
             out.append(Event("hub_snag", self.rover.t, self.rover.x, self.rover.y))
@@ -286,7 +287,8 @@ def test_lost_too_long_fails() -> None:
 class StandstillSnagMonitor(Monitor):
     """Reports a hub snag at t = 0.5 s, while the rover is still waiting to localize."""
 
-    def update(self, frame, odom_pose, commanded_vx_mps=None, commanded_wz_rad_s=0.0, mode=None):
+    def update(self, frame, odom_pose, commanded_vx_mps=None, commanded_wz_rad_s=0.0, mode=None,
+               mapped_contact_z=None):
         if abs(frame.t_s - 0.5) < 1e-6 + 0.025:
             return [Event("hub_snag", frame.t_s, 0.0, 0.0)]
         return []
