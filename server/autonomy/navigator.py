@@ -24,7 +24,7 @@ from server.autonomy.recovery import BackAway, KeepOut, RecoveryParams
 from server.autonomy.rover_io import JointCommand, RoverIO, SensorFrame
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.tracker import PathTracker, TrackerParams
-from server.autonomy.transforms import Pose
+from server.autonomy.transforms import Pose, wrap_angle
 
 PlanFn = Callable[[Any, tuple[float, float, float], tuple[float, float], Sequence[KeepOut]],
                   PlannedPath]
@@ -173,7 +173,6 @@ class Navigator:
                                             "control": 0.0, "rover": 0.0}
         self._next_map_check_s = 0.0
         self._last_cmd: tuple[float, float, Mode] = (0.0, 0.0, Mode.PASSIVE)
-        self._last_near = 0
         self._plan_retry_t = -math.inf
         self._last_motion_t = -math.inf  # last time a non-zero twist was commanded (s)
 
@@ -218,12 +217,20 @@ class Navigator:
         self.message = last_err
         return None
 
-    def _mapped_contact_z(self) -> np.ndarray | None:
-        """Planned (map-settled) wheel-contact heights at the path pose nearest the rover."""
+    def _mapped_contact_z(self, pose: Pose) -> np.ndarray | None:
+        """Planned (map-settled) wheel-contact heights at the path pose nearest the rover.
+
+        Nearest in xy, then in yaw among the poses at that spot (a turn on the spot holds
+        many poses at one xy, each with its own contacts).
+        """
         path = self.tracker.path
         if self.phase != "track" or path is None or not path.poses:
             return None
-        i = min(max(self._last_near, 0), len(path.poses) - 1)
+        xy = path.positions()[:, :2]
+        d = np.linalg.norm(xy - [pose.x, pose.y], axis=1)
+        near = np.flatnonzero(d <= d.min() + 0.05)
+        yaws = np.array([path.poses[int(k)].pose.yaw for k in near])
+        i = int(near[int(np.argmin(np.abs(wrap_angle(yaws - pose.yaw))))])
         return np.asarray(path.poses[i].contacts_world, dtype=float)[:, 2]
 
     def _goal_reached(self, pose: Pose) -> bool:
@@ -262,7 +269,7 @@ class Navigator:
             self._track_xy.append(xy)
         events = [] if self.monitor is None else list(self.monitor.update(
             frame, pose, commanded_vx_mps=self._last_cmd[0], commanded_wz_rad_s=self._last_cmd[1],
-            mode=self._last_cmd[2], mapped_contact_z=self._mapped_contact_z()))
+            mode=self._last_cmd[2], mapped_contact_z=self._mapped_contact_z(pose)))
         c3 = time.perf_counter()
         tm["monitor"] += c3 - c2
         new_plan: PlannedPath | None = None
@@ -307,14 +314,12 @@ class Navigator:
                 self._plan_failures = 0
                 self.plans.append(new_plan)
                 self.tracker.set_path(new_plan)
-                self._last_near = 0
                 self._dist_since_plan = 0.0
                 self.phase = "track"
         if not lost and self.status is None and self.phase == "track":
             cmd = self.tracker.update(pose)
             vx, wz, mode, window = cmd.vx_mps, cmd.wz_rad_s, cmd.mode, cmd.body_z_window
             wp, near = cmd.waypoint_index, cmd.nearest_index
-            self._last_near = near
             if self._goal_reached(pose) or cmd.done:
                 if self._goal_reached(pose) or (p.map_kind == "global" and
                                                 self.plans[-1].status == "exact"):
