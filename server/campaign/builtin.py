@@ -69,7 +69,7 @@ def smoke_spec() -> CampaignSpec:
                 "localizer": "truth",
                 "planner": "abitstar",
                 "plan_time_s": 1.0,
-                "max_sim_s": 90.0,
+                "max_sim_s": 150.0,  # the ~9 m goal takes ~100 s at 0.1 m/s
                 "wall_timeout_s": 300.0,
                 "recovery": True,
             },

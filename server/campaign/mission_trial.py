@@ -20,6 +20,10 @@ TRACE_DECIMALS = 4
 """Trace values are rounded to 0.1 mm / 0.1 ms (keeps the stored JSON small)."""
 MAX_PLANS = 8
 """Most plans (the last ones) kept per trial for the figures."""
+MULTI_GOALS = 2
+"""Goals of a "multi" trial: the first two suggested (25-45 m of legs on the 40 m sites;
+the paper's longest multiple-goal trial drove 31 m, and all four suggested goals, 40-78 m,
+would not fit the campaign's time budget)."""
 
 
 def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
@@ -27,12 +31,10 @@ def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
 
     Explicit goal sets are used as given; otherwise a "single" trial takes the first of the
     site's suggested goals (the site is generated from the trial's seed, as run_mission does)
-    and a "multi" trial passes None (all suggested goals, in order).
+    and a "multi" trial the first ``MULTI_GOALS`` of them, in order.
     """
     if trial.goals is not None:
         return [tuple(g) for g in trial.goals]  # type: ignore[misc]
-    if trial.goal_count == "multi":
-        return None
     from server.sim.sites import generate_site
 
     site = generate_site(trial.site_id, trial.seed, trial.size_m)
@@ -40,8 +42,8 @@ def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
         from server.autonomy.errors import InvalidInput
 
         raise InvalidInput(f"site {trial.site_id} seed {trial.seed} suggests no goal: give goal_sets")
-    x, y = site.mission.goals[0]
-    return [(float(x), float(y))]
+    count = MULTI_GOALS if trial.goal_count == "multi" else 1
+    return [(float(x), float(y)) for x, y in site.mission.goals[:count]]
 
 
 def mission_config(trial: TrialConfig) -> Any:

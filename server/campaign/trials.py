@@ -32,7 +32,8 @@ class TrialConfig:
         seed: Mission seed (uint32) derived from the campaign seed, site and k.
         site_name, site_id, size_m: The site (size in m).
         goals: Explicit goals [(x, y) in G, m], or None for the site's suggested goals.
-        goal_count: "single" (the first goal only) or "multi" (all goals in order).
+        goal_count: "single" (the first goal only) or "multi" (several goals in order;
+            with suggested goals, the first ``mission_trial.MULTI_GOALS``).
         modes, map_kind, localizer, recovery, planner, plan_time_s, max_sim_s: As MissionConfig.
         wall_timeout_s: Wall-clock limit (s) after which the runner kills the trial.
     """

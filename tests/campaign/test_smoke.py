@@ -1,6 +1,6 @@
 """CI smoke run: the built-in ``smoke`` campaign with the real run_mission, through the CLI.
 
-Three short missions on a 16 m benign site (truth localizer, 90 s sim limit): the report's
+Three short missions on a 16 m benign site (truth localizer, 150 s sim limit): the report's
 Table I must be complete, the trials must be real missions (distance, energy, seeds) and a
 rerun must skip them all.
 """
@@ -31,6 +31,9 @@ def test_smoke_campaign_runs_real_missions_and_fills_table1(tmp_path, capsys) ->
         assert r["distance_m"] > 0.5 and math.isfinite(r["energy_kj_per_m"])
         assert r["sim_s"] <= rec.trial.max_sim_s + 5.0
         assert len(r["figure"]["trace"]["truth_xyz"]) > 10
+    # The 16 m benign site's goal is reachable: at least one of the three gets there (with
+    # 90 s of sim time, as first written, all three timed out 1 m short).
+    assert any((rec.result or {}).get("status") == "completed" for rec in records)
     # recovery on and off ran the same seeded site (paired trials)
     seeds = {(rec.trial.modes, rec.trial.recovery): rec.trial.seed for rec in records}
     assert seeds[(1, True)] == seeds[(1, False)] == seeds[(2, True)]
