@@ -117,5 +117,5 @@ def _crashed_row(task: tuple[str, int, Query], exitcode: int | None) -> dict[str
     return {
         "planner": name, "map": q.map_name, "query": i, "start": q.start, "goal": q.goal,
         "success": False, "first_solution_s": None, "cost_1s": None, "cost_10s": None,
-        "motions_checked": 0, "wall_s": None, "error": f"worker died (exit code {exitcode})",
+        "motions_checked": 0, "motions_to_first_solution": None, "wall_s": None, "error": f"worker died (exit code {exitcode})",
     }

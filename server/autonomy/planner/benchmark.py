@@ -4,7 +4,7 @@
 coarse traversability graph (settled grid poses and valid motions, see ``traversability``). ``run_planner_benchmark`` plans each query with each planner for ``time_s`` and
 reports, per planner, the success rate, the median first-solution time, the median best
 cost after 1 s and after 10 s (after ``time_s`` if that is shorter), and the median number
-of motions checked. Unsolved queries count as +inf in the medians (None if the median is).
+of motions checked (in the whole run, and up to the first solution). Unsolved queries count as +inf in the medians (None if the median is).
 """
 
 from __future__ import annotations
@@ -126,6 +126,7 @@ def plan_row(
         "cost_1s": None if path is None else _finite(cost_at(path, 1.0)),
         "cost_10s": None if path is None else _finite(cost_at(path, 10.0)),
         "motions_checked": 0 if path is None else int(path.counters.get("motions_checked", 0)),
+        "motions_to_first_solution": None if path is None else path.counters.get("motions_to_first_solution"),
         "wall_s": time.perf_counter() - t0, "error": err,
     }
 
@@ -143,6 +144,9 @@ def summarize(rows: Sequence[dict[str, Any]], planner_names: Sequence[str]) -> d
             "median_cost_1s": _median([r["cost_1s"] if r["cost_1s"] is not None else inf for r in mine]),
             "median_cost_10s": _median([r["cost_10s"] if r["cost_10s"] is not None else inf for r in mine]),
             "median_motions_checked": float(statistics.median([r["motions_checked"] for r in mine])) if mine else None,
+            "median_motions_to_first_solution": _median([
+                r["motions_to_first_solution"] if r.get("motions_to_first_solution") is not None else inf
+                for r in mine]),
         }
     return summary
 

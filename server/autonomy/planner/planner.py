@@ -36,6 +36,7 @@ class LegOutcome:
     first_solution_s: float | None
     plan_time_s: float
     history: list[tuple[float, float]]
+    motions_to_first: int | None = None
 
 
 class Planner:
@@ -156,9 +157,13 @@ class Planner:
         t0 = time.perf_counter()
 
         sampler.clear_informed()
+        motions0 = checker.motions_checked
+        motions_first: list[int] = []
 
         def on_solution(_planner: Any, _states: Any, cost: Any) -> None:
             history.append((time.perf_counter() - t0, float(cost.value())))
+            if not motions_first:
+                motions_first.append(checker.motions_checked - motions0)
             if self.informed_sampling:
                 sampler.restrict_to_informed(start[:2], goal[:2], float(cost.value()))
 
@@ -184,10 +189,12 @@ class Planner:
             path = problem.pdef.getSolutionPath()
             states = [(s.getX(), s.getY(), s.getYaw()) for s in (path.getState(i) for i in range(path.getStateCount()))]
         if exact and not history:
+            motions_first.append(checker.motions_checked - motions0)
             history.append((elapsed, _states_cost(states, checker)))
         first = history[0][0] if (exact and history) else None
         problem.pdef.clearSolutionPaths()
-        return LegOutcome(states, exact, first, elapsed, history)
+        return LegOutcome(states, exact, first, elapsed, history,
+                          motions_first[0] if (exact and motions_first) else None)
 
     def _assemble(
         self, legs: list[LegOutcome], n_legs: int, planner: str, checker: MotionChecker,
@@ -212,6 +219,8 @@ class Planner:
         for leg in legs:
             unverified += align_vertex_yaws(leg.states, checker)
         counters["turns_unverified"] = unverified
+        if exact:
+            counters["motions_to_first_solution"] = int(sum(leg.motions_to_first or 0 for leg in legs))
         states = [s for leg in legs for s in leg.states]
         for leg in legs:
             for a, b in zip(leg.states[:-1], leg.states[1:], strict=True):

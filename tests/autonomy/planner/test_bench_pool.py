@@ -20,6 +20,7 @@ def test_workers_plan_every_query_with_every_planner(mild_map: TerrainMap, tmp_p
     assert [(r["planner"], r["query"]) for r in rows] == [
         ("rrtconnect", 0), ("rrtconnect", 1), ("abitstar", 0), ("abitstar", 1)]
     assert all(r["success"] and r["error"] == "" and r["motions_checked"] > 0 for r in rows)
+    assert all(0 < r["motions_to_first_solution"] <= r["motions_checked"] for r in rows)
     summary = summarize(rows, ["rrtconnect", "abitstar"])
     assert summary["abitstar"]["success_rate"] == 1.0 and summary["abitstar"]["queries"] == 2
     assert summary["abitstar"]["median_first_solution_s"] <= 0.5

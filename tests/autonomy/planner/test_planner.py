@@ -56,6 +56,7 @@ def test_cost_length_counters_and_history_are_consistent(two_mode_path: PlannedP
     assert path.plan_time_s == pytest.approx(1.5, abs=0.5)
     c = path.counters
     assert c["states_sampled"] > 0 and c["motions_checked"] > 0 and c["settles"] > c["motions_checked"]
+    assert 0 < c["motions_to_first_solution"] < c["motions_checked"]  # it kept improving after the first
     costs = [h[1] for h in path.history]
     assert costs == sorted(costs, reverse=True)
     assert costs[-1] == pytest.approx(path.cost, rel=1e-6)
