@@ -21,6 +21,7 @@ from server.autonomy.planner.endpoints import settle_endpoint
 from server.autonomy.planner.motion import MotionChecker, MotionConfig
 from server.autonomy.planner.ompl_problem import PLANNER_CLASSES, build_leg_problem
 from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
+from server.autonomy.planner.warm_start import chain_cost, seed_states
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.settle import SettleConfig, Settler
 from server.autonomy.settle_types import MODE_BY_CODE
@@ -86,6 +87,7 @@ class Planner:
         stop_at_first: bool = False,
         seed: int = 0,
         allow_partial: bool = False,
+        warm_start: Any = None,
     ) -> PlannedPath:
         """Plan start (x, y, yaw) -> goals [(x, y[, yaw]), ...], leg by leg.
 
@@ -99,6 +101,10 @@ class Planner:
             stop_at_first: End each leg at its first solution.
             seed: Seeds OMPL's RNG and the numpy sampler.
             allow_partial: On failure return the best approximate path (status "approximate").
+            warm_start: A known path start -> goal (a ``PlannedPath`` or (x, y, yaw) states;
+                one goal only). If its motions check under these modes it is the incumbent
+                solution at t = 0 and seeds the search (``warm_start.py``); the result
+                never costs more. An invalid seed is ignored.
 
         Raises:
             InvalidInput: bad planner name, time, modes or goal list.
@@ -115,6 +121,8 @@ class Planner:
             raise InvalidInput(f"start must be (x, y, yaw), got {tuple(start)}")
         if not goals or any(len(g) not in (2, 3) for g in goals):
             raise InvalidInput("goals must be a non-empty list of (x, y) or (x, y, yaw)")
+        if warm_start is not None and len(goals) != 1:
+            raise InvalidInput("warm_start needs exactly one goal (it seeds a single leg)")
         from ompl import util as ou
 
         ou.setLogLevel(ou.LOG_NONE)
@@ -138,7 +146,7 @@ class Planner:
         legs: list[LegOutcome] = []
         for a, b in zip(endpoints[:-1], endpoints[1:], strict=True):
             leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
-                                  sampler, validity, checker)
+                                  sampler, validity, checker, warm_start)
             legs.append(leg)
             if not leg.exact:
                 break
@@ -148,9 +156,12 @@ class Planner:
     def _solve_leg(
         self, start: tuple[float, float, float], goal: tuple[float, float, float], planner: str,
         time_s: float, stop_at_first: bool, allow_partial: bool, sampler: SurfaceSampler,
-        validity: StateValidity, checker: MotionChecker,
+        validity: StateValidity, checker: MotionChecker, warm_start: Any = None,
     ) -> LegOutcome:
         from ompl import base as ob
+
+        seed = seed_states(warm_start, start, goal) if warm_start is not None else None
+        seed_cost = chain_cost(seed, checker) if seed is not None else None
 
         problem = build_leg_problem(self.bounds_xy, start, goal, sampler, validity, checker)
         history: list[tuple[float, float]] = []
@@ -159,13 +170,22 @@ class Planner:
         sampler.clear_informed()
         motions0 = checker.motions_checked
         motions_first: list[int] = []
+        if seed is not None and seed_cost is not None:  # the seed is the incumbent at t = 0
+            history.append((0.0, seed_cost))
+            motions_first.append(0)
+            if self.informed_sampling:
+                sampler.restrict_to_informed(start[:2], goal[:2], seed_cost)
+            sampler.prepend(seed[1:-1])
 
         def on_solution(_planner: Any, _states: Any, cost: Any) -> None:
-            history.append((time.perf_counter() - t0, float(cost.value())))
+            c = float(cost.value())
+            if history and c >= history[-1][1]:
+                return  # not better than the incumbent (a warm start the planner does not know)
+            history.append((time.perf_counter() - t0, c))
             if not motions_first:
                 motions_first.append(checker.motions_checked - motions0)
             if self.informed_sampling:
-                sampler.restrict_to_informed(start[:2], goal[:2], float(cost.value()))
+                sampler.restrict_to_informed(start[:2], goal[:2], c)
 
         callback = ob.ReportIntermediateSolutionFn(on_solution)
         problem.pdef.setIntermediateSolutionCallback(callback)
@@ -188,6 +208,9 @@ class Planner:
         if problem.pdef.hasSolution():
             path = problem.pdef.getSolutionPath()
             states = [(s.getX(), s.getY(), s.getYaw()) for s in (path.getState(i) for i in range(path.getStateCount()))]
+        if seed is not None and seed_cost is not None and (
+                not exact or _states_cost(states, checker) >= seed_cost):
+            states, exact = list(seed), True  # the planner found nothing cheaper than the seed
         if exact and not history:
             motions_first.append(checker.motions_checked - motions0)
             history.append((elapsed, _states_cost(states, checker)))

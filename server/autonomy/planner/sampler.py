@@ -125,6 +125,10 @@ class SurfaceSampler:
         self._queue = [q for q in self._queue
                        if np.hypot(q[0] - sx, q[1] - sy) + np.hypot(q[0] - gx, q[1] - gy) <= max_cost]
 
+    def prepend(self, states: list[tuple[float, float, float]]) -> None:
+        """Hand these (already valid) states to the planner before any new sample, in order."""
+        self._queue.extend(reversed(states))
+
     def clear_informed(self) -> None:
         """Sample the whole surface again (a new leg)."""
         self._informed = None

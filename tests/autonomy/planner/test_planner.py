@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.path import Mode, PlannedPath
-from server.autonomy.planner import PLANNER_NAMES, Planner
+from server.autonomy.planner import PLANNER_NAMES, MotionChecker, Planner
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.settle import Settler
 from server.autonomy.terrain_map import TerrainMap
@@ -111,3 +112,33 @@ def test_the_path_holds_its_turns_on_the_spot(bumpy_map: TerrainMap) -> None:
     same = np.linalg.norm(np.diff(xy, axis=0), axis=1) < 1e-9
     dyaw = np.abs(wrap_angle(np.diff(yaws)))
     assert np.all(dyaw[same] <= res_rad + 1e-6)
+
+
+def test_warm_start_is_rechecked_and_never_made_worse(mild_map: TerrainMap) -> None:
+    planner = Planner(mild_map, SPEC)
+    start, goal = (2.0, 5.0, 0.0), (8.0, 5.5, 0.0)
+    first = planner.plan(start, [goal], time_s=2.0, modes=2, stop_at_first=True, seed=3)
+    assert first.status == "exact"
+    again = planner.plan(start, [goal], time_s=1.0, modes=2, seed=4, warm_start=first)
+    assert again.status == "exact" and again.first_solution_s == 0.0
+    assert again.cost <= first.history[0][1] + 1e-9
+    costs = [c for _, c in again.history]
+    assert costs == sorted(costs, reverse=True)
+    with pytest.raises(InvalidInput, match="warm_start"):
+        planner.plan(start, [goal], time_s=0.5, warm_start=[(3.0, 3.0, 0.0), (8.0, 5.5, 0.0)])
+    with pytest.raises(InvalidInput, match="one goal"):
+        planner.plan(start, [goal, (8.0, 8.0)], time_s=0.5, warm_start=first)
+
+
+def test_a_warm_start_that_does_not_check_is_ignored(mild_map: TerrainMap) -> None:
+    planner = Planner(mild_map, SPEC)
+    start, goal = (2.0, 5.0, 0.0), (8.0, 5.5, 0.0)
+    # Through a place where the rover cannot settle: not a drivable chain of motions.
+    gx, gy = (a.ravel() for a in np.meshgrid(np.arange(3.0, 7.0, 0.1), np.arange(3.0, 7.0, 0.1)))
+    res = planner.settler.settle(gx, gy, np.zeros(gx.size))
+    k = int(np.flatnonzero(~res.ok)[0])
+    bad = [start, (float(gx[k]), float(gy[k]), 0.0), goal]
+    checker = MotionChecker(planner.settler, 2, planner.motion_config)
+    assert not all(checker.evaluate(a, b)[0] for a, b in zip(bad[:-1], bad[1:], strict=True))
+    path = planner.plan(start, [goal], time_s=1.5, modes=2, seed=5, warm_start=bad)
+    assert path.status == "exact" and path.first_solution_s is not None and path.first_solution_s > 0.0
