@@ -306,7 +306,8 @@ class Navigator:
                 recovering = self._pending_event is not None
                 if self._plan_failures >= p.max_plan_failures:
                     kind = _kind(self._pending_event) if recovering else "planning"
-                    self._fail(kind, f"no path to goal {self.goal_index}: {self.message}")
+                    self._fail(kind, f"no path to goal {self.goal_index + 1} of {len(self.goals)}: "
+                                     f"{self.message}")
             else:
                 if self._pending_event is not None:
                     self.recoveries += 1
