@@ -48,6 +48,9 @@ __all__ = [
 
 TELEMETRY_PERIOD_S = 0.5
 """Sim-time period of telemetry callbacks and MCAP telemetry/pose messages (s)."""
+LOCAL_PLAN_TIME_S = 1.5
+"""Planner budget per sub-goal on a local-only map (s); ABIT* finds 15-25 m global-map
+paths in a median 0.1 s, and local sub-goals lie within 6 m."""
 SCAN_LOG_PERIOD_S = 1.0
 """Sim-time period of the (downsampled) LiDAR scans written to the MCAP log (s)."""
 
@@ -77,9 +80,15 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
         cache["n"] += 1
         planner = cache["planner"]
 
+        # A local-only sub-goal lies within a few metres and may be unreachable on the
+        # partial map; allow_partial then spends the whole budget (no exact solution ends
+        # it early), for each of up to four candidates, at every replan. Cap it.
+        time_s = cfg.plan_time_s if cfg.map_kind == "global" else \
+            min(cfg.plan_time_s, LOCAL_PLAN_TIME_S)
+
         def run(s: tuple[float, float, float]) -> PlannedPath:
             return planner.plan(
-                s, [goal], planner=cfg.planner, time_s=cfg.plan_time_s, modes=cfg.modes,
+                s, [goal], planner=cfg.planner, time_s=time_s, modes=cfg.modes,
                 stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
                 allow_partial=cfg.map_kind == "local")
 
