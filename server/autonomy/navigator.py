@@ -31,8 +31,11 @@ PlanFn = Callable[[Any, tuple[float, float, float], tuple[float, float], Sequenc
 """plan(map, start (x, y, yaw), goal (x, y), keep_outs) -> PlannedPath; may raise
 PlanningFailed / GoalNotTraversable / OutsideMap."""
 
-RECOVERABLE = frozenset({"hub_snag", "overhang_stuck", "no_progress", "limb_saturation"})
-"""Failure kinds recovery handles (a stuck wheel or a snagged hub); others end the trial."""
+RECOVERABLE = frozenset({"hub_snag", "overhang_stuck", "no_progress", "limb_saturation",
+                         "collapse"})
+"""Failure kinds recovery handles (a stuck wheel, a snagged hub, a wheel through a crust:
+back out along the track and plan round the spot); others end the trial. Without recovery
+each of them ends the trial, as in the paper."""
 
 
 STALL_GRACE_S = 1.0

@@ -99,7 +99,10 @@ class RecoveryParams:
         enabled: Recovery on (default) or off (every snag ends the trial).
         max_recoveries: Bounded retries per mission; one more snag then ends the trial.
         stop_s: Time to stand still after the event before backing away (s).
-        backoff_m: Distance to reverse along the executed track (m).
+        backoff_m: Distance to reverse along the executed track (m). It must leave room to
+            turn on the spot clear of the new keep-out: 0.9 * backoff_m + keep_out_ahead_m -
+            keep_out_radius_m above the footprint's turning radius plus a wheel (0.84 m);
+            at 0.8 m a site-3 rover backed off, could not turn, and every replan failed.
         backoff_speed_mps: Reverse speed (m/s).
         backoff_timeout_s: Backing away fails if it takes longer than this (s).
         keep_out_radius_m: Radius of the keep-out pillar placed at the snag (m).
@@ -112,7 +115,7 @@ class RecoveryParams:
     enabled: bool = True
     max_recoveries: int = 4
     stop_s: float = 1.0
-    backoff_m: float = 0.8
+    backoff_m: float = 1.2
     backoff_speed_mps: float = 0.08
     backoff_timeout_s: float = 30.0
     keep_out_radius_m: float = 0.50

@@ -200,10 +200,17 @@ def test_bounded_retries_end_in_failure() -> None:
     assert "exhausted" in nav.message and len(calls) == 3
 
 
-def test_collapse_is_not_recoverable() -> None:
+def test_a_collapse_is_backed_out_of_with_recovery_and_ends_the_trial_without() -> None:
+    # With recovery the rover backs out along its track, marks the hole and plans round it
+    # (false collapses must not end a traverse either); without, it is a disengagement.
     rover = UnicycleRover(collapse_zones=[(2.0, 0.0, 0.2)])
     plan, _ = straight_plan()
     nav = make(rover, plan, goals=[(6.0, 0.0)])
+    run(nav)
+    assert nav.status == "completed", nav.message
+    assert nav.recoveries == 1 and nav.keep_outs[0].kind == "collapse"
+    rover = UnicycleRover(collapse_zones=[(2.0, 0.0, 0.2)])
+    nav = make(rover, plan, goals=[(6.0, 0.0)], recovery=RecoveryParams(enabled=False))
     run(nav)
     assert nav.status == "failed" and nav.failure_class == "collapse" and nav.recoveries == 0
 

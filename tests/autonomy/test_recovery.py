@@ -83,3 +83,14 @@ def test_bad_recovery_params() -> None:
         RecoveryParams(backoff_m=0.0).validate()
     with pytest.raises(InvalidInput, match="max_recoveries"):
         RecoveryParams(max_recoveries=-1).validate()
+
+
+def test_the_default_back_off_leaves_room_to_turn_clear_of_the_keep_out() -> None:
+    # After backing off (done at 90 % of backoff_m), the pillar's near edge must lie beyond
+    # the circle the wheels sweep in a turn on the spot, or the replan cannot start.
+    from server.autonomy.rover_spec import DEFAULT_SPEC as SPEC
+
+    p = RecoveryParams()
+    sweep = float(np.max(np.linalg.norm(SPEC.footprint_array, axis=1))) + SPEC.wheel_radius_m
+    edge = 0.9 * p.backoff_m + p.keep_out_ahead_m - p.keep_out_radius_m
+    assert edge >= sweep + 0.1, (edge, sweep)
