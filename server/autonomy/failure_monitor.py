@@ -26,7 +26,6 @@ import math
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any
 
 import numpy as np
 
@@ -119,6 +118,17 @@ class MonitorConfig:
     rearm_s: float = 5.0
 
 
+@dataclass
+class _LoadDrop:
+    """A wheel that lost its load fast: a collapse if its corner sinks soon after."""
+
+    t_s: float
+    heights_before_m: np.ndarray  # (4,) levelled wheel heights before the drop
+    load_before_n: float
+    load_after_n: float
+    peak_rate_rad_s: float = 0.0
+
+
 class FailureMonitor:
     """Watches sensor frames and odometry for failures.
 
@@ -140,8 +150,7 @@ class FailureMonitor:
         self._loads: deque[tuple[float, np.ndarray, np.ndarray]] = deque()
         self._tilt = np.zeros(2)  # gyro-integrated roll, pitch (rad), relative
         self._last_t: float | None = None
-        # wheel -> [t of the load drop, heights before, load before, load after, peak rate]
-        self._drops: dict[int, list[Any]] = {}
+        self._drops: dict[int, _LoadDrop] = {}  # wheel -> its pending collapse candidate
         self._last_motion_t = -math.inf
         self._rates: deque[tuple[float, float]] = deque()
         self._active: dict[FailureKind, bool] = {}
@@ -239,21 +248,21 @@ class FailureMonitor:
             for w in (np.flatnonzero(dropped).tolist() if driven else []):
                 # A candidate: the wheel lost its load; the corner's sink may come later
                 # (a locked stance first balances on its other diagonal, then tips).
-                self._drops.setdefault(w, [t, h_ref, float(ref[w]), float(load[w]), 0.0])
+                self._drops.setdefault(w, _LoadDrop(t, h_ref, float(ref[w]), float(load[w])))
         for i, cand in list(self._drops.items()):
-            if t - cand[0] > cfg.collapse_confirm_s:
+            if t - cand.t_s > cfg.collapse_confirm_s:
                 del self._drops[i]
                 continue
-            cand[4] = max(cand[4], rate)
-            sink = heights - cand[1]
+            cand.peak_rate_rad_s = max(cand.peak_rate_rad_s, rate)
+            sink = heights - cand.heights_before_m
             sink -= sink.mean()
             below = self._below_map_m(odom_pose, frame, mapped_contact_z)
-            if sink[i] <= -cfg.collapse_sink_m and cand[4] >= cfg.collapse_rate_rad_s and \
+            if sink[i] <= -cfg.collapse_sink_m and cand.peak_rate_rad_s >= cfg.collapse_rate_rad_s and \
                     (below is None or below[i] >= cfg.collapse_below_map_m):
                 found[FailureKind.COLLAPSE] = (
-                    f"limb {i + 1} load {cand[2]:.0f} -> {cand[3]:.0f} N in "
-                    f"{cfg.collapse_window_s} s, then sank {-sink[i]:.3f} m in {t - cand[0]:.1f} s, "
-                    f"body rate {cand[4]:.2f} rad/s")
+                    f"limb {i + 1} load {cand.load_before_n:.0f} -> {cand.load_after_n:.0f} N in "
+                    f"{cfg.collapse_window_s} s, then sank {-sink[i]:.3f} m in {t - cand.t_s:.1f} s, "
+                    f"body rate {cand.peak_rate_rad_s:.2f} rad/s")
                 del self._drops[i]
                 break
 
