@@ -226,7 +226,8 @@ class FailureMonitor:
         if self._last_t is not None:
             self._tilt = self._tilt + gyro[:2] * max(t - self._last_t, 0.0)
         self._last_t = t
-        heights = self._wheel_heights(frame)
+        contact_z = contact_heights_m(spec, frame.joint_positions_rad[:, :3])  # (4,) in R
+        heights = self._wheel_heights(contact_z)
         self._loads.append((t, load, heights))
         if abs(commanded_vx_mps) > 1e-6 or abs(commanded_wz_rad_s) > 1e-6:
             self._last_motion_t = t
@@ -249,6 +250,7 @@ class FailureMonitor:
                 # A candidate: the wheel lost its load; the corner's sink may come later
                 # (a locked stance first balances on its other diagonal, then tips).
                 self._drops.setdefault(w, _LoadDrop(t, h_ref, float(ref[w]), float(load[w])))
+        below = self._below_map_m(odom_pose, contact_z, mapped_contact_z) if self._drops else None
         for i, cand in list(self._drops.items()):
             if t - cand.t_s > cfg.collapse_confirm_s:
                 del self._drops[i]
@@ -256,7 +258,6 @@ class FailureMonitor:
             cand.peak_rate_rad_s = max(cand.peak_rate_rad_s, rate)
             sink = heights - cand.heights_before_m
             sink -= sink.mean()
-            below = self._below_map_m(odom_pose, frame, mapped_contact_z)
             if sink[i] <= -cfg.collapse_sink_m and cand.peak_rate_rad_s >= cfg.collapse_rate_rad_s and \
                     (below is None or below[i] >= cfg.collapse_below_map_m):
                 found[FailureKind.COLLAPSE] = (
@@ -288,27 +289,24 @@ class FailureMonitor:
                 self._sat_since = None
         return self._latch(found, t, x, y)
 
-    def _below_map_m(self, odom_pose: Pose, frame: SensorFrame,
+    def _below_map_m(self, odom_pose: Pose, contact_z: np.ndarray,
                      mapped_contact_z: np.ndarray | None) -> np.ndarray | None:
-        """(4,) how far each wheel contact (odometry + encoders) lies below the map (m)."""
+        """(4,) how far each wheel contact (odometry + encoder heights in R) lies below the map (m)."""
         if mapped_contact_z is None:
             return None
-        fp = self.spec.footprint_array
-        z = contact_heights_m(self.spec, frame.joint_positions_rad[:, :3])
-        contacts_r = np.column_stack([fp, z])
+        contacts_r = np.column_stack([self.spec.footprint_array, contact_z])
         z_world = (odom_pose.matrix()[:3, :3] @ contacts_r.T)[2] + odom_pose.z
         return np.asarray(mapped_contact_z, dtype=float) - z_world
 
-    def _wheel_heights(self, frame: SensorFrame) -> np.ndarray:
+    def _wheel_heights(self, contact_z: np.ndarray) -> np.ndarray:
         """(4,) wheel contact heights (m) in a frame levelled by the gyro-integrated tilt.
 
         Small-angle: a contact at (x, y, z) in R moves by roll * y - pitch * x; z comes from
-        the limb encoders. Only changes over the collapse window are used.
+        the limb encoders (``contact_z``). Only changes over the collapse window are used.
         """
         fp = self.spec.footprint_array
-        z = contact_heights_m(self.spec, frame.joint_positions_rad[:, :3])
         roll, pitch = float(self._tilt[0]), float(self._tilt[1])
-        return np.asarray(z + roll * fp[:, 1] - pitch * fp[:, 0], dtype=float)
+        return np.asarray(contact_z + roll * fp[:, 1] - pitch * fp[:, 0], dtype=float)
 
     def _latch(self, found: dict[FailureKind, str | None], t: float, x: float, y: float) -> list[FailureEvent]:
         new: list[FailureEvent] = []

@@ -229,8 +229,7 @@ class Navigator:
         path = self.tracker.path
         if self.phase != "track" or path is None or not path.poses:
             return None
-        xy = path.positions()[:, :2]
-        d = np.linalg.norm(xy - [pose.x, pose.y], axis=1)
+        d = np.linalg.norm(self.tracker.path_xy - [pose.x, pose.y], axis=1)
         near = np.flatnonzero(d <= d.min() + 0.05)
         yaws = np.array([path.poses[int(k)].pose.yaw for k in near])
         i = int(near[int(np.argmin(np.abs(wrap_angle(yaws - pose.yaw))))])
@@ -244,7 +243,7 @@ class Navigator:
         path = self.tracker.path
         if path is None:
             return False
-        xy = path.positions()[:, :2]
+        xy = self.tracker.path_xy
         return float(np.min(np.linalg.norm(xy - [pose.x, pose.y], axis=1))) > \
             self.params.off_path_replan_m
 

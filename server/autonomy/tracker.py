@@ -148,6 +148,11 @@ class PathTracker:
         return self._path
 
     @property
+    def path_xy(self) -> np.ndarray:
+        """(N, 2) xy of the tracked path's poses in G (m), computed once per path."""
+        return self._xy
+
+    @property
     def waypoint_indices(self) -> list[int]:
         return list(self._wps)
 
