@@ -37,6 +37,7 @@ class MissionOptionsSpec:
     """
 
     modes: int = MissionConfig.modes
+    single_mode: str = MissionConfig.single_mode
     map_kind: str = MissionConfig.map_kind
     localizer: str = MissionConfig.localizer
     recovery: bool = MissionConfig.recovery
@@ -131,11 +132,12 @@ class MissionManager:
         self.site_maps.check_site_id(site_id)
         return site_id
 
-    def _check_goals(self, site_id: int, goals: list[Goal], modes: int) -> None:
+    def _check_goals(self, site_id: int, goals: list[Goal], modes: int,
+                     single_mode: str = MissionConfig.single_mode) -> None:
         if len(goals) > self.settings.max_goals:
             raise InvalidInput(f"{len(goals)} goals given; at most {self.settings.max_goals} "
                                "are allowed (ROVER_MAX_GOALS)")
-        self.site_maps.check_goals(site_id, goals, modes=modes)
+        self.site_maps.check_goals(site_id, goals, modes=modes, single_mode=single_mode)
 
     def _check_plan_time(self, plan_time_s: float) -> None:
         lo, hi = self.settings.plan_time_min_s, self.settings.plan_time_max_s
@@ -154,6 +156,7 @@ class MissionManager:
         modes: int = 2,
         stop_at_first: bool = False,
         seed: int = 0,
+        single_mode: str = MissionConfig.single_mode,
     ) -> tuple[int, dict[str, Any]]:
         """Plan start -> goals in the worker (blocking: call off the event loop).
 
@@ -167,19 +170,22 @@ class MissionManager:
         if not goals:
             raise InvalidInput("no goals to plan to: add at least one goal")
         self._check_plan_time(plan_time_s)
-        self._check_goals(site_id, goals, modes)
+        self._check_goals(site_id, goals, modes, single_mode)
         if start is None:
             start = self.site_maps.suggested_start(site_id)
-        self.site_maps.check_goals(site_id, [Goal(*start)], what="start", modes=modes)
+        self.site_maps.check_goals(site_id, [Goal(*start)], what="start", modes=modes,
+                                   single_mode=single_mode)
         job = PlanJob(
             site_id=site_id, seed=self.settings.seed, size_m=self.settings.site_size_m,
             start=start, goals=tuple(g.as_tuple() for g in goals), planner=planner,
             time_s=plan_time_s, modes=modes, stop_at_first=stop_at_first, plan_seed=seed,
+            single_mode=single_mode,
         )
         path = dict(json_safe(self._planner.plan(job)))
         request = {"site_id": site_id, "start": list(start), "goals": [list(g.as_tuple())
                    for g in goals], "planner": planner, "plan_time_s": plan_time_s,
-                   "modes": modes, "stop_at_first": stop_at_first, "seed": seed}
+                   "modes": modes, "single_mode": single_mode, "stop_at_first": stop_at_first,
+                   "seed": seed}
         plan_id = self.store.save_plan(request, path)
         with self._lock:
             self._plan = path
@@ -208,12 +214,13 @@ class MissionManager:
             if not goals:
                 raise InvalidInput("goals is empty: give at least one goal, or null for the "
                                    "site's suggested goals")
-            self._check_goals(site_id, goals, options.modes)
+            self._check_goals(site_id, goals, options.modes, options.single_mode)
         config: dict[str, Any] = {
             "site_id": site_id, "seed": self.settings.seed if options.seed is None
             else options.seed, "size_m": self.settings.site_size_m,
             "goals": None if goals is None else [[g.x, g.y] for g in goals],
-            "modes": options.modes, "map_kind": options.map_kind,
+            "modes": options.modes, "single_mode": options.single_mode,
+            "map_kind": options.map_kind,
             "localizer": options.localizer, "recovery": options.recovery,
             "planner": options.planner, "plan_time_s": options.plan_time_s,
             "max_sim_s": options.max_sim_s,

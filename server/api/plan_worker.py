@@ -30,7 +30,7 @@ class PlanJob:
             (``server.sim.site_map.load_or_build_site_map``).
         start: (x m, y m, yaw rad) in G.
         goals: (x, y) or (x, y, yaw) per goal, in order.
-        planner, time_s, modes, stop_at_first, seed: ``Planner.plan`` arguments.
+        planner, time_s, modes, stop_at_first, seed, single_mode: ``Planner.plan`` arguments.
     """
 
     site_id: int
@@ -43,6 +43,7 @@ class PlanJob:
     modes: int
     stop_at_first: bool
     plan_seed: int
+    single_mode: str = "active"
 
 
 def _worker_main(conn: Connection) -> None:
@@ -68,7 +69,7 @@ def _worker_main(conn: Connection) -> None:
                 path = Planner(maps[key], DEFAULT_SPEC).plan(
                     start=job.start, goals=list(job.goals), planner=job.planner,
                     time_s=job.time_s, modes=job.modes, stop_at_first=job.stop_at_first,
-                    seed=job.plan_seed,
+                    seed=job.plan_seed, single_mode=job.single_mode,
                 )
                 conn.send(("ok", path.to_dict()))
             except Exception as exc:

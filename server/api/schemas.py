@@ -16,6 +16,7 @@ Angle = Annotated[float, Field(allow_inf_nan=False, ge=-100.0, le=100.0)]
 Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
 PlannerName = Literal["abitstar", "bitstar", "aitstar", "eitstar", "rrtstar", "rrtconnect"]
 Modes = Literal[1, 2]
+SingleMode = Literal["active", "passive"]
 
 
 class _Strict(BaseModel):
@@ -65,6 +66,8 @@ class PlanRequest(_Strict):
     planner: PlannerName = "abitstar"
     plan_time_s: Finite = Field(default=2.0, description="planner time budget (s), within the server's range")
     modes: Modes = 2
+    single_mode: SingleMode = Field(default="active", description="the mode of a modes=1 plan: "
+                                    "active suspension throughout, or locked limbs only")
     stop_at_first: bool = False
     seed: Seed = 0
 
@@ -101,6 +104,7 @@ class MissionOptions(_Strict):
     """Autonomy options of a mission (the paper's Table I columns)."""
 
     modes: Modes = 2
+    single_mode: SingleMode = "active"
     map_kind: Literal["global", "local"] = "global"
     localizer: Literal["slam", "truth"] = "slam"
     recovery: bool = True

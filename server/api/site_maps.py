@@ -108,7 +108,7 @@ class SiteMaps:
 
     # ---- validation -----------------------------------------------------------------------
     def check_goals(self, site_id: int, goals: list[Goal], what: str = "goal",
-                    modes: int = 2) -> None:
+                    modes: int = 2, single_mode: str = "active") -> None:
         """Raise a 422-class error if a goal is off the site, off the map or cannot settle.
 
         The settle check is the planner's own (``settle_endpoint``), so a goal accepted here
@@ -127,7 +127,7 @@ class SiteMaps:
         from server.autonomy.planner.endpoints import settle_endpoint
         from server.autonomy.planner.sampler import StateValidity
 
-        validity = StateValidity(self.settler(site_id), modes)
+        validity = StateValidity(self.settler(site_id), modes, single_mode=single_mode)
         for i, g in enumerate(goals):
             settle_endpoint(validity, f"{what} {i}", g.x, g.y, g.yaw_rad,
                             0.0 if g.yaw_rad is None else g.yaw_rad)

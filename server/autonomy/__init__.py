@@ -20,6 +20,7 @@ from server.autonomy.localization.state import Localizer, LocalizerHealth, Local
 from server.autonomy.localization.truth import TruthLocalizer
 from server.autonomy.metrics import TrialMetrics, compute_trial_metrics
 from server.autonomy.mobility import ControllerConfig, MobilityController
+from server.autonomy.mode_policy import SINGLE_MODES, ModePolicy
 from server.autonomy.navigator import Navigator, NavigatorParams, NavTick
 from server.autonomy.path import Mode, PathPose, PlannedPath
 from server.autonomy.recovery import KeepOut, RecoveryParams, apply_keep_outs
@@ -47,6 +48,8 @@ __all__ = [
     "FailureKind",
     "FailureMonitor",
     "LimbLookupTable",
+    "ModePolicy",
+    "SINGLE_MODES",
     "MobilityController",
     "MonitorConfig",
     "KeepOut",

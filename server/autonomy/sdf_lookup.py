@@ -40,6 +40,7 @@ class SdfLookup:
         self._sdf_flat = np.ascontiguousarray(sdf).ravel()
         state = np.asarray(terrain_map.state, dtype=np.uint8)
         self._state_flat = np.ascontiguousarray(state).ravel()
+        self._occ_near: dict[int, np.ndarray] = {}  # max-filtered occupancy, per radius
         nx, ny, nz = (int(s) for s in self.shape)
         self._strides = np.array([ny * nz, nz, 1], dtype=np.int64)
         sx, sy, sz = (int(v) for v in self._strides)
@@ -142,6 +143,39 @@ class SdfLookup:
         inside = np.all((idx >= 0) & (idx < self.shape), axis=1)
         out = np.full(len(flat), UNOBSERVED_STATE, dtype=np.uint8)
         out[inside] = self._state_flat[idx[inside] @ self._strides]
+        return out.reshape(p.shape[:-1])
+
+    def occupied_near(self, points: np.ndarray, radius_vox: int = 2) -> np.ndarray:
+        """True where any voxel within +-``radius_vox`` (a cube) of the point's voxel is OCCUPIED.
+
+        The same answer as looking up the ``(2 r + 1)^3`` block of voxels around each point,
+        from one lookup in a max-filtered occupancy grid (built on first use per radius).
+        Points whose block reaches outside the grid are looked up block-wise.
+
+        Args:
+            points: (..., 3) points in G (m).
+            radius_vox: Half-width of the cube in voxels.
+        """
+        grids = self._occ_near
+        if radius_vox not in grids:
+            occ = self._state_flat.reshape(tuple(int(v) for v in self.shape)) == OCCUPIED_STATE
+            grids[radius_vox] = np.ascontiguousarray(
+                maximum_filter(occ, size=2 * radius_vox + 1, mode="constant", cval=False)).ravel()
+        near = grids[radius_vox]
+        p = np.asarray(points, dtype=float)
+        flat = p.reshape(-1, 3)
+        g = np.rint((flat - self.origin) / self.resolution_m)
+        g = np.where(np.isfinite(g), g, -1.0e9)
+        idx = g.astype(np.int64)
+        inner = np.all((idx >= radius_vox) & (idx < self.shape - radius_vox), axis=1)
+        out = np.zeros(len(flat), dtype=bool)
+        out[inner] = near[idx[inner] @ self._strides]
+        edge = np.flatnonzero(~inner)
+        if edge.size:
+            r = np.arange(-radius_vox, radius_vox + 1)
+            offs = np.stack(np.meshgrid(r, r, r, indexing="ij"), axis=-1).reshape(-1, 3)
+            block = flat[edge][:, None, :] + offs[None] * self.resolution_m
+            out[edge] = (self.state(block) == OCCUPIED_STATE).any(axis=1)
         return out.reshape(p.shape[:-1])
 
     def observed(self, points: np.ndarray) -> np.ndarray:

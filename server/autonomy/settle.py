@@ -96,8 +96,6 @@ class Settler:
         self.footprint = spec.footprint_array  # (4, 2) in R
         self.body_centres, self.body_radius = body_sphere_cover(spec, self.config.body_cell_m)
         self.coarse_centres, self.coarse_radius = body_sphere_cover(spec, spec.chassis_size_m[0] / 2)
-        g = np.arange(-2.0, 3.0)
-        self._block_offsets = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
         u = self.footprint[:, 0] - self.footprint[:, 0].mean()
         v = self.footprint[:, 1] - self.footprint[:, 1].mean()
         self._u = u
@@ -239,10 +237,7 @@ class Settler:
             lk.state(contacts - np.array([0.0, 0.0, res])) == OCCUPIED_STATE)
         rest = np.flatnonzero(~seen.reshape(-1))
         if rest.size:
-            flat = contacts.reshape(-1, 3)[rest]
-            block = flat[:, None, :] + self._block_offsets[None] * res
-            hit = (lk.state(block) == OCCUPIED_STATE).any(axis=1)
-            seen.reshape(-1)[rest] = hit
+            seen.reshape(-1)[rest] = lk.occupied_near(contacts.reshape(-1, 3)[rest], radius_vox=2)
         return seen
 
     def body_clearance(self, x: np.ndarray, y: np.ndarray, rot: np.ndarray, h: np.ndarray) -> np.ndarray:

@@ -52,8 +52,8 @@ def mission_config(trial: TrialConfig) -> Any:
 
     return MissionConfig(
         site_id=trial.site_id, seed=trial.seed, size_m=trial.size_m, goals=resolve_goals(trial),
-        modes=trial.modes, map_kind=trial.map_kind, localizer=trial.localizer,
-        recovery=trial.recovery, planner=trial.planner, plan_time_s=trial.plan_time_s,
+        modes=trial.modes, single_mode=trial.single_mode, map_kind=trial.map_kind,
+        localizer=trial.localizer, recovery=trial.recovery, planner=trial.planner, plan_time_s=trial.plan_time_s,
         max_sim_s=trial.max_sim_s, out_dir=None,
     )
 

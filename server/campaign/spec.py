@@ -98,6 +98,9 @@ class CellSpec(_Strict):
     ``recovery`` may be a list ([true, false]) to run the cell once per value; None = the
     defaults' recovery. The per-mission overrides (plan_time_s, max_sim_s, ...) are optional.
     ``name`` is only needed to tell apart two cells with the same site and configuration.
+    ``single_mode`` is the mode of a ``modes: 1`` cell: "active" (active suspension
+    throughout, as the paper's single-mode trials drove; the default) or "passive" (locked
+    limbs only).
     """
 
     site: str
@@ -105,6 +108,7 @@ class CellSpec(_Strict):
     map: MapKind = "global"
     goals: GoalCount = "single"
     modes: Literal[1, 2] = 1
+    single_mode: Literal["active", "passive"] = "active"
     recovery: bool | list[bool] | None = None
     trials: int = Field(ge=0, le=10_000)
     localizer: Literal["slam", "truth"] | None = None

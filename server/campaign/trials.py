@@ -35,6 +35,7 @@ class TrialConfig:
         goal_count: "single" (the first goal only) or "multi" (several goals in order;
             with suggested goals, the first ``mission_trial.MULTI_GOALS``).
         modes, map_kind, localizer, recovery, planner, plan_time_s, max_sim_s: As MissionConfig.
+        single_mode: As MissionConfig (the mode of a ``modes=1`` trial).
         wall_timeout_s: Wall-clock limit (s) after which the runner kills the trial.
     """
 
@@ -55,6 +56,7 @@ class TrialConfig:
     plan_time_s: float
     max_sim_s: float
     wall_timeout_s: float
+    single_mode: str = "active"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (goals as lists)."""
@@ -84,7 +86,8 @@ def trial_seed(campaign_seed: int, site_name: str, replicate: int) -> int:
 
 def cell_key(cell: CellSpec, recovery: bool) -> str:
     """Stable cell key from its site and configuration (or its explicit name)."""
-    base = cell.name or f"{cell.site}.{cell.map}.{cell.goals}.m{cell.modes}"
+    passive = "-passive" if cell.modes == 1 and cell.single_mode == "passive" else ""
+    base = cell.name or f"{cell.site}.{cell.map}.{cell.goals}.m{cell.modes}{passive}"
     return f"{base}.{'rec' if recovery else 'norec'}"
 
 
@@ -127,6 +130,7 @@ def expand_trials(spec: CampaignSpec) -> list[TrialConfig]:
                         goals=goals,
                         goal_count=cell.goals,
                         modes=cell.modes,
+                        single_mode=cell.single_mode,
                         map_kind=cell.map,
                         localizer=cell.localizer or d.localizer,
                         recovery=recovery,

@@ -1,6 +1,6 @@
 """``rover mission run``: one simulated mission with the full autonomy stack.
 
-    rover mission run --site N [--seed S] [--goal x,y ...] [--modes 1|2]
+    rover mission run --site N [--seed S] [--goal x,y ...] [--modes 1|2] [--single-mode active|passive]
         [--map global|local] [--localizer slam|truth] [--recovery/--no-recovery]
         [--out DIR] [--json]
 
@@ -41,6 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--goal", action="append", default=None, metavar="X,Y",
                    help="goal in metres; repeat for several (default: the site's goals)")
     r.add_argument("--modes", type=int, default=2, choices=(1, 2))
+    r.add_argument("--single-mode", default="active", choices=("active", "passive"),
+                   help="the mode of a --modes 1 mission: active suspension throughout "
+                        "(the paper's single-mode trials) or locked limbs only")
     r.add_argument("--map", dest="map_kind", default="global", choices=("global", "local"))
     r.add_argument("--localizer", default="slam", choices=("slam", "truth"))
     r.add_argument("--recovery", action=argparse.BooleanOptionalAction, default=True)
@@ -55,7 +58,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def config_from_args(args: argparse.Namespace) -> MissionConfig:
     goals = None if not args.goal else [parse_goal(g) for g in args.goal]
     return MissionConfig(site_id=args.site, seed=args.seed, size_m=args.size, goals=goals,
-                         modes=args.modes, map_kind=args.map_kind, localizer=args.localizer,
+                         modes=args.modes, single_mode=args.single_mode, map_kind=args.map_kind, localizer=args.localizer,
                          recovery=args.recovery, planner=args.planner,
                          plan_time_s=args.plan_time, max_sim_s=args.max_sim, out_dir=args.out)
 

@@ -89,9 +89,16 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
         def run(s: tuple[float, float, float]) -> PlannedPath:
             return planner.plan(
                 s, [goal], planner=cfg.planner, time_s=time_s, modes=cfg.modes,
+                single_mode=cfg.single_mode,
                 stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
                 allow_partial=cfg.map_kind == "local")
 
+        near_key = (key, tuple(start))
+        if cache.get("near_key") == near_key:  # same start on the same map: known to fail
+            near = cache["near"]
+            if near is None:
+                raise cache["start_error"]
+            return run(near)
         try:
             return run(start)
         except GoalNotTraversable as exc:
@@ -99,9 +106,12 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
                 raise
             # Local-only: the LiDAR does not see the ground within ~2 m of the rover, so
             # the nearest observed settleable pose may be farther than on the survey map.
+            # The navigator tries several sub-goals from one start: search once per start.
             radius = 3.0 if cfg.map_kind == "local" else 1.0
-            near = nearest_settleable(StateValidity(planner.settler, cfg.modes), start[0],
+            near = nearest_settleable(StateValidity(planner.settler, cfg.modes,
+                                                    single_mode=cfg.single_mode), start[0],
                                       start[1], search_radius_m=radius)
+            cache.update(near_key=near_key, near=near, start_error=exc)
             if near is None:
                 raise
             return run(near)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.mode_policy import SINGLE_MODES
 from server.autonomy.path import PlannedPath
 from server.autonomy.transforms import Pose
 
@@ -30,7 +31,10 @@ class MissionConfig:
         seed: Seed of the site, the simulator noise and the planner (same seed, same run).
         size_m: Side of the square site (m).
         goals: Goals (x, y) in G (m), visited in order; None uses the site's suggested goals.
-        modes: 1 (active suspension only) or 2 (the planner picks the mode).
+        modes: 1 (one mode, ``single_mode``) or 2 (the planner picks the mode per pose).
+        single_mode: The mode of a ``modes=1`` mission: "active" (active suspension
+            throughout, the paper's single-mode trials; the default) or "passive" (locked
+            limbs only; ground that needs active suspension is not traversable).
         map_kind: "global" plans on the prior site map; "local" only on the SLAM local map.
         localizer: "slam" (LiDAR SLAM) or "truth" (simulator ground truth).
         recovery: Back away, mark a keep-out and replan on a snag (paper V future work).
@@ -49,6 +53,7 @@ class MissionConfig:
     size_m: float = 40.0
     goals: list[tuple[float, float]] | None = None
     modes: int = 2
+    single_mode: str = "active"
     map_kind: str = "global"
     localizer: str = "slam"
     recovery: bool = True
@@ -62,6 +67,11 @@ class MissionConfig:
         """Raise InvalidInput naming the bad field and its allowed values."""
         if self.modes not in (1, 2):
             raise InvalidInput(f"modes must be 1 or 2, got {self.modes}")
+        if self.single_mode not in SINGLE_MODES:
+            raise InvalidInput(
+                f"single_mode must be one of {SINGLE_MODES} (the mode of a modes=1 mission), "
+                f"got {self.single_mode!r}"
+            )
         if self.map_kind not in MAP_KINDS:
             raise InvalidInput(f"map_kind must be one of {MAP_KINDS}, got {self.map_kind!r}")
         if self.localizer not in LOCALIZERS:
@@ -85,7 +95,7 @@ class MissionConfig:
         return {
             "site_id": self.site_id, "seed": self.seed, "size_m": self.size_m,
             "goals": None if self.goals is None else [list(g) for g in self.goals],
-            "modes": self.modes, "map_kind": self.map_kind, "localizer": self.localizer,
+            "modes": self.modes, "single_mode": self.single_mode, "map_kind": self.map_kind, "localizer": self.localizer,
             "recovery": self.recovery, "planner": self.planner,
             "plan_time_s": self.plan_time_s, "max_sim_s": self.max_sim_s,
             "out_dir": None if self.out_dir is None else str(self.out_dir),

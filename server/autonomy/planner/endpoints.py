@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from server.autonomy.errors import GoalNotTraversable, OutsideMap
+from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.settle_types import MODE_ACTIVE, SettleReason
 from server.autonomy.transforms import wrap_angle
@@ -30,9 +31,9 @@ def check_inside(validity: StateValidity, label: str, x: float, y: float) -> Non
 def _why(validity: StateValidity, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> str:
     res = validity.settler.settle(x, y, yaw)
     reasons = [SettleReason(int(r)).label for r in res.reason]
-    if validity.modes == 1:
+    if validity.policy is ModePolicy.PASSIVE_ONLY:
         reasons = [
-            "active_suspension_needed (modes=1)" if r == "ok" and m == MODE_ACTIVE else r
+            "active_suspension_needed (passive-only plan)" if r == "ok" and m == MODE_ACTIVE else r
             for r, m in zip(reasons, res.mode.tolist(), strict=True)
         ]
     uniq = sorted(set(reasons))
@@ -40,9 +41,17 @@ def _why(validity: StateValidity, x: np.ndarray, y: np.ndarray, yaw: np.ndarray)
 
 
 def nearest_settleable(
-    validity: StateValidity, x: float, y: float, search_radius_m: float = 1.0, yaws: int = 8
+    validity: StateValidity, x: float, y: float, search_radius_m: float = 1.0, yaws: int = 8,
+    band_m: float = 0.5,
 ) -> tuple[float, float, float] | None:
-    """The nearest (x, y, yaw) within ``search_radius_m`` that settles, or None."""
+    """The nearest (x, y, yaw) within ``search_radius_m`` that settles, or None.
+
+    Candidates lie on a 0.1 m grid around (x, y), each at ``yaws`` headings. They are settled
+    in rings of ``band_m`` from the centre outwards, and the search stops at the first ring
+    holding a valid pose: every closer candidate lay in an earlier ring, so the answer is the
+    same as settling them all, at a fraction of the cost when a pose settles nearby (a 3 m
+    search settles ~23 k poses in full). Ties keep the grid order.
+    """
     step = 0.1
     g = np.arange(-search_radius_m, search_radius_m + 1e-9, step)
     gx, gy = np.meshgrid(g, g, indexing="ij")
@@ -50,15 +59,20 @@ def nearest_settleable(
     keep = r <= search_radius_m + 1e-9
     dx, dy, r = gx.ravel()[keep], gy.ravel()[keep], r[keep]
     a = np.linspace(-np.pi, np.pi, yaws, endpoint=False)
-    px = np.repeat(x + dx, yaws)
-    py = np.repeat(y + dy, yaws)
-    pa = np.tile(a, dx.size)
-    ok = validity.verdicts(px, py, pa)
-    if not ok.any():
-        return None
-    dist = np.repeat(r, yaws)
-    i = int(np.flatnonzero(ok)[np.argmin(dist[ok])])
-    return float(px[i]), float(py[i]), float(pa[i])
+    band = np.floor(r / band_m).astype(int)
+    for b in range(int(band.max()) + 1):
+        sel = np.flatnonzero(band == b)
+        if sel.size == 0:
+            continue
+        px = np.repeat(x + dx[sel], yaws)
+        py = np.repeat(y + dy[sel], yaws)
+        pa = np.tile(a, sel.size)
+        ok = validity.verdicts(px, py, pa)
+        if ok.any():
+            dist = np.repeat(r[sel], yaws)
+            i = int(np.flatnonzero(ok)[np.argmin(dist[ok])])
+            return float(px[i]), float(py[i]), float(pa[i])
+    return None
 
 
 def settle_endpoint(

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from server.autonomy.hazards import OverhangConfig, overhang_steps
+from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE, SettleReason, SettleResult
 from server.autonomy.transforms import wrap_angle
@@ -82,13 +83,17 @@ class MotionChecker:
 
     Args:
         settler: The map's Settler (its spec gives the footprint and weights).
-        modes: 2 to allow active-suspension poses, 1 for passive only.
+        modes: 2 to allow active-suspension poses, 1 for one mode only (``single_mode``).
         config: Discretisation settings.
+        single_mode: With ``modes=1``: "passive" (active poses are invalid) or "active"
+            (every pose is driven, and costed, in active suspension).
     """
 
-    def __init__(self, settler: Settler, modes: int = 2, config: MotionConfig | None = None) -> None:
+    def __init__(self, settler: Settler, modes: int = 2, config: MotionConfig | None = None,
+                 single_mode: str = "passive") -> None:
         self.settler = settler
         self.spec = settler.spec
+        self.policy = ModePolicy.from_modes(int(modes), single_mode)
         self.modes = int(modes)
         self.config = config or MotionConfig()
         self.overhang = OverhangConfig()
@@ -141,8 +146,9 @@ class MotionChecker:
         batch = self.config.batch_poses
         for k in range(0, poses.x.size, batch):
             part = self.settler.settle(poses.x[k:k + batch], poses.y[k:k + batch], poses.yaw[k:k + batch])
+            part.mode = self.policy.driven(part.mode)
             parts.append(part)
-            bad_mode = self.modes == 1 and bool((part.mode == MODE_ACTIVE).any())
+            bad_mode = not bool(self.policy.allowed(part.ok, part.mode)[part.ok].all())
             if not part.ok.all() or bad_mode:
                 res = SettleResult.concat(parts)
                 done = MotionPoses(poses.x[:res.ok.size], poses.y[:res.ok.size],
@@ -150,7 +156,7 @@ class MotionChecker:
                 if not part.ok.all():
                     bad = int(np.flatnonzero(~res.ok)[0])
                     return MotionCheck(False, np.inf, done, res, f"pose {bad}: {_reason(res, bad)}")
-                return MotionCheck(False, np.inf, done, res, "active-suspension pose with modes=1")
+                return MotionCheck(False, np.inf, done, res, "active-suspension pose in a passive-only plan")
         res = parts[0] if len(parts) == 1 else SettleResult.concat(parts)
         c = res.contacts_world
         rise = np.diff(c[..., 2], axis=0)
@@ -190,14 +196,12 @@ class MotionChecker:
         owner = np.repeat(np.arange(m), sizes)
         x, y, yaw, kind = (np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "y", "yaw", "kind"))
         ok = np.empty(x.size, dtype=bool)
-        active = np.empty(x.size, dtype=bool)
         contacts = np.empty((x.size, 4, 3))
         for k in range(0, x.size, chunk_poses):
             res = self.settler.settle(x[k:k + chunk_poses], y[k:k + chunk_poses], yaw[k:k + chunk_poses])
-            ok[k:k + chunk_poses] = res.ok
-            active[k:k + chunk_poses] = res.mode == MODE_ACTIVE
+            ok[k:k + chunk_poses] = self.policy.allowed(res.ok, res.mode)
             contacts[k:k + chunk_poses] = res.contacts_world
-        bad = (~ok | active) if self.modes == 1 else ~ok
+        bad = ~ok
         valid = np.bincount(owner, weights=bad, minlength=m) == 0
         same = owner[1:] == owner[:-1]  # step k-1 -> k inside one motion
         with np.errstate(invalid="ignore"):

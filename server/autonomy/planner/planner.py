@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.path import PathPose, PlannedPath, polyline_length_m
 from server.autonomy.planner.endpoints import settle_endpoint
 from server.autonomy.planner.motion import MotionChecker, MotionConfig
@@ -88,6 +89,7 @@ class Planner:
         seed: int = 0,
         allow_partial: bool = False,
         warm_start: Any = None,
+        single_mode: str = "passive",
     ) -> PlannedPath:
         """Plan start (x, y, yaw) -> goals [(x, y[, yaw]), ...], leg by leg.
 
@@ -97,7 +99,7 @@ class Planner:
                 the direction of arrival.
             planner: One of PLANNER_CLASSES (abitstar, bitstar, aitstar, eitstar, rrtstar, rrtconnect).
             time_s: Planning time per leg (s).
-            modes: 2 = passive and active suspension; 1 = passive only.
+            modes: 2 = passive and active suspension; 1 = one mode, ``single_mode``.
             stop_at_first: End each leg at its first solution.
             seed: Seeds OMPL's RNG and the numpy sampler.
             allow_partial: On failure return the best approximate path (status "approximate").
@@ -105,6 +107,9 @@ class Planner:
                 one goal only). If its motions check under these modes it is the incumbent
                 solution at t = 0 and seeds the search (``warm_start.py``); the result
                 never costs more. An invalid seed is ignored.
+            single_mode: The mode of a ``modes=1`` plan: "passive" (locked limbs only; poses
+                that need active suspension are invalid) or "active" (active suspension
+                throughout, as in the paper's single-mode trials); see ``ModePolicy``.
 
         Raises:
             InvalidInput: bad planner name, time, modes or goal list.
@@ -115,8 +120,7 @@ class Planner:
             raise InvalidInput(f"unknown planner {planner!r}; choose one of {sorted(PLANNER_CLASSES)}")
         if not (np.isfinite(time_s) and time_s > 0):
             raise InvalidInput(f"time_s must be a positive number of seconds, got {time_s}")
-        if modes not in (1, 2):
-            raise InvalidInput(f"modes must be 1 (passive only) or 2 (passive + active), got {modes}")
+        ModePolicy.from_modes(modes, single_mode)  # InvalidInput on a bad modes / single_mode
         if len(start) != 3:
             raise InvalidInput(f"start must be (x, y, yaw), got {tuple(start)}")
         if not goals or any(len(g) not in (2, 3) for g in goals):
@@ -127,8 +131,8 @@ class Planner:
 
         ou.setLogLevel(ou.LOG_NONE)
         ou.RNG.setSeed(int(seed) + 1)
-        validity = StateValidity(self.settler, modes)
-        checker = MotionChecker(self.settler, modes, self.motion_config)
+        validity = StateValidity(self.settler, modes, single_mode=single_mode)
+        checker = MotionChecker(self.settler, modes, self.motion_config, single_mode=single_mode)
         sampler = SurfaceSampler(self.map, validity, np.random.default_rng(seed),
                                  perturb_m=self.settler.lookup.resolution_m, bounds_xy=self.bounds_xy,
                                  active_keep=self.active_sample_keep)

@@ -15,15 +15,26 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE
 
 
 class StateValidity:
-    """Valid = settles and the mode is allowed (modes=1: active poses are invalid). Cached."""
+    """Valid = settles and the mode is allowed (``ModePolicy``). Cached.
 
-    def __init__(self, settler: Settler, modes: int, cache_size: int = 500_000) -> None:
+    Args:
+        settler: The map's Settler.
+        modes: 2 = passive and active suspension; 1 = one mode, ``single_mode``.
+        cache_size: Verdicts remembered.
+        single_mode: With ``modes=1``: "passive" (active poses are invalid) or "active"
+            (every settled pose is valid and driven in active suspension).
+    """
+
+    def __init__(self, settler: Settler, modes: int, cache_size: int = 500_000,
+                 single_mode: str = "passive") -> None:
         self.settler = settler
+        self.policy = ModePolicy.from_modes(int(modes), single_mode)
         self.modes = int(modes)
         self.cache_size = cache_size
         self._cache: OrderedDict[tuple[float, float, float], bool] = OrderedDict()
@@ -35,10 +46,8 @@ class StateValidity:
     def verdicts_and_modes(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N,) validity and (N,) "settles in active suspension" of a batch (fills the cache)."""
         res = self.settler.settle(x, y, yaw)
-        active = res.mode == MODE_ACTIVE
-        ok = res.ok.copy()
-        if self.modes == 1:
-            ok &= ~active
+        ok = self.policy.allowed(res.ok, res.mode)
+        active = self.policy.driven(res.mode) == MODE_ACTIVE
         for xi, yi, ai, v in zip(x.tolist(), y.tolist(), yaw.tolist(), ok.tolist(), strict=True):
             self.remember((xi, yi, ai), v)
         return ok, active & ok
