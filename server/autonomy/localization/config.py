@@ -22,7 +22,8 @@ class SlamConfig:
         odom_map_horizon: Keyframe insertions a voxel survives unobserved in the odometry map.
         keyframe_distance_m, keyframe_angle_rad: A scan becomes a keyframe past either ...
         keyframe_interval_s: ... or this long after the previous keyframe (wheel slip makes
-            distance unreliable; every keyframe gets a global registration).
+            distance unreliable; every keyframe gets a global registration). 2.5 s: on
+            site 2 the PyBullet wheels slip 20-40 % and the prior drifts ~3 cm/s.
         odom_min_fitness: Odometry with fewer inliers than this is a failure.
         global_downsample_m: Voxel size of the global-map target and of registered clouds.
         global_every_keyframes: Register to the global map every this many keyframes.
@@ -56,7 +57,7 @@ class SlamConfig:
     odom_map_horizon: int = 40
     keyframe_distance_m: float = 0.5
     keyframe_angle_rad: float = math.radians(5.0)
-    keyframe_interval_s: float = 5.0
+    keyframe_interval_s: float = 2.5
     odom_min_fitness: float = 0.3
     global_downsample_m: float = 0.15
     global_every_keyframes: int = 1

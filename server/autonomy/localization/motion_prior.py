@@ -24,7 +24,12 @@ from server.autonomy.rover_spec import RoverSpec
 STEER, WHEEL = 3, 4  # joint columns in SensorFrame.joint_positions_rad
 
 ROT_SIGMA_RAD_PER_S = 0.002
-"""Gyro rotation uncertainty growth (noise plus bias), rad per second."""
+"""Gyro yaw uncertainty growth (noise plus bias), rad per second."""
+TILT_SIGMA_RAD_PER_S = 0.02
+"""Gyro roll and pitch uncertainty growth, rad per second. Larger than the yaw's: on the
+PyBullet rover the gyro is a point sample of a body that vibrates on its contacts, so
+its integral drifts by degrees in 10 s (site 2); roll and pitch are what scan
+registration to ground constrains best, so they follow the LiDAR."""
 SLIP_SIGMA = 0.05
 """Relative uncertainty of the wheel travel along the ground (slip, wheel radius)."""
 Z_SIGMA_PER_M = 0.3
@@ -113,9 +118,10 @@ class MotionPrior:
     def covariance(self) -> np.ndarray:
         """6x6 covariance (rotation rad^2, translation m^2) of ``prev_from_cur``."""
         rot = (ROT_SIGMA_RAD_PER_S * self.elapsed_s + 1e-5) ** 2
+        tilt = (TILT_SIGMA_RAD_PER_S * self.elapsed_s + 1e-5) ** 2
         if self.use_wheels:
             xy = (SLIP_SIGMA * self.travel_m + LIMB_SIGMA * self.limb_m + 2e-4) ** 2
             z = (Z_SIGMA_PER_M * self.travel_m + LIMB_SIGMA * self.limb_m + 2e-3) ** 2
         else:
             xy = z = CONST_VEL_SIGMA_M**2
-        return np.diag([rot, rot, rot, xy, xy, z])
+        return np.diag([tilt, tilt, rot, xy, xy, z])

@@ -5,7 +5,8 @@ Pipeline per LiDAR sweep (frames G world/map, O odometry, R rover):
    rotation prior) gives odom_from_rover.
 2. A scan past the keyframe thresholds becomes a keyframe: a pose-graph node with an
    odometry edge; with a global map, the last few keyframe clouds are registered to it
-   (GICP) and an accepted fix adds a prior; revisited places add loop closures. open3d
+   (GICP; the newest cloud alone first, the window if that is rejected) and an accepted
+   fix adds a prior; revisited places add loop closures. open3d
    re-optimises and map_from_odom = keyframe estimate * inv(odom keyframe pose).
 3. world_from_rover = map_from_odom * odom_from_rover.
 At start-up the first scan is relocalized in the global map around the initial guess; if
@@ -220,9 +221,20 @@ class SlamLocalizer:
                   for j in range(max(0, key - n + 1), key + 1)]
         guess = self._map_from_odom @ kf_odom
         if self._lost_reason and self._rejections >= self.config.lost_after_rejections:
-            fix = self._registrar.relocalize(np.concatenate(clouds), guess)
+            register = self._registrar.relocalize
         else:
-            fix = self._registrar.track(np.concatenate(clouds), guess)
+            register = self._registrar.track
+        # The newest keyframe's cloud first: the window is merged with odometry's relative
+        # poses, and those follow the wheels where the LiDAR constrains little, so wheel
+        # slip (and gyro tilt drift) between keyframes smears the merged cloud: on site 2
+        # its fits were 10-20 cm off with 0.4 deg of yaw and a truncated rms above the
+        # acceptance limit, while the single cloud fitted to ~1 cm. The window is the
+        # fallback, for a single scan too sparse or too smooth to be accepted.
+        fix = register(clouds[-1], guess)
+        if not fix.accepted and len(clouds) > 1:
+            merged = register(np.concatenate(clouds), guess)
+            if merged.accepted:
+                fix = merged
         self._record_fix(fix)
         if fix.accepted:
             info = fix.registration.noise_information(self.config.global_sigma_xyz_m,

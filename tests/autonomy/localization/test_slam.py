@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -95,3 +97,44 @@ def test_local_map_is_a_terrain_map_of_the_keyframes(terrain) -> None:
     probe = np.array([[xy[0] + 2.0, xy[1], terrain.heights[ij[0, 0], ij[0, 1]]]])
     assert tmap.contains(probe).all()
     assert loc.local_map() is tmap  # cached until a new keyframe
+
+
+def test_tracks_through_wheel_slip_and_gyro_tilt_drift(terrain) -> None:
+    """The PyBullet rover's failure on site 2: the wheels slip (the encoders overstate the
+    travel by 30 %) and the integrated gyro drifts in roll and pitch (~0.5 deg/s, a point
+    sample of a vibrating body). Global fixes must keep being accepted and the rover must
+    never be reported LOST.
+
+    Before the fix (window-merged global registration, a 0.002 rad/s tilt prior, 5 s
+    keyframes) the merged keyframe clouds were smeared by the slip and every fix after
+    the first few was rejected: the error grew past 0.2 m and health went LOST.
+    """
+    from server.sim.kinematic_drive import KinematicDrive
+
+    drive = KinematicDrive(DEFAULT_SPEC, terrain.vertices, terrain.triangles, seed=3,
+                           lidar=terrain.drive.lidar)
+    path = s_curve_path((4.0, 6.0), 0.4, 8.0, amplitude_m=1.0)
+    tilt_drift_rad_s = np.array([0.008, -0.008, 0.0])
+    loc, wheel0 = None, None
+    errs, states = [], []
+    for s in drive.drive(path, speed_mps=0.1, max_seconds=25.0):
+        q = s.frame.joint_positions_rad.copy()
+        if wheel0 is None:
+            wheel0 = q[:, 4].copy()
+        q[:, 4] = wheel0 + 1.3 * (q[:, 4] - wheel0)
+        frame = replace(s.frame, joint_positions_rad=q,
+                        gyro_rad_s=s.frame.gyro_rad_s + tilt_drift_rad_s)
+        if loc is None:
+            loc = SlamLocalizer(DEFAULT_SPEC, terrain.global_map,
+                                Pose.from_matrix(s.world_from_rover))
+        st = loc.update(frame)
+        states.append(st)
+        errs.append(np.linalg.norm(st.world_from_rover.position - s.world_from_rover[:3, 3]))
+    e = np.array(errs)
+    stats = states[-1].stats
+    print(f"slip: {s.distance_m:.2f} m, ATE {np.sqrt(np.mean(e**2)):.3f} m, max {e.max():.3f} m, "
+          f"{stats}")
+    assert s.distance_m > 2.4
+    assert all(st.health is not LocalizerHealth.LOST for st in states)
+    assert float(np.sqrt(np.mean(e**2))) < 0.05 and e.max() < 0.12
+    assert stats["global_accepted"] >= 0.8 * stats["keyframes"]
