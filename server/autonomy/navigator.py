@@ -23,6 +23,7 @@ from server.autonomy.path import Mode, PlannedPath
 from server.autonomy.recovery import BackAway, KeepOut, RecoveryParams
 from server.autonomy.rover_io import JointCommand, RoverIO, SensorFrame
 from server.autonomy.rover_spec import RoverSpec
+from server.autonomy.stance_ground import fill_stance_ground
 from server.autonomy.tracker import PathTracker, TrackerParams
 from server.autonomy.transforms import Pose, wrap_angle
 
@@ -169,6 +170,7 @@ class Navigator:
         self._event_yaw = 0.0
         self._plan_failures = 0
         self._dist_since_plan = 0.0
+        self._path_approach_m = math.inf  # closest R has come to the current path (m)
         self._last_xy: np.ndarray | None = None
         self._lost_since: float | None = None
         self._t0: float | None = None
@@ -186,16 +188,18 @@ class Navigator:
         self.phase = "done"
         self.tracker.clear()
 
-    def _planning_map(self) -> Any:
+    def _planning_map(self, pose: Pose) -> Any:
+        """The global map, or the local map with the stance ground in the LiDAR's blind disk."""
         if self.params.map_kind == "global":
             return self.global_map
-        return self.localizer.local_map()
+        local = self.localizer.local_map()
+        return None if local is None else fill_stance_ground(local, pose, self.spec)
 
     def _plan(self, pose: Pose) -> PlannedPath | None:
         """Plan from pose to the current goal (local-only: to a sub-goal); None if none."""
         goal = self.goals[self.goal_index]
         start = (pose.x, pose.y, pose.yaw)
-        tmap = self._planning_map()
+        tmap = self._planning_map(pose)
         if self.params.map_kind == "local":
             targets = local_subgoals(tmap, start, goal, self.params.local_goal)
         else:
@@ -240,12 +244,20 @@ class Navigator:
         return math.hypot(pose.x - g[0], pose.y - g[1]) <= self.params.goal_tolerance_m
 
     def _off_path(self, pose: Pose) -> bool:
+        """R is ``off_path_replan_m`` farther from the path than it has come to it.
+
+        A plan may start away from R (at the nearest settleable pose when R's own pose does
+        not settle on the map, e.g. inside the LiDAR's blind disk on a local-only map); the
+        tracker drives there first. So the allowance is measured from the closest approach
+        to the path since it was planned, not from the path itself.
+        """
         path = self.tracker.path
         if path is None:
             return False
         xy = self.tracker.path_xy
-        return float(np.min(np.linalg.norm(xy - [pose.x, pose.y], axis=1))) > \
-            self.params.off_path_replan_m
+        d = float(np.min(np.linalg.norm(xy - [pose.x, pose.y], axis=1)))
+        self._path_approach_m = min(self._path_approach_m, d)
+        return d > self._path_approach_m + self.params.off_path_replan_m
 
     # -------------------------------------------------------------- the tick
     def step(self) -> NavTick:
@@ -318,6 +330,7 @@ class Navigator:
                 self.plans.append(new_plan)
                 self.tracker.set_path(new_plan)
                 self._dist_since_plan = 0.0
+                self._path_approach_m = math.inf
                 self.phase = "track"
         if not lost and self.status is None and self.phase == "track":
             cmd = self.tracker.update(pose)

@@ -50,6 +50,10 @@ class SettleConfig:
         max_body_steps: Raising iterations when looking for a collision-free chassis.
         body_min_step_m: Smallest raise (m) of a colliding chassis per iteration.
         upper_step_m: Step (m) when searching for an obstacle above the chassis.
+        ground_seen_radius_vox: Half-width (voxels) of the block around a wheel contact in
+            which one OCCUPIED voxel counts the ground there as observed. 2 suits survey
+            maps; a local LiDAR map leaves gaps between the beam rings that grow with range
+            (~0.25 m at 4 m for 32 rings), so local-only planning uses more.
     """
 
     contact_tol_m: float = 0.002
@@ -59,6 +63,7 @@ class SettleConfig:
     max_body_steps: int = 12
     body_min_step_m: float = 0.01
     upper_step_m: float = 0.05
+    ground_seen_radius_vox: int = 2
 
 
 def body_sphere_cover(spec: RoverSpec, cell_m: float) -> tuple[np.ndarray, float]:
@@ -237,7 +242,8 @@ class Settler:
             lk.state(contacts - np.array([0.0, 0.0, res])) == OCCUPIED_STATE)
         rest = np.flatnonzero(~seen.reshape(-1))
         if rest.size:
-            seen.reshape(-1)[rest] = lk.occupied_near(contacts.reshape(-1, 3)[rest], radius_vox=2)
+            seen.reshape(-1)[rest] = lk.occupied_near(contacts.reshape(-1, 3)[rest],
+                                                      radius_vox=self.config.ground_seen_radius_vox)
         return seen
 
     def body_clearance(self, x: np.ndarray, y: np.ndarray, rot: np.ndarray, h: np.ndarray) -> np.ndarray:

@@ -165,7 +165,9 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
           f"sum of trial wall times {format_duration(sum(r.wall_s for r in rows))}.", "",
           "Cells read 'ours (paper)'. Failures are disengagements (failure events recovery did "
           "not clear). The paper's system had no recovery, so its numbers compare most directly "
-          "with the recovery-OFF table when one was run.", ""]
+          "with the recovery-OFF table when one was run. A 1-mode trial drives in its cell's "
+          "`single_mode`: by default active suspension throughout, as the paper's single-mode "
+          "trials did; 2-mode trials let the planner pick the mode per pose.", ""]
     for recovery in sorted({r.recovery for r in rows}, reverse=True):
         e = table1_entries(rows, recovery)
         entries.extend(e)

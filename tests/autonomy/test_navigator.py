@@ -348,3 +348,32 @@ def test_local_only_plans_to_subgoals_and_replans_as_the_map_grows() -> None:
     ends = [p.poses[-1].pose.x for p in nav.plans]
     assert ends[0] <= 3.0 and ends[-1] == pytest.approx(8.0)
     assert all(b > a for a, b in zip(ends[:-1], ends[1:], strict=True))
+
+
+def test_a_plan_starting_away_from_the_rover_is_driven_to_not_replanned() -> None:
+    """A path may start at the nearest settleable pose, here 2 m from the rover (more than
+    off_path_replan_m): the rover drives to it and on, with no replan on the way."""
+    rover = UnicycleRover()
+    straight, calls = straight_plan()
+
+    def offset_plan(tmap, start, goal, keep_outs):
+        return straight(tmap, (start[0], start[1] + 2.0, start[2]), goal, keep_outs)
+
+    nav = make(rover, offset_plan, goals=[(4.0, 2.0)], off_path_replan_m=1.0)
+    run(nav, t_max=400.0)
+    assert nav.status == "completed"
+    assert len(calls) == 1 and len(nav.plans) == 1
+    assert math.hypot(rover.x - 4.0, rover.y - 2.0) <= 0.35
+
+
+def test_leaving_the_path_after_reaching_it_still_replans() -> None:
+    rover = UnicycleRover()
+    plan, calls = straight_plan()
+    nav = make(rover, plan, goals=[(6.0, 0.0)], off_path_replan_m=1.0)
+    for _ in range(200):  # drive onto the path
+        nav.step()
+    assert len(calls) == 1 and nav.status is None
+    rover.y += 1.5  # pushed sideways off the path
+    nav.step()
+    nav.step()
+    assert len(calls) == 2
