@@ -60,17 +60,25 @@ PAPER_CLASS: dict[FailureKind, str] = {
 
 @dataclass(frozen=True)
 class FailureEvent:
-    """One detected failure: what, when (sim s) and where (odometry x, y in G, m)."""
+    """One detected failure: what, when (sim s) and where (odometry x, y in G, m).
+
+    ``wheel`` is the offending limb (0-3, limbs 1-4): for a hub snag the one whose steering
+    joint carries the largest yaw torque, for a stuck wheel or no progress the one with the
+    highest drive current, for a collapse the sunk wheel, for saturation the saturated
+    limb; -1 when no single wheel stands out (tip-over, overheating).
+    """
 
     kind: FailureKind
     t_s: float
     x: float
     y: float
     detail: str
+    wheel: int = -1
 
     def to_dict(self) -> dict[str, object]:
         return {"kind": self.kind.value, "t_s": self.t_s, "x": self.x, "y": self.y,
-                "detail": self.detail, "paper_class": PAPER_CLASS[self.kind]}
+                "detail": self.detail, "paper_class": PAPER_CLASS[self.kind],
+                "wheel": self.wheel}
 
 
 @dataclass(frozen=True)
@@ -157,6 +165,11 @@ class FailureMonitor:
         self._clear_since: dict[FailureKind, float] = {}
         self._stall_since: float | None = None
         self._sat_since: float | None = None
+        # Per-wheel |drive current| (A) and |steering torque| (N m), smoothed over ~1 s:
+        # which wheel is the offending one when a stall is reported.
+        self._wheel_i = np.zeros(4)
+        self._wheel_tau = np.zeros(4)
+        self._wheel_t: float | None = None
 
     def reset(self) -> None:
         """Forget history and re-arm every kind (after a recovery); ``events`` is kept."""
@@ -192,6 +205,14 @@ class FailureMonitor:
         while self._hist and self._hist[0][0] < t - cfg.stall_window_s:
             self._hist.popleft()
         found: dict[FailureKind, str | None] = {k: None for k in FailureKind}
+        a = 1.0 if self._wheel_t is None else min(max(t - self._wheel_t, 0.0) / 1.0, 1.0)
+        self._wheel_t = t
+        self._wheel_i += a * (np.abs(frame.motor_currents_a[:, 4]) - self._wheel_i)
+        self._wheel_tau += a * (np.abs(frame.joint_torques_nm[:, 3]) - self._wheel_tau)
+        wheel: dict[FailureKind, int] = {
+            FailureKind.HUB_SNAG: int(np.argmax(self._wheel_tau)),
+            FailureKind.OVERHANG_STUCK: int(np.argmax(self._wheel_i)),
+            FailureKind.NO_PROGRESS: int(np.argmax(self._wheel_i))}
 
         # Stalls: hub snag / stuck on a face or overhang (high drive current, not moving,
         # needs no command) and no progress (commanded to move, not moving).
@@ -264,6 +285,7 @@ class FailureMonitor:
                     f"limb {i + 1} load {cand.load_before_n:.0f} -> {cand.load_after_n:.0f} N in "
                     f"{cfg.collapse_window_s} s, then sank {-sink[i]:.3f} m in {t - cand.t_s:.1f} s, "
                     f"body rate {cand.peak_rate_rad_s:.2f} rad/s")
+                wheel[FailureKind.COLLAPSE] = i
                 del self._drops[i]
                 break
 
@@ -284,10 +306,11 @@ class FailureMonitor:
                 self._sat_since = t if self._sat_since is None else self._sat_since
                 if t - self._sat_since >= cfg.saturation_s:
                     i = int(np.argmax(sat))
+                    wheel[FailureKind.LIMB_SATURATION] = i
                     found[FailureKind.LIMB_SATURATION] = f"limb {i + 1} contact z {z[i]:.3f} m at its stroke limit"
             else:
                 self._sat_since = None
-        return self._latch(found, t, x, y)
+        return self._latch(found, t, x, y, wheel)
 
     def _below_map_m(self, odom_pose: Pose, contact_z: np.ndarray,
                      mapped_contact_z: np.ndarray | None) -> np.ndarray | None:
@@ -308,14 +331,16 @@ class FailureMonitor:
         roll, pitch = float(self._tilt[0]), float(self._tilt[1])
         return np.asarray(contact_z + roll * fp[:, 1] - pitch * fp[:, 0], dtype=float)
 
-    def _latch(self, found: dict[FailureKind, str | None], t: float, x: float, y: float) -> list[FailureEvent]:
+    def _latch(self, found: dict[FailureKind, str | None], t: float, x: float, y: float,
+               wheel: dict[FailureKind, int]) -> list[FailureEvent]:
         new: list[FailureEvent] = []
         for kind, detail in found.items():
             if detail is not None:
                 self._clear_since.pop(kind, None)
                 if not self._active.get(kind, False):
                     self._active[kind] = True
-                    ev = FailureEvent(kind=kind, t_s=t, x=x, y=y, detail=detail)
+                    ev = FailureEvent(kind=kind, t_s=t, x=x, y=y, detail=detail,
+                                      wheel=wheel.get(kind, -1))
                     new.append(ev)
                     self.events.append(ev)
             elif self._active.get(kind, False):

@@ -18,9 +18,16 @@ from typing import Any, Protocol
 import numpy as np
 
 from server.autonomy.errors import EuropaNavError, InvalidInput
+from server.autonomy.ground_below_wheels import GroundBelowWheels
 from server.autonomy.local_goal import LocalGoalParams, local_subgoals
 from server.autonomy.path import Mode, PlannedPath
-from server.autonomy.recovery import BackAway, KeepOut, RecoveryParams
+from server.autonomy.recovery import (
+    BackAway,
+    KeepOut,
+    RecoveryParams,
+    backoff_for_turn_m,
+    keep_out_at_wheel,
+)
 from server.autonomy.rover_io import JointCommand, RoverIO, SensorFrame
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.stance_ground import fill_stance_ground
@@ -167,7 +174,12 @@ class Navigator:
         self._backaway: BackAway | None = None
         self._recover_t0 = 0.0
         self._pending_event: Any = None
-        self._event_yaw = 0.0
+        self._event_pose: Pose | None = None
+        self._event_cmd = (0.0, 0.0)
+        self._pending_keep_out: KeepOut | None = None
+        # The global map's ground under each wheel, for the monitor's collapse check.
+        self._ground = GroundBelowWheels(global_map, spec) if \
+            self.params.map_kind == "global" and hasattr(global_map, "elevation") else None
         self._plan_failures = 0
         self._dist_since_plan = 0.0
         self._path_approach_m = math.inf  # closest R has come to the current path (m)
@@ -225,11 +237,16 @@ class Navigator:
         return None
 
     def _mapped_contact_z(self, pose: Pose) -> np.ndarray | None:
-        """Planned (map-settled) wheel-contact heights at the path pose nearest the rover.
+        """The map's wheel-contact heights where the rover is (G, m), or None.
 
-        Nearest in xy, then in yaw among the poses at that spot (a turn on the spot holds
-        many poses at one xy, each with its own contacts).
+        With a global TerrainMap: the lowest mapped ground near each wheel's own position
+        (GroundBelowWheels), valid off the path too (a detour, a back-off). Otherwise the
+        planned (map-settled) contacts at the path pose nearest the rover: nearest in xy,
+        then in yaw among the poses at that spot (a turn on the spot holds many poses at
+        one xy, each with its own contacts).
         """
+        if self._ground is not None:
+            return self._ground.contact_z(pose)
         path = self.tracker.path
         if self.phase != "track" or path is None or not path.poses:
             return None
@@ -386,7 +403,8 @@ class Navigator:
                 return
             if self.phase in ("track", "plan"):
                 self._pending_event = ev
-                self._event_yaw = pose.yaw
+                self._event_pose = pose
+                self._event_cmd = (self._last_cmd[0], self._last_cmd[1])
                 self.phase, self._recover_t0 = "stop", t
                 self.tracker.clear()
                 return
@@ -396,23 +414,26 @@ class Navigator:
         if self.phase == "stop":
             if t - self._recover_t0 >= rp.stop_s:
                 self.phase = "backing"
+                ev = self._pending_event
+                at = self._event_pose or pose
+                # The keep-out goes at the offending wheel; the back-off is long enough
+                # for a turn on the spot clear of it.
+                self._pending_keep_out = keep_out_at_wheel(
+                    self.spec, rp, at, int(getattr(ev, "wheel", -1)), self._event_cmd[0],
+                    self._event_cmd[1], at.z + rp.keep_out_height_m, _kind(ev), self.keep_outs)
+                dist = backoff_for_turn_m(self.spec, rp, at, self._pending_keep_out)
                 track = np.array(self._track_xy[:-1]) if len(self._track_xy) > 1 else \
                     np.zeros((0, 2))
-                self._backaway = BackAway(track, pose, t, rp, self.spec.turn_rate_rad_s)
+                self._backaway = BackAway(track, pose, t, rp, self.spec.turn_rate_rad_s, dist)
             return 0.0, 0.0, Mode.ACTIVE
-        assert self._backaway is not None
+        assert self._backaway is not None and self._pending_keep_out is not None
         vx, wz, st = self._backaway.update(pose, t)
         if st == "failed":
-            self._fail(_kind(self._pending_event),
-                       f"recovery failed: could not back away {rp.backoff_m} m")
+            self._fail(_kind(self._pending_event), "recovery failed: could not back away "
+                       f"{self._backaway.distance_m:.2f} m (got {self._backaway.displacement_m:.2f} m)")
         elif st == "done":
-            ev = self._pending_event
-            ex, ey = float(getattr(ev, "x", pose.x)), float(getattr(ev, "y", pose.y))
-            # The snag is at the leading wheels: centre the keep-out ahead of R at the event.
-            ex += rp.keep_out_ahead_m * math.cos(self._event_yaw)
-            ey += rp.keep_out_ahead_m * math.sin(self._event_yaw)
-            self.keep_outs.append(KeepOut(ex, ey, rp.keep_out_radius_m,
-                                          pose.z + rp.keep_out_height_m, _kind(ev)))
+            self.keep_outs.append(self._pending_keep_out)
+            self._pending_keep_out = None
             for part in (self.monitor, self.mobility):
                 reset = getattr(part, "reset", None)
                 if callable(reset):

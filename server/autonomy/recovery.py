@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose, wrap_angle
 
 OCCUPIED_STATE = 2  # TerrainMap voxel state OCCUPIED (see INTERFACES.md)
@@ -99,41 +100,126 @@ class RecoveryParams:
         enabled: Recovery on (default) or off (every snag ends the trial).
         max_recoveries: Bounded retries per mission; one more snag then ends the trial.
         stop_s: Time to stand still after the event before backing away (s).
-        backoff_m: Distance to reverse along the executed track (m). It must leave room to
-            turn on the spot clear of the new keep-out: 0.9 * backoff_m + keep_out_ahead_m -
-            keep_out_radius_m above the footprint's turning radius plus a wheel (0.84 m);
-            at 0.8 m a site-3 rover backed off, could not turn, and every replan failed.
+        backoff_m: Shortest distance to reverse along the executed track (m); a longer one
+            is driven when the new keep-out would otherwise lie inside the circle the
+            wheels sweep in a turn on the spot (``backoff_for_turn_m``).
+        max_backoff_m: Longest back-off (m).
+        min_backoff_m: A back-off that times out after at least this much displacement
+            still counts: the replan starts from there (a rover wedged on a ridge's tip
+            backed 0.27 m in 30 s on site 3, and the trial used to end there) (m).
         backoff_speed_mps: Reverse speed (m/s).
-        backoff_timeout_s: Backing away fails if it takes longer than this (s).
-        keep_out_radius_m: Radius of the keep-out pillar placed at the snag (m).
-        keep_out_ahead_m: The pillar's centre lies this far ahead of R's position at the
-            event, along its heading (the front axle: the leading wheels snag) (m).
+        backoff_timeout_s: Backing away fails if it takes longer than this, or than twice
+            the back-off distance at backoff_speed_mps if that is longer (s).
+        berth_m: Keep-out radius beyond the wheel and its hub: the pillar at the offending
+            wheel has radius wheel_radius_m + hub_length_m + berth_m (RoverSpec), so the
+            replanned wheel keeps about a wheel diameter clear of the spot (m).
+        repeat_within_m: A new event this close to an earlier keep-out is a repeat snag...
+        repeat_growth: ...and its keep-out's radius is the nearest earlier one's times this.
+        max_keep_out_radius_m: Largest keep-out radius (m).
         keep_out_height_m: Pillar top above the rover frame's z after backing off (m).
         lookahead_m: Pursuit look-ahead along the reversed track (m).
+        turn_margin_m: Clearance between the swept turning circle and the keep-out (m).
     """
 
     enabled: bool = True
-    max_recoveries: int = 4
+    max_recoveries: int = 6
     stop_s: float = 1.0
     backoff_m: float = 1.2
+    max_backoff_m: float = 2.5
+    min_backoff_m: float = 0.2
     backoff_speed_mps: float = 0.08
     backoff_timeout_s: float = 30.0
-    keep_out_radius_m: float = 0.50
-    keep_out_ahead_m: float = 0.55
+    berth_m: float = 0.30
+    repeat_within_m: float = 1.5
+    repeat_growth: float = 1.6
+    max_keep_out_radius_m: float = 0.9
     keep_out_height_m: float = 1.0
     lookahead_m: float = 0.30
+    turn_margin_m: float = 0.10
 
     def validate(self) -> None:
         if self.max_recoveries < 0:
             raise InvalidInput(f"max_recoveries must be >= 0, got {self.max_recoveries}")
-        for name in ("backoff_m", "backoff_speed_mps", "backoff_timeout_s",
-                     "keep_out_radius_m", "keep_out_height_m", "lookahead_m"):
+        for name in ("backoff_m", "max_backoff_m", "min_backoff_m", "backoff_speed_mps",
+                     "backoff_timeout_s", "berth_m", "repeat_within_m", "repeat_growth",
+                     "max_keep_out_radius_m", "keep_out_height_m", "lookahead_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InvalidInput(f"RecoveryParams.{name} must be finite and > 0, got {v}")
-        if self.stop_s < 0 or self.keep_out_ahead_m < 0:
-            raise InvalidInput("RecoveryParams.stop_s and keep_out_ahead_m must be >= 0, got "
-                               f"{self.stop_s}, {self.keep_out_ahead_m}")
+        if self.stop_s < 0 or self.turn_margin_m < 0:
+            raise InvalidInput("RecoveryParams.stop_s and turn_margin_m must be >= 0, got "
+                               f"{self.stop_s}, {self.turn_margin_m}")
+        if self.max_backoff_m < self.backoff_m or self.min_backoff_m > self.backoff_m:
+            raise InvalidInput("RecoveryParams needs min_backoff_m <= backoff_m <= max_backoff_m, "
+                               f"got {self.min_backoff_m}, {self.backoff_m}, {self.max_backoff_m}")
+
+
+def turn_sweep_radius_m(spec: RoverSpec) -> float:
+    """Radius (m) of the circle round R that the wheels sweep in a turn on the spot."""
+    return float(np.max(np.linalg.norm(spec.footprint_array, axis=1))) + spec.wheel_radius_m
+
+
+def keep_out_at_wheel(spec: RoverSpec, params: RecoveryParams, event_pose: Pose, wheel: int,
+                      vx_mps: float, wz_rad_s: float, z_top_m: float, kind: str,
+                      earlier: Sequence[KeepOut] = ()) -> KeepOut:
+    """The keep-out for one event: a pillar just ahead of the offending wheel.
+
+    The wheel's contact is its footprint point (RoverSpec) at the rover pose of the event;
+    the pillar's centre lies one wheel radius further along that wheel's direction of
+    travel (from the commanded twist: a turn on the spot moves a wheel sideways), where
+    the obstacle touched it. Its radius is wheel + hub + berth, grown by repeat_growth
+    over the nearest earlier keep-out within repeat_within_m (a repeat snag at one spot:
+    the replan passed too close), capped at max_keep_out_radius_m.
+
+    Args:
+        spec: Rover geometry.
+        params: Recovery tuning.
+        event_pose: world_from_rover at the event (G).
+        wheel: Offending limb 0-3, or -1 (unknown): then the pillar goes ahead of the
+            leading axle's midpoint.
+        vx_mps, wz_rad_s: Commanded body twist at the event.
+        z_top_m: Top of the pillar in G (m).
+        kind: Failure kind, recorded on the keep-out.
+        earlier: Keep-outs already placed this mission.
+    """
+    fp = spec.footprint_array
+    forward = vx_mps >= 0.0
+    if 0 <= wheel < 4:
+        p = fp[wheel]
+    else:  # midpoint of the leading axle
+        lead = fp[:, 0] > 0 if forward else fp[:, 0] < 0
+        p = fp[lead].mean(axis=0)
+    v = np.array([vx_mps - wz_rad_s * p[1], wz_rad_s * p[0]])
+    if float(np.linalg.norm(v)) < 1e-6:
+        v = np.array([1.0 if forward else -1.0, 0.0])
+    v = v / np.linalg.norm(v)
+    c_r = p + spec.wheel_radius_m * v
+    cy, sy = math.cos(event_pose.yaw), math.sin(event_pose.yaw)
+    cx = event_pose.x + cy * c_r[0] - sy * c_r[1]
+    cyy = event_pose.y + sy * c_r[0] + cy * c_r[1]
+    radius = spec.wheel_radius_m + spec.hub_length_m + params.berth_m
+    near = [k for k in earlier if math.hypot(k.x - cx, k.y - cyy) <= params.repeat_within_m]
+    if near:
+        nearest = min(near, key=lambda k: math.hypot(k.x - cx, k.y - cyy))
+        radius = max(radius, params.repeat_growth * nearest.radius_m)
+    radius = min(radius, params.max_keep_out_radius_m)
+    return KeepOut(float(cx), float(cyy), float(radius), float(z_top_m), kind)
+
+
+def backoff_for_turn_m(spec: RoverSpec, params: RecoveryParams, event_pose: Pose,
+                       keep_out: KeepOut) -> float:
+    """Back-off distance (m) after which a turn on the spot clears the keep-out.
+
+    Backing straight along -x_R by b (BackAway stops at 90 % of it) moves the pillar to
+    (px + 0.9 b, py) in R; the pillar's edge must then lie turn_margin_m outside the
+    swept circle. Clipped to [backoff_m, max_backoff_m].
+    """
+    cy, sy = math.cos(event_pose.yaw), math.sin(event_pose.yaw)
+    dx, dy = keep_out.x - event_pose.x, keep_out.y - event_pose.y
+    px, py = cy * dx + sy * dy, -sy * dx + cy * dy
+    need = turn_sweep_radius_m(spec) + params.turn_margin_m + keep_out.radius_m
+    b = 0.0 if abs(py) >= need else (math.sqrt(need * need - py * py) - px) / 0.9
+    return float(min(max(b, params.backoff_m), params.max_backoff_m))
 
 
 def reverse_track(track_xy: np.ndarray, start_pose: Pose, length_m: float) -> np.ndarray:
@@ -169,15 +255,19 @@ def reverse_track(track_xy: np.ndarray, start_pose: Pose, length_m: float) -> np
 
 
 class BackAway:
-    """Reverse along the executed track (newest point first) for params.backoff_m.
+    """Reverse along the executed track (newest point first) for distance_m.
 
     Built from the executed xy track at the moment of the event; update() returns the
     body twist (vx < 0 reverses along -x_R) and whether backing is finished or failed.
     """
 
     def __init__(self, track_xy: np.ndarray, start_pose: Pose, t_s: float,
-                 params: RecoveryParams, turn_rate_rad_s: float) -> None:
-        self.path_xy = reverse_track(track_xy, start_pose, params.backoff_m)
+                 params: RecoveryParams, turn_rate_rad_s: float,
+                 distance_m: float | None = None) -> None:
+        self.distance_m = params.backoff_m if distance_m is None else float(distance_m)
+        self.timeout_s = max(params.backoff_timeout_s,
+                             2.0 * self.distance_m / params.backoff_speed_mps)
+        self.path_xy = reverse_track(track_xy, start_pose, self.distance_m)
         self.params = params
         self.turn_rate_rad_s = turn_rate_rad_s
         self.start_xy = np.array([start_pose.x, start_pose.y])
@@ -185,15 +275,20 @@ class BackAway:
         self.displacement_m = 0.0
 
     def update(self, pose: Pose, t_s: float) -> tuple[float, float, str]:
-        """Twist (vx_mps, wz_rad_s) and status "backing" | "done" | "failed"."""
+        """Twist (vx_mps, wz_rad_s) and status "backing" | "done" | "failed".
+
+        A timeout after at least params.min_backoff_m of displacement is "done" (the rover
+        got clear enough to replan from there); with less it is "failed".
+        """
         xy = np.array([pose.x, pose.y])
         # Net displacement from the snag (robust to pose jitter, unlike summed steps).
         self.displacement_m = float(np.linalg.norm(xy - self.start_xy))
-        if self.displacement_m >= 0.9 * self.params.backoff_m or \
+        if self.displacement_m >= 0.9 * self.distance_m or \
                 np.linalg.norm(xy - self.path_xy[-1]) < 0.1:
             return 0.0, 0.0, "done"
-        if t_s - self.t0_s > self.params.backoff_timeout_s:
-            return 0.0, 0.0, "failed"
+        if t_s - self.t0_s > self.timeout_s:
+            return 0.0, 0.0, "done" if self.displacement_m >= self.params.min_backoff_m \
+                else "failed"
         # Look-ahead: the first track point at least lookahead_m away, past the closest.
         d = np.linalg.norm(self.path_xy - xy, axis=1)
         i = int(np.argmin(d))

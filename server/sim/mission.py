@@ -123,6 +123,7 @@ def _event_dict(ev: Any) -> dict[str, Any]:
     kind = getattr(ev, "kind", "")
     return {"kind": str(getattr(kind, "value", kind)), "t_s": float(getattr(ev, "t_s", 0.0)),
             "x": float(getattr(ev, "x", math.nan)), "y": float(getattr(ev, "y", math.nan)),
+            "wheel": int(getattr(ev, "wheel", -1)),
             "detail": getattr(ev, "detail", {}) if isinstance(getattr(ev, "detail", {}),
                                                               dict) else str(ev.detail)}
 

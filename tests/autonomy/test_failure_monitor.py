@@ -146,3 +146,25 @@ def test_a_collapse_needs_the_wheel_below_the_map_when_the_map_is_known() -> Non
     kinds = [e.kind.value for f in frames
              for e in mon.update(f, pose, commanded_vx_mps=0.1, mapped_contact_z=on_map + 0.10)]
     assert kinds == ["collapse"]
+
+
+def test_each_stall_names_its_offending_wheel() -> None:
+    # Hub snag: the limb whose steering joint carries the largest yaw torque (limb 3).
+    frames = []
+    for k in range(100):
+        f = frame(k * DT, drive_a=12.0, steer_nm=2.0)
+        f.joint_torques_nm[2, 3] = 14.0
+        f.motor_currents_a[0, 4] = 13.0  # the highest current is elsewhere
+        frames.append(f)
+    mon = FailureMonitor(SPEC)
+    assert run(mon, frames) == ["hub_snag"]
+    assert mon.events[0].wheel == 2 and mon.events[0].to_dict()["wheel"] == 2
+    # Stuck without steering torque: the limb with the highest drive current (limb 2).
+    frames = []
+    for k in range(100):
+        f = frame(k * DT, drive_a=11.0)
+        f.motor_currents_a[1, 4] = 13.0
+        frames.append(f)
+    mon = FailureMonitor(SPEC)
+    assert run(mon, frames) == ["overhang_stuck"]
+    assert mon.events[0].wheel == 1

@@ -377,3 +377,47 @@ def test_leaving_the_path_after_reaching_it_still_replans() -> None:
     nav.step()
     nav.step()
     assert len(calls) == 2
+
+
+@dataclass
+class WheelEvent(Event):
+    wheel: int = -1
+
+
+class WheelMonitor(Monitor):
+    """Reports the snag on one wheel and records the map heights it is given."""
+
+    def __init__(self, rover: UnicycleRover, wheel: int):
+        super().__init__(rover)
+        self.wheel = wheel
+        self.mapped: list[np.ndarray | None] = []
+
+    def update(self, frame, odom_pose, commanded_vx_mps=None, commanded_wz_rad_s=0.0, mode=None,
+               mapped_contact_z=None):
+        self.mapped.append(mapped_contact_z)
+        return [WheelEvent(e.kind, e.t_s, e.x, e.y, wheel=self.wheel)
+                for e in super().update(frame, odom_pose)]
+
+
+def test_the_keep_out_goes_at_the_offending_wheel_and_the_monitor_gets_the_map_there() -> None:
+    from server.autonomy.terrain_map import TerrainMap
+
+    rover = UnicycleRover(snag_zones=[(3.0, 0.0, 0.3)])
+    plan, _ = straight_plan()
+    # Flat ground at z = 0.2 over x in [-2, 8], y in [-2.5, 2.5].
+    tmap = TerrainMap.from_heightfield(np.full((101, 51), 0.2), 0.1, origin_xy=(-2.0, -2.5))
+    mon = WheelMonitor(rover, wheel=1)  # limb 2, front right
+    nav = Navigator(DEFAULT_SPEC, rover, Truth(rover), plan, TwistMobility(), [(6.0, 0.0)],
+                    global_map=tmap, failure_monitor=mon, params=NavigatorParams())
+    ticks = run(nav)
+    assert nav.status == "completed", nav.message
+    ev, k = nav.events[0], nav.keep_outs[0]
+    fx, fy = DEFAULT_SPEC.footprint_m[1]
+    assert k.x == pytest.approx(ev.x + fx + DEFAULT_SPEC.wheel_radius_m, abs=0.02)
+    assert k.y == pytest.approx(ev.y + fy, abs=0.02)
+    # The map's ground at the wheels, on the path and off it (planning, backing), not the
+    # planned contacts at the nearest path pose (z = 0 in straight_plan).
+    phases = [t.phase for t in ticks]
+    given = [(p, m) for p, m in zip(phases, mon.mapped[1:], strict=False) if m is not None]
+    assert {"backing", "drive"} <= {p for p, _ in given}
+    assert all(np.allclose(m, 0.2, atol=0.02) for _, m in given)

@@ -9,8 +9,11 @@ from server.autonomy.recovery import (
     KeepOut,
     RecoveryParams,
     apply_keep_outs,
+    backoff_for_turn_m,
+    keep_out_at_wheel,
     reverse_track,
 )
+from server.autonomy.rover_spec import DEFAULT_SPEC as SPEC
 from server.autonomy.terrain_map import OCCUPIED, TerrainMap
 from server.autonomy.transforms import Pose
 
@@ -83,14 +86,79 @@ def test_bad_recovery_params() -> None:
         RecoveryParams(backoff_m=0.0).validate()
     with pytest.raises(InvalidInput, match="max_recoveries"):
         RecoveryParams(max_recoveries=-1).validate()
+    with pytest.raises(InvalidInput, match="max_backoff_m"):
+        RecoveryParams(backoff_m=3.0).validate()
+    with pytest.raises(InvalidInput, match="berth_m"):
+        RecoveryParams(berth_m=float("nan")).validate()
 
 
-def test_the_default_back_off_leaves_room_to_turn_clear_of_the_keep_out() -> None:
-    # After backing off (done at 90 % of backoff_m), the pillar's near edge must lie beyond
-    # the circle the wheels sweep in a turn on the spot, or the replan cannot start.
-    from server.autonomy.rover_spec import DEFAULT_SPEC as SPEC
+def _sweep() -> float:
+    return float(np.max(np.linalg.norm(SPEC.footprint_array, axis=1))) + SPEC.wheel_radius_m
 
+
+@pytest.mark.parametrize("wheel", [0, 1, 2, 3, -1])
+def test_the_back_off_leaves_room_to_turn_clear_of_the_keep_out(wheel: int) -> None:
+    # After backing off (done at 90 % of the distance), the pillar's near edge must lie
+    # beyond the circle the wheels sweep in a turn on the spot, or the replan cannot start.
+    # A rear-wheel snag needs a longer back-off than the 1.2 m minimum.
     p = RecoveryParams()
-    sweep = float(np.max(np.linalg.norm(SPEC.footprint_array, axis=1))) + SPEC.wheel_radius_m
-    edge = 0.9 * p.backoff_m + p.keep_out_ahead_m - p.keep_out_radius_m
-    assert edge >= sweep + 0.1, (edge, sweep)
+    at = Pose.from_xyz_rpy(5.0, 2.0, 0.75, 0.0, 0.0, 0.7)
+    k = keep_out_at_wheel(SPEC, p, at, wheel, 0.1, 0.0, 1.75, "hub_snag")
+    b = backoff_for_turn_m(SPEC, p, at, k)
+    back = np.array([at.x, at.y]) - 0.9 * b * np.array([math.cos(at.yaw), math.sin(at.yaw)])
+    edge = float(np.hypot(k.x - back[0], k.y - back[1])) - k.radius_m
+    assert edge >= _sweep() + p.turn_margin_m - 1e-9, (wheel, edge, b)
+    assert p.backoff_m <= b <= p.max_backoff_m
+    if wheel in (2, 3):
+        assert b > p.backoff_m
+
+
+def test_keep_out_sits_just_ahead_of_the_offending_wheel() -> None:
+    # Old code: a 0.5 m pillar 0.55 m ahead of R's centre, whichever wheel snagged; a
+    # side wheel clipping a ridge's tip then lay at the pillar's edge, and the replan
+    # passed the tip just as close. Now: at the wheel, one wheel radius ahead of it.
+    p = RecoveryParams()
+    at = Pose.from_xyz_rpy(10.0, 10.0, 0.75, 0.0, 0.0, math.pi / 2)  # heading +y
+    k = keep_out_at_wheel(SPEC, p, at, 1, 0.1, 0.0, 1.75, "hub_snag")  # limb 2: front right
+    fx, fy = SPEC.footprint_m[1]
+    # R's x is G's +y, R's y is G's -x.
+    assert k.x == pytest.approx(10.0 - fy)
+    assert k.y == pytest.approx(10.0 + fx + SPEC.wheel_radius_m)
+    assert k.radius_m == pytest.approx(SPEC.wheel_radius_m + SPEC.hub_length_m + p.berth_m)
+    assert k.kind == "hub_snag" and k.z_top_m == 1.75
+    # Reversing: the wheel met the obstacle behind it.
+    kb = keep_out_at_wheel(SPEC, p, at, 2, -0.1, 0.0, 1.75, "overhang_stuck")
+    assert kb.y == pytest.approx(10.0 + SPEC.footprint_m[2][0] - SPEC.wheel_radius_m)
+    # Turning on the spot (counter-clockwise): the front-left wheel moves towards -x_R.
+    kt = keep_out_at_wheel(SPEC, p, Pose.from_xyz_rpy(0, 0, 0.75, 0, 0, 0), 0, 0.0, 0.15,
+                           1.75, "hub_snag")
+    fp0 = np.array(SPEC.footprint_m[0])
+    tang = np.array([-fp0[1], fp0[0]]) / np.linalg.norm(fp0)
+    assert [kt.x, kt.y] == pytest.approx((fp0 + SPEC.wheel_radius_m * tang).tolist())
+
+
+def test_a_repeat_snag_at_one_spot_gets_a_wider_keep_out() -> None:
+    p = RecoveryParams()
+    at = Pose.from_xyz_rpy(10.0, 10.0, 0.75, 0.0, 0.0, 0.0)
+    k1 = keep_out_at_wheel(SPEC, p, at, 0, 0.1, 0.0, 1.75, "hub_snag")
+    at2 = Pose.from_xyz_rpy(10.3, 10.4, 0.75, 0.0, 0.0, 0.3)
+    k2 = keep_out_at_wheel(SPEC, p, at2, 0, 0.1, 0.0, 1.75, "hub_snag", [k1])
+    assert k2.radius_m == pytest.approx(p.repeat_growth * k1.radius_m)
+    k3 = keep_out_at_wheel(SPEC, p, at2, 0, 0.1, 0.0, 1.75, "hub_snag", [k1, k2])
+    assert k3.radius_m == pytest.approx(p.max_keep_out_radius_m)
+    far = keep_out_at_wheel(SPEC, p, Pose.from_xyz_rpy(20.0, 10.0, 0.75, 0, 0, 0), 0, 0.1,
+                            0.0, 1.75, "hub_snag", [k1, k2])
+    assert far.radius_m == pytest.approx(k1.radius_m)
+
+
+def test_a_back_off_that_times_out_part_way_still_counts() -> None:
+    # Old code: any timeout ended the trial ("could not back away"), even 0.9 m clear.
+    p = RecoveryParams(backoff_timeout_s=5.0)
+    start = Pose.from_xyz_rpy(0.0, 0.0, 0.75, 0.0, 0.0, 0.0)
+    track = np.column_stack([np.linspace(-3.0, 0.0, 31), np.zeros(31)])
+    ba = BackAway(track, start, 0.0, p, 0.15, distance_m=1.2)
+    assert ba.timeout_s == pytest.approx(2.0 * 1.2 / p.backoff_speed_mps)
+    t_end = ba.timeout_s + 0.1
+    assert ba.update(Pose.from_xyz_rpy(-0.3, 0.0, 0.75, 0, 0, 0), t_end)[2] == "done"
+    ba2 = BackAway(track, start, 0.0, p, 0.15, distance_m=1.2)
+    assert ba2.update(Pose.from_xyz_rpy(-0.1, 0.0, 0.75, 0, 0, 0), t_end)[2] == "failed"
