@@ -177,6 +177,8 @@ class Navigator:
         self._event_pose: Pose | None = None
         self._event_cmd = (0.0, 0.0)
         self._pending_keep_out: KeepOut | None = None
+        self._track_at_event = np.zeros((0, 2))  # executed track before the event (G, m)
+        self._extra_backoffs = 0  # further back-offs after failed replans, this event
         # The global map's ground under each wheel, for the monitor's collapse check.
         self._ground = GroundBelowWheels(global_map, spec) if \
             self.params.map_kind == "global" and hasattr(global_map, "elevation") else None
@@ -331,10 +333,15 @@ class Navigator:
             new_plan = self._plan(pose)
             tm["plan"] += time.perf_counter() - c4
             c3 += time.perf_counter() - c4  # keep planning out of "control"
-            if new_plan is None:
+            recovering = self._pending_event is not None
+            if new_plan is None and recovering and \
+                    self._extra_backoffs < p.recovery.max_extra_backoffs:
+                # No path from where the back-off ended: back away further along the track.
+                self._extra_backoffs += 1
+                self._start_backaway(pose, t, p.recovery.backoff_m)
+            elif new_plan is None:
                 self._plan_failures += 1
                 self._plan_retry_t = t + p.plan_retry_wait_s  # let the local map grow
-                recovering = self._pending_event is not None
                 if self._plan_failures >= p.max_plan_failures:
                     kind = _kind(self._pending_event) if recovering else "planning"
                     self._fail(kind, f"no path to goal {self.goal_index + 1} of {len(self.goals)}: "
@@ -405,15 +412,30 @@ class Navigator:
                 self._pending_event = ev
                 self._event_pose = pose
                 self._event_cmd = (self._last_cmd[0], self._last_cmd[1])
+                self._track_at_event = np.array(self._track_xy[:-1]).reshape(-1, 2)
+                self._extra_backoffs = 0
                 self.phase, self._recover_t0 = "stop", t
                 self.tracker.clear()
                 return
+
+    def _start_backaway(self, pose: Pose, t: float, distance_m: float) -> None:
+        """Reverse along the executed track from pose: the part before the event that the
+        rover has not backed along yet (trailing points nearer the event than R is)."""
+        track = self._track_at_event
+        at = self._event_pose or pose
+        ref = np.array([at.x, at.y])
+        reach = float(np.hypot(pose.x - at.x, pose.y - at.y))
+        n = len(track)
+        while n > 0 and float(np.linalg.norm(track[n - 1] - ref)) < reach:
+            n -= 1
+        self.phase = "backing"
+        self._backaway = BackAway(track[:n], pose, t, self.params.recovery,
+                                  self.spec.turn_rate_rad_s, distance_m)
 
     def _recover_step(self, pose: Pose, t: float) -> tuple[float, float, Mode]:
         rp = self.params.recovery
         if self.phase == "stop":
             if t - self._recover_t0 >= rp.stop_s:
-                self.phase = "backing"
                 ev = self._pending_event
                 at = self._event_pose or pose
                 # The keep-out goes at the offending wheel; the back-off is long enough
@@ -421,19 +443,20 @@ class Navigator:
                 self._pending_keep_out = keep_out_at_wheel(
                     self.spec, rp, at, int(getattr(ev, "wheel", -1)), self._event_cmd[0],
                     self._event_cmd[1], at.z + rp.keep_out_height_m, _kind(ev), self.keep_outs)
-                dist = backoff_for_turn_m(self.spec, rp, at, self._pending_keep_out)
-                track = np.array(self._track_xy[:-1]) if len(self._track_xy) > 1 else \
-                    np.zeros((0, 2))
-                self._backaway = BackAway(track, pose, t, rp, self.spec.turn_rate_rad_s, dist)
+                self._start_backaway(pose, t, backoff_for_turn_m(self.spec, rp, at,
+                                                                 self._pending_keep_out))
             return 0.0, 0.0, Mode.ACTIVE
-        assert self._backaway is not None and self._pending_keep_out is not None
+        assert self._backaway is not None
         vx, wz, st = self._backaway.update(pose, t)
         if st == "failed":
-            self._fail(_kind(self._pending_event), "recovery failed: could not back away "
-                       f"{self._backaway.distance_m:.2f} m (got {self._backaway.displacement_m:.2f} m)")
-        elif st == "done":
-            self.keep_outs.append(self._pending_keep_out)
-            self._pending_keep_out = None
+            # Wedged: mark the spot anyway and let the planner look for a way out from
+            # here; the plan-failure budget then ends the trial if there is none.
+            self.message = (f"back-off stalled after {self._backaway.displacement_m:.2f} m of "
+                            f"{self._backaway.distance_m:.2f} m")
+        if st in ("done", "failed"):
+            if self._pending_keep_out is not None:
+                self.keep_outs.append(self._pending_keep_out)
+                self._pending_keep_out = None
             for part in (self.monitor, self.mobility):
                 reset = getattr(part, "reset", None)
                 if callable(reset):

@@ -119,6 +119,12 @@ class RecoveryParams:
         keep_out_height_m: Pillar top above the rover frame's z after backing off (m).
         lookahead_m: Pursuit look-ahead along the reversed track (m).
         turn_margin_m: Clearance between the swept turning circle and the keep-out (m).
+        max_extra_backoffs: When no path is found from where a back-off ended, back away
+            another backoff_m along the track and replan, up to this many times per event
+            (a rover straddling a ridge's tip found no path from there on site 3).
+        backoff_stall_s: A back-off whose displacement has not grown by 2 cm for this
+            long ends there (a wedged rover reversing on for 40 s overheated a hip motor
+            on site 3) (s).
     """
 
     enabled: bool = True
@@ -136,13 +142,17 @@ class RecoveryParams:
     keep_out_height_m: float = 1.0
     lookahead_m: float = 0.30
     turn_margin_m: float = 0.10
+    max_extra_backoffs: int = 2
+    backoff_stall_s: float = 6.0
 
     def validate(self) -> None:
-        if self.max_recoveries < 0:
-            raise InvalidInput(f"max_recoveries must be >= 0, got {self.max_recoveries}")
+        if self.max_recoveries < 0 or self.max_extra_backoffs < 0:
+            raise InvalidInput("max_recoveries and max_extra_backoffs must be >= 0, got "
+                               f"{self.max_recoveries}, {self.max_extra_backoffs}")
         for name in ("backoff_m", "max_backoff_m", "min_backoff_m", "backoff_speed_mps",
                      "backoff_timeout_s", "berth_m", "repeat_within_m", "repeat_growth",
-                     "max_keep_out_radius_m", "keep_out_height_m", "lookahead_m"):
+                     "max_keep_out_radius_m", "keep_out_height_m", "lookahead_m",
+                     "backoff_stall_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InvalidInput(f"RecoveryParams.{name} must be finite and > 0, got {v}")
@@ -273,12 +283,15 @@ class BackAway:
         self.start_xy = np.array([start_pose.x, start_pose.y])
         self.t0_s = t_s
         self.displacement_m = 0.0
+        self._best_m = 0.0
+        self._best_t_s = t_s
 
     def update(self, pose: Pose, t_s: float) -> tuple[float, float, str]:
         """Twist (vx_mps, wz_rad_s) and status "backing" | "done" | "failed".
 
-        A timeout after at least params.min_backoff_m of displacement is "done" (the rover
-        got clear enough to replan from there); with less it is "failed".
+        A timeout, or no gain in displacement for params.backoff_stall_s, ends it: "done"
+        after at least params.min_backoff_m of displacement (the rover got clear enough to
+        replan from there), else "failed".
         """
         xy = np.array([pose.x, pose.y])
         # Net displacement from the snag (robust to pose jitter, unlike summed steps).
@@ -286,7 +299,9 @@ class BackAway:
         if self.displacement_m >= 0.9 * self.distance_m or \
                 np.linalg.norm(xy - self.path_xy[-1]) < 0.1:
             return 0.0, 0.0, "done"
-        if t_s - self.t0_s > self.timeout_s:
+        if self.displacement_m > self._best_m + 0.02:
+            self._best_m, self._best_t_s = self.displacement_m, t_s
+        if t_s - self.t0_s > self.timeout_s or t_s - self._best_t_s > self.params.backoff_stall_s:
             return 0.0, 0.0, "done" if self.displacement_m >= self.params.min_backoff_m \
                 else "failed"
         # Look-ahead: the first track point at least lookahead_m away, past the closest.

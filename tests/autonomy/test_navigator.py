@@ -421,3 +421,34 @@ def test_the_keep_out_goes_at_the_offending_wheel_and_the_monitor_gets_the_map_t
     given = [(p, m) for p, m in zip(phases, mon.mapped[1:], strict=False) if m is not None]
     assert {"backing", "drive"} <= {p for p, _ in given}
     assert all(np.allclose(m, 0.2, atol=0.02) for _, m in given)
+
+
+def test_no_path_after_a_back_off_backs_away_further_then_replans() -> None:
+    # Old code: a failed replan after the back-off was retried from the same spot until
+    # the plan-failure budget ended the trial. Now the rover backs off further first.
+    rover = UnicycleRover(snag_zones=[(3.0, 0.0, 0.3)])
+    straight, _ = straight_plan()
+    starts = []
+
+    def plan(tmap, start, goal, keep_outs):
+        starts.append(start[0])
+        if keep_outs and start[0] > 1.0:
+            raise PlanningFailed("no path from here within 5 s")
+        return straight(tmap, start, goal, keep_outs)
+
+    nav = make(rover, plan, goals=[(6.0, 0.0)])
+    ticks = run(nav)
+    assert nav.status == "completed", nav.message
+    assert nav.recoveries == 1 and len(nav.keep_outs) == 1
+    assert len(starts) == 3 and starts[1] > 1.0 >= starts[2]
+    assert starts[1] - starts[2] == pytest.approx(0.9 * RecoveryParams().backoff_m, abs=0.1)
+    phases = [t.phase for t in ticks]
+    runs = sum(1 for a, b in zip(phases[:-1], phases[1:], strict=True)
+               if b == "backing" and a != "backing")
+    assert runs == 2  # backed off twice
+    # Out of further back-offs: the plan-failure budget ends the trial as before.
+    rover = UnicycleRover(snag_zones=[(3.0, 0.0, 0.3)])
+    nav = make(rover, plan, goals=[(6.0, 0.0)],
+               recovery=RecoveryParams(max_extra_backoffs=0))
+    run(nav)
+    assert nav.status == "failed" and nav.failure_class == "hub_snag"

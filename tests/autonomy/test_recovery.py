@@ -162,3 +162,16 @@ def test_a_back_off_that_times_out_part_way_still_counts() -> None:
     assert ba.update(Pose.from_xyz_rpy(-0.3, 0.0, 0.75, 0, 0, 0), t_end)[2] == "done"
     ba2 = BackAway(track, start, 0.0, p, 0.15, distance_m=1.2)
     assert ba2.update(Pose.from_xyz_rpy(-0.1, 0.0, 0.75, 0, 0, 0), t_end)[2] == "failed"
+
+
+def test_a_wedged_back_off_ends_when_it_stops_gaining_ground() -> None:
+    # Old code: a wedged rover reversed until the timeout (a hip motor overheated first).
+    p = RecoveryParams()
+    start = Pose.from_xyz_rpy(0.0, 0.0, 0.75, 0.0, 0.0, 0.0)
+    track = np.column_stack([np.linspace(-3.0, 0.0, 31), np.zeros(31)])
+    ba = BackAway(track, start, 0.0, p, 0.15, distance_m=1.2)
+    stuck = Pose.from_xyz_rpy(-0.35, 0.0, 0.75, 0, 0, 0)
+    assert ba.update(stuck, 1.0)[2] == "backing"
+    assert ba.update(stuck, 1.0 + p.backoff_stall_s - 0.5)[2] == "backing"
+    assert ba.update(stuck, 1.0 + p.backoff_stall_s + 0.1)[2] == "done"
+    assert 1.0 + p.backoff_stall_s + 0.1 < ba.timeout_s
