@@ -72,8 +72,12 @@ class SdfLookup:
         # Columns with observed free space under their top (undercuts), grown by the sphere
         # radius plus a voxel: only there can a wheel drive under something. (Ray-built
         # maps leave the terrain interior UNOBSERVED; that is not a gap.)
-        cum_occ = np.cumsum(occ[:, :, ::-1], axis=2)[:, :, ::-1]  # occupied voxels at or above k
-        undercut = ((state == FREE_STATE) & (cum_occ > 0)).any(axis=2)
+        # A free voxel with an occupied one at or above it: the lowest free voxel lies at or
+        # below the highest occupied one (k_top). Two argmax passes instead of a cumulative
+        # sum over the whole grid (~1 s per Planner on a 40 m map).
+        free = state == FREE_STATE
+        k_free = np.argmax(free, axis=2)
+        undercut = has & free.any(axis=2) & (k_free <= k_top)
         grow = 2 * (k + 1) + 1
         self.undercut_xy = maximum_filter(undercut, size=grow, mode="nearest")
 

@@ -30,6 +30,10 @@ from server.sim.rover_body import rover_body_mesh
 
 BODY_MASK_MARGIN_M = 0.02
 """Body shapes are grown by this much for the self-mask (covers small pose deviations)."""
+CAST_THREADS = 1
+"""open3d threads per sweep. The sweep is cast on a worker thread beside the physics (the
+main thread); with open3d's default (all cores) its thread pool competed with the physics
+for the 2 cores: 2.0x the process CPU time per sweep (measured, 32 x 1024 rays, site 1)."""
 
 
 def beam_directions(spec: RoverSpec) -> np.ndarray:
@@ -113,7 +117,7 @@ class LidarModel:
         rays = np.empty((len(self._dirs_keep32), 6), dtype=np.float32)
         rays[:, :3] = w_l[:3, 3].astype(np.float32)
         np.matmul(self._dirs_keep32, w_l[:3, :3].T.astype(np.float32), out=rays[:, 3:])
-        rng = self._raycaster.cast_unit_rays(rays)
+        rng = self._raycaster.cast_unit_rays(rays, nthreads=CAST_THREADS)
         hit = rng <= self.spec.lidar.max_range_m
         gen = np.random.default_rng([self.seed, int(round(float(t_s) * 1e6)) & 0x7FFFFFFF])
         noisy = rng[hit].astype(np.float64) + gen.normal(0.0, self.spec.lidar.range_noise_m, int(hit.sum()))

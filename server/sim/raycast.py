@@ -53,14 +53,20 @@ class MeshRaycaster:
         n[miss] = 0.0
         return t, n
 
-    def cast_unit_rays(self, rays: np.ndarray) -> np.ndarray:
+    def cast_unit_rays(self, rays: np.ndarray, nthreads: int = 0) -> np.ndarray:
         """Lean cast for big batches: (N, 6) float32 rays (origin, unit direction) in G.
+
+        Args:
+            rays: (N, 6) float32 rays.
+            nthreads: Threads open3d casts with; 0 = all cores (big survey batches). A
+                caller that already runs the cast beside other work (the LiDAR worker)
+                passes 1: each ray's result does not depend on it.
 
         Returns:
             (N,) float32 hit distance (m), ``inf`` for a miss.
         """
         r = o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays, dtype=np.float32))
-        return self._scene.cast_rays(r)["t_hit"].numpy()
+        return self._scene.cast_rays(r, nthreads=nthreads)["t_hit"].numpy()
 
     def warm_up(self) -> None:
         """Build the BVH now (open3d builds it lazily at the first query, ~0.6 s for 1.3 M

@@ -15,6 +15,9 @@ from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import RoverSpec
 
 GRAVITY_M_S2 = 9.81
+_GRAVITY_UP = np.array([0.0, 0.0, GRAVITY_M_S2])
+NOISE_BLOCK = 1000
+"""IMU samples whose noise is drawn from the rng at once (10 s at 100 Hz)."""
 
 
 class ImuModel:
@@ -30,6 +33,23 @@ class ImuModel:
         self.rng = rng
         self.gyro_bias = rng.normal(0.0, self.spec.gyro_bias_sigma_rad_s, 3)
         self.accel_bias = rng.normal(0.0, self.spec.accel_bias_sigma_m_s2, 3)
+        self._noise_scale = np.array([self.spec.gyro_noise_rad_s] * 3 + [self.spec.accel_noise_m_s2] * 3)
+        self._noise = np.empty((0, 6))
+        self._next = 0
+
+    def _draw_noise(self) -> np.ndarray:
+        """(6,) gyro then accel white noise of the next sample.
+
+        Drawn from the rng in blocks of NOISE_BLOCK samples: the same numbers, in the same
+        order, as two ``normal(0, sigma, 3)`` calls per sample (numpy's ``normal`` is
+        ``loc + scale * standard_normal``), at a fraction of the per-call cost.
+        """
+        if self._next >= len(self._noise):
+            self._noise = self.rng.standard_normal((NOISE_BLOCK, 6)) * self._noise_scale
+            self._next = 0
+        row = self._noise[self._next]
+        self._next += 1
+        return row
 
     def measure(self, rover_from_world: np.ndarray, omega_world: np.ndarray,
                 accel_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -43,10 +63,11 @@ class ImuModel:
         Returns:
             ``(gyro_rad_s, accel_m_s2)`` in R.
         """
+        noise = self._draw_noise()
         gyro = rover_from_world @ omega_world + self.gyro_bias
-        gyro = gyro + self.rng.normal(0.0, self.spec.gyro_noise_rad_s, 3)
-        specific = rover_from_world @ (accel_world + np.array([0.0, 0.0, GRAVITY_M_S2]))
-        accel = specific + self.accel_bias + self.rng.normal(0.0, self.spec.accel_noise_m_s2, 3)
+        gyro = gyro + noise[:3]
+        specific = rover_from_world @ (accel_world + _GRAVITY_UP)
+        accel = specific + self.accel_bias + noise[3:]
         return gyro, accel
 
 
@@ -66,20 +87,22 @@ class MotorModel:
             raise InvalidInput(f"heat_scale must be (4, 5), got {self.heat_scale.shape}")
         self.temps_c = np.full((4, 5), spec.thermal.ambient_c)
         self._heat_gain = spec.thermal.k_per_w * self.heat_scale
+        self._nm_per_a = self.k_emf * self.gear
+        self._ambient_c = spec.thermal.ambient_c
+        self._time_constant_s = spec.thermal.time_constant_s
         self._decay_dt = -1.0
         self._decay = 1.0
 
     def currents_a(self, torques_nm: np.ndarray) -> np.ndarray:
         """(4, 5) motor currents I = tau / (k_emf N) (A)."""
-        return np.asarray(torques_nm, float) / (self.k_emf * self.gear)
+        return np.asarray(torques_nm, float) / self._nm_per_a
 
     def heat(self, currents_a: np.ndarray, dt: float) -> np.ndarray:
         """Advance winding temperatures by dt (s) at constant currents; returns temps (C)."""
-        th = self.spec.thermal
         if dt != self._decay_dt:
             self._decay_dt = dt
-            self._decay = float(np.exp(-dt / th.time_constant_s))
-        p_loss = np.asarray(currents_a, float) ** 2 * self.resistance
-        t_ss = th.ambient_c + self._heat_gain * p_loss
+            self._decay = float(np.exp(-dt / self._time_constant_s))
+        currents = np.asarray(currents_a, float)
+        t_ss = self._ambient_c + self._heat_gain * (currents * currents * self.resistance)
         self.temps_c = t_ss + (self.temps_c - t_ss) * self._decay
         return self.temps_c

@@ -267,14 +267,15 @@ class SimRover:
         if not math.isfinite(dt) or dt < 0.0:
             raise InvalidInput(f"step dt must be a finite time >= 0 s, got {dt}")
         n = max(1, int(round(dt * PHYSICS_HZ)))
-        c = self.client
+        c, body, joints, motors = self.client, self.body, self._flat_idx, self.motors
+        step_sim, joint_states = p.stepSimulation, p.getJointStates
         for _ in range(n):
-            p.stepSimulation(physicsClientId=c)
+            step_sim(physicsClientId=c)
             self._steps += 1
             self.t_s = self._steps * self.dt_phys
-            states = p.getJointStates(self.body, self._flat_idx, physicsClientId=c)
+            states = joint_states(body, joints, physicsClientId=c)
             self._torques = np.array([st[3] for st in states]).reshape(4, 5)
-            self.motors.heat(self.motors.currents_a(self._torques), self.dt_phys)
+            motors.heat(motors.currents_a(self._torques), self.dt_phys)
             if self.t_s + 1e-9 >= self._next_imu_t:
                 self._sample_imu()
                 self._next_imu_t += self._imu_period
@@ -323,10 +324,15 @@ class SimRover:
         terrain = set(self.terrain.body_ids)
         contacts = np.zeros((4, 3))
         in_contact = np.zeros(4, dtype=bool)
+        # One query for the whole rover, grouped by link (same points, same order as one
+        # query per wheel link; 4x fewer passes over the contact manifolds).
+        by_link: dict[int, list[tuple[float, float, float]]] = {}
+        for cp in p.getContactPoints(bodyA=self.body, physicsClientId=c):
+            if cp[2] in terrain:
+                by_link.setdefault(cp[3], []).append(cp[6])
         for i in range(4):
             wheel_link = int(self.joint_idx[i, 4])
-            pts = [cp[6] for cp in p.getContactPoints(bodyA=self.body, linkIndexA=wheel_link, physicsClientId=c)
-                   if cp[2] in terrain]
+            pts = by_link.get(wheel_link)
             if pts:
                 contacts[i] = np.mean(np.asarray(pts, float), axis=0)
                 in_contact[i] = True
@@ -394,8 +400,8 @@ class SimRover:
         dt = self.t_s - self._imu_last_t
         acc = (v - self._imu_last_v) / dt if dt > 1e-9 else np.zeros(3)
         self._imu_last_v, self._imu_last_t = v, self.t_s
-        rot = self._world_from_rover_matrix()[:3, :3]
-        self._gyro, self._accel = self.imu.measure(rot.T, np.asarray(w, float), acc)
+        _, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        self._gyro, self._accel = self.imu.measure(_rot(orn).T, np.asarray(w, float), acc)
 
     def _steer_wrenches_rover(self, reactions: np.ndarray) -> np.ndarray:
         """(4, 6) force/torque the wheel assemblies put on the limbs at the steering joints, in R.
