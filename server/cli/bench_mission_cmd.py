@@ -23,7 +23,8 @@ SNAG_KINDS = ("hub_snag", "overhang_stuck", "no_progress", "limb_saturation")
 SUMMARY_KEYS = ("status", "failure_class", "distance_m", "rot_distance_m",
                 "rmse_wheel_contact_m", "failures", "recoveries", "raw_events",
                 "energy_kj_per_m", "plan_time_s", "time_to_goal_s", "sim_s", "wall_s",
-                "loop_wall_s", "loop_sim_s", "realtime_factor", "timings_s", "goals_reached")
+                "loop_wall_s", "loop_sim_s", "realtime_factor", "loop_cpu_s",
+                "realtime_factor_cpu", "timings_s", "goals_reached")
 
 
 def _common(p: argparse.ArgumentParser, site: int) -> None:
@@ -87,7 +88,9 @@ def _speed(args: argparse.Namespace) -> int:
         "bench": "mission", "site": args.site, "seed": args.seed, "map_kind": args.map_kind,
         "localizer": args.localizer, "repeat": args.repeat,
         "realtime_factor_median": statistics.median(rtf) if rtf else None,
-        "realtime_factor_runs": rtf, "runs": runs}, indent=2, default=str))
+        "realtime_factor_runs": rtf,
+        "realtime_factor_cpu_runs": [r["realtime_factor_cpu"] for r in runs],
+        "runs": runs}, indent=2, default=str))
     return 0
 
 
