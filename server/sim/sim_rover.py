@@ -123,6 +123,7 @@ class SimRover:
         self.dt_phys = 1.0 / PHYSICS_HZ
         self.t_s = 0.0
         self._steps = 0
+        self._truth_at: tuple[int, GroundTruth] | None = None  # truth() of the current step
         self.client = int(p.connect(p.DIRECT))
         c = self.client
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt_phys, numSolverIterations=SOLVER_ITERATIONS,
@@ -201,6 +202,7 @@ class SimRover:
         # Free-rolling wheels first, so the drop does not lock stress into the wheel contacts.
         # No LiDAR sweeps while settling; the first comes at the first step after it.
         self._settling = True
+        self._truth_at = None
         self.command(JointCommand(limb_positions_rad=self._hold_limbs.copy()))
         self._wheel_force_nm(FREE_WHEEL_TORQUE_NM)
         self.step(duration_s / 2.0)
@@ -314,7 +316,15 @@ class SimRover:
 
     # ----------------------------------------------------------------------------- truth
     def truth(self) -> GroundTruth:
-        """Ground-truth pose and wheel contacts (metrics only, never for the autonomy)."""
+        """Ground-truth pose and wheel contacts (metrics only, never for the autonomy).
+
+        Computed once per physics step: a truth-localized navigator and the mission loop
+        both ask for it between the same two steps (the arrays are copies each call).
+        """
+        if self._truth_at is not None and self._truth_at[0] == self._steps:
+            t = self._truth_at[1]
+            return GroundTruth(t_s=t.t_s, world_from_rover=t.world_from_rover,
+                               contacts_world=t.contacts_world.copy(), in_contact=t.in_contact.copy())
         c = self.client
         pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
         if orn[3] < 0:
@@ -339,6 +349,9 @@ class SimRover:
             else:
                 centre = np.asarray(p.getLinkState(self.body, wheel_link, physicsClientId=c)[4], float)
                 contacts[i] = centre - np.array([0.0, 0.0, self.spec.wheel_radius_m])
+        self._truth_at = (self._steps, GroundTruth(t_s=self.t_s, world_from_rover=pose,
+                                                   contacts_world=contacts.copy(),
+                                                   in_contact=in_contact.copy()))
         return GroundTruth(t_s=self.t_s, world_from_rover=pose, contacts_world=contacts,
                            in_contact=in_contact)
 

@@ -46,3 +46,29 @@ def test_occupied_near_keeps_the_input_shape() -> None:
     lk = SdfLookup(_sparse_map(1), top_filter_radius_m=0.1)
     pts = np.zeros((5, 4, 3)) + 1.0
     assert lk.occupied_near(pts).shape == (5, 4)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), p_free=st.floats(0.05, 0.6))
+def test_undercut_columns_equal_the_free_below_occupied_definition(seed: int, p_free: float) -> None:
+    """undercut_xy (two argmax passes) equals "a FREE voxel with an OCCUPIED one at or above
+    it", grown by the sphere radius plus a voxel, computed by a cumulative sum."""
+    from scipy.ndimage import maximum_filter
+
+    from server.autonomy.sdf_lookup import FREE_STATE
+
+    m = TerrainMap.from_heightfield(np.zeros((31, 31)), 0.05)
+    rng = np.random.default_rng(seed)
+    u = rng.random(m.state.shape)
+    state = np.full(m.state.shape, UNOBSERVED, dtype=np.uint8)
+    state[u < p_free] = FREE_STATE
+    state[u > 0.97] = OCCUPIED
+    m.state = state
+    lk = SdfLookup(m, top_filter_radius_m=0.1)
+    occ = state == OCCUPIED_STATE
+    above = np.cumsum(occ[:, :, ::-1], axis=2)[:, :, ::-1] > 0
+    undercut = ((state == FREE_STATE) & above).any(axis=2)
+    k = int(np.ceil(0.1 / 0.05))
+    expected = maximum_filter(undercut, size=2 * (k + 1) + 1, mode="nearest")
+    assert np.array_equal(lk.undercut_xy, expected)
+    assert undercut.any()  # the case is not vacuous

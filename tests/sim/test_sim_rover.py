@@ -225,3 +225,16 @@ def test_active_drive_is_deterministic_per_seed() -> None:
         run_drive(site, "active", 3.0, 0.1, seed=seed, trace=trace)
     assert traces[0] == traces[1]
     assert traces[0] != traces[2]  # the IMU noise and bias come from the seed
+
+
+def test_truth_is_cached_per_step_as_copies() -> None:
+    site = make_site(flat(8.0, 0.1), 0.1)
+    with SimRover(site, start=(4.0, 4.0, 0.0), seed=2, lidar=False) as rover:
+        rover.command(JointCommand(wheel_speeds_rad_s=np.full(4, 1.0)))
+        a = rover.truth()
+        a.contacts_world[:] = 99.0  # a caller scribbling on its copy
+        b = rover.truth()
+        assert b.t_s == a.t_s and np.all(b.contacts_world < 10.0) and b.in_contact.all()
+        rover.step(0.5)
+        c = rover.truth()
+        assert c.t_s > b.t_s and c.world_from_rover.x > b.world_from_rover.x + 0.01
