@@ -24,7 +24,8 @@ SUMMARY_KEYS = ("status", "failure_class", "distance_m", "rot_distance_m",
                 "rmse_wheel_contact_m", "failures", "recoveries", "raw_events",
                 "energy_kj_per_m", "plan_time_s", "time_to_goal_s", "sim_s", "wall_s",
                 "loop_wall_s", "loop_sim_s", "realtime_factor", "loop_cpu_s",
-                "realtime_factor_cpu", "timings_s", "goals_reached")
+                "realtime_factor_cpu", "loop_main_cpu_s", "realtime_factor_main_cpu",
+                "timings_s", "goals_reached")
 
 
 def _common(p: argparse.ArgumentParser, site: int) -> None:

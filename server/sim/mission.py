@@ -193,10 +193,11 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
         rec = MissionRecord()
         if config.out_dir is not None:
             log = RunLog(config.out_dir / "run.mcap", seed=config.seed)
-        loop0, cpu0 = time.perf_counter(), time.process_time()
+        loop0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
         status = _loop(config, control, on_telemetry, rover, nav, energy, rec, log)
         loop_wall_s = time.perf_counter() - loop0
         loop_cpu_s = time.process_time() - cpu0
+        loop_main_cpu_s = time.thread_time() - main0
         nav.stop_rover()
         # Simulator truth, for scoring only: which fragile patches really broke.
         truth_collapses = [{"t_s": float(c.t_s), "patch": int(c.patch_index), "x": float(c.x),
@@ -220,6 +221,10 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
     # CPU-time based factor: robust to other jobs sharing the cores (threads add up).
     m["loop_cpu_s"] = loop_cpu_s
     m["realtime_factor_cpu"] = loop_sim_s / loop_cpu_s if loop_cpu_s > 0 else None
+    # The loop's own thread only (the LiDAR worker casts beside it): an upper bound of the
+    # loop's speed on an unshared 2-core machine (waits for the worker are not counted).
+    m["loop_main_cpu_s"] = loop_main_cpu_s
+    m["realtime_factor_main_cpu"] = loop_sim_s / loop_main_cpu_s if loop_main_cpu_s > 0 else None
     result = MissionResult(
         status=status, metrics=m, events=[_event_dict(e) for e in nav.events],
         failure_class=nav.failure_class if status == "failed" else None, plans=nav.plans,
