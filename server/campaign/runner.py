@@ -64,6 +64,32 @@ def make_backend(
     return PoolBackend(workers=workers, start_method=start_method)
 
 
+def expected_cost(trial: TrialConfig) -> float:
+    """Relative expected run time of a trial, for scheduling (not a prediction in seconds).
+
+    A multi-goal trial drives ~2x as far as a single-goal one; a local-only trial re-plans
+    as its map grows; rough sites (2, 3) take longer per metre than the benign site 1.
+    """
+    goals = len(trial.goals) if trial.goals is not None else (2 if trial.goal_count == "multi" else 1)
+    cost = float(goals)
+    if trial.map_kind == "local":
+        cost *= 1.5
+    if trial.site_id != 1:
+        cost *= 1.25
+    return cost
+
+
+def longest_first(trials: list[TrialConfig]) -> list[TrialConfig]:
+    """Trials by decreasing ``expected_cost``, ties in spec order (stable).
+
+    Starting the long trials first shortens the campaign's wall time on a fixed pool: the
+    last trials to finish are short ones, so no worker sits idle while another drives a
+    long multi-goal mission alone. Results do not depend on the order (each trial is
+    independent and seeded).
+    """
+    return sorted(trials, key=lambda t: -expected_cost(t))
+
+
 def run_campaign(
     spec: CampaignSpec,
     out_dir: str | Path,
@@ -95,7 +121,7 @@ def run_campaign(
         store.check_compatible(trials)
         store.put_meta("spec", spec.model_dump(mode="json"))
         finished = store.finished_ids(include_errors=not retry_errors)
-        todo = [t for t in trials if t.trial_id not in finished]
+        todo = longest_first([t for t in trials if t.trial_id not in finished])
         bar = ProgressBar(
             total=len(trials),
             already_done=len(trials) - len(todo),

@@ -136,3 +136,19 @@ def test_bad_backend_arguments() -> None:
         PoolBackend(0)
     with pytest.raises(InvalidInput, match="start method"):
         PoolBackend(1, start_method="fork")
+
+
+def test_long_trials_are_started_first_and_every_trial_is_kept() -> None:
+    from server.campaign.builtin import table1_spec
+    from server.campaign.runner import expected_cost, longest_first
+    from server.campaign.trials import expand_trials
+
+    trials = expand_trials(table1_spec())
+    order = longest_first(trials)
+    assert sorted(t.trial_id for t in order) == sorted(t.trial_id for t in trials)
+    costs = [expected_cost(t) for t in order]
+    assert costs == sorted(costs, reverse=True)
+    assert order[0].goal_count == "multi" and order[-1].site_id == 1
+    # Ties keep the spec order (stable), so a rerun schedules the same way.
+    multi = [t.trial_id for t in order if t.goal_count == "multi"]
+    assert multi == [t.trial_id for t in trials if t.goal_count == "multi"]
