@@ -43,7 +43,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--goal", action="append", required=True, help="x,y[,yaw]; repeat for more goals")
     p.add_argument("--planner", default="abitstar", choices=PLANNER_NAMES)
     p.add_argument("--time", type=float, default=5.0, help="planning time per leg (s, default 5)")
-    p.add_argument("--modes", type=int, default=2, choices=(1, 2), help="1 passive only, 2 both")
+    p.add_argument("--modes", type=int, default=2, choices=(1, 2),
+                   help="1 one mode (--single-mode), 2 both (the planner picks per pose)")
+    p.add_argument("--single-mode", default="passive", choices=("passive", "active"),
+                   help="the mode of a --modes 1 plan: locked limbs only (default) or active "
+                        "suspension throughout")
     p.add_argument("--stop-at-first", action="store_true", help="stop each leg at its first solution")
     p.add_argument("--partial", action="store_true", help="on failure return the best partial path")
     p.add_argument("--subprocess", action="store_true", help="plan in a worker process")
@@ -68,6 +72,7 @@ def _run(args: argparse.Namespace) -> int:
     goals = [parse_pose(g, "--goal", need_yaw=False) for g in args.goal]
     tmap = load_map(args)
     kwargs = dict(planner=args.planner, time_s=args.time, modes=args.modes,
+                  single_mode=args.single_mode,
                   stop_at_first=args.stop_at_first, seed=args.seed, allow_partial=args.partial)
     if args.subprocess:
         from server.autonomy.planner import plan_in_subprocess

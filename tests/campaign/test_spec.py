@@ -168,3 +168,30 @@ def test_trial_config_round_trips_and_fingerprint_ignores_wall_timeout() -> None
 
 def test_builtins_are_listed() -> None:
     assert set(BUILTIN_SPECS) == {"table1", "smoke"}
+
+
+def test_the_documented_example_spec_is_valid_and_names_its_single_mode() -> None:
+    import re
+    from pathlib import Path
+
+    import yaml
+
+    from server.campaign.spec import parse_spec
+    from server.campaign.trials import expand_trials
+
+    text = (Path(__file__).resolve().parents[2] / "docs" / "campaign.md").read_text()
+    block = re.search(r"```yaml\n(.*?)```", text, re.S)
+    assert block is not None
+    trials = expand_trials(parse_spec(yaml.safe_load(block.group(1)), "docs/campaign.md"))
+    modes = {t.cell: (t.modes, t.single_mode) for t in trials}
+    assert modes["s1.global.single.m1.rec"] == (1, "active")
+    assert modes["s3.global.single.m1-passive.rec"] == (1, "passive")
+
+
+def test_a_bad_single_mode_is_refused_with_its_field() -> None:
+    from server.autonomy.errors import InvalidCampaignSpec
+    from server.campaign.spec import parse_spec
+
+    with pytest.raises(InvalidCampaignSpec, match="cells.0.single_mode"):
+        parse_spec({"name": "x", "sites": [{"name": "a", "site_id": 1}],
+                    "cells": [{"site": "a", "modes": 1, "single_mode": "both", "trials": 1}]})

@@ -14,6 +14,9 @@ def test_config_validation_names_the_bad_field() -> None:
         MissionConfig(site_id=1, modes=3).validate()
     with pytest.raises(InvalidInput, match="map_kind"):
         MissionConfig(site_id=1, map_kind="both").validate()
+    with pytest.raises(InvalidInput, match="single_mode"):
+        MissionConfig(site_id=1, modes=1, single_mode="locked").validate()
+    assert MissionConfig(site_id=1).single_mode == "active"  # the paper's single mode
     with pytest.raises(InvalidInput, match="localizer"):
         MissionConfig(site_id=1, localizer="gps").validate()
     with pytest.raises(InvalidInput, match="outside"):
