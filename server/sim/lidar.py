@@ -33,7 +33,8 @@ BODY_MASK_MARGIN_M = 0.02
 CAST_THREADS = 1
 """open3d threads per sweep. The sweep is cast on a worker thread beside the physics (the
 main thread); with open3d's default (all cores) its thread pool competed with the physics
-for the 2 cores: 2.0x the process CPU time per sweep (measured, 32 x 1024 rays, site 1)."""
+for the 2 cores: the LiDAR cost 162 instead of 88 ms of process CPU per simulated second
+(site 1, 32 x 1024 rays at 10 Hz, machine load ~6). Each ray's result is the same."""
 
 
 def beam_directions(spec: RoverSpec) -> np.ndarray:
