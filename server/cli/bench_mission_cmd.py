@@ -55,6 +55,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = group.add_parser("mission-local", help="global-map vs local-only mission, same goals")
     _common(p, 1)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--optimize", action="store_true",
+                   help="plan with the whole --plan-time (ABIT* keeps improving the path) "
+                        "instead of stopping at the first solution; as the paper's planner ran")
     p.set_defaults(func=_local)
 
 
@@ -113,10 +116,12 @@ def _recovery(args: argparse.Namespace) -> int:
 
 
 def _local(args: argparse.Namespace) -> int:
-    g = _run(args, seed=args.seed, map_kind="global")
-    loc = _run(args, seed=args.seed, map_kind="local")
+    first = not args.optimize
+    g = _run(args, seed=args.seed, map_kind="global", plan_stop_at_first=first)
+    loc = _run(args, seed=args.seed, map_kind="local", plan_stop_at_first=first)
     print(json.dumps({
         "bench": "mission-local", "site": args.site, "seed": args.seed,
+        "plan_stop_at_first": first,
         "global": g, "local": loc,
         "rot_distance_ratio_local_over_global":
             (loc["rot_distance_m"] / g["rot_distance_m"]) if g["rot_distance_m"] else None,
