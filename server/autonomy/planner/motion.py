@@ -6,7 +6,8 @@ resolution), drive the straight line x0 -> x1 (projected onto the surface by set
 poses every ``linear_resolution_m``), then turn on the spot at x1 to yaw1. All poses of
 the motion are settled in one batch; the motion is valid when every pose settles, the
 mode is allowed, no wheel rises more than ``RoverSpec.conformable_feature_m`` between
-two poses and no wheel drives under an overhang (``server.autonomy.hazards``).
+two poses or climbs a face taller than that within a wheel diameter (``wheel_climb``)
+and no wheel drives under an overhang (``server.autonomy.hazards``).
 
 Cost: each straight segment's 3-D chassis length weighted by mode (1 passive,
 ``RoverSpec.active_suspension_cost_weight`` active); turns on the spot are checked but
@@ -25,6 +26,7 @@ from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE, SettleReason, SettleResult
 from server.autonomy.transforms import wrap_angle
+from server.autonomy.wheel_climb import steep_climbs
 
 
 @dataclass(frozen=True)
@@ -162,6 +164,9 @@ class MotionChecker:
         rise = np.diff(c[..., 2], axis=0)
         if rise.size and rise.max() > self.spec.conformable_feature_m:
             return MotionCheck(False, np.inf, poses, res, "wheel rise above the conformable feature height")
+        if steep_climbs(c, self.spec.conformable_feature_m, self.spec.wheel_diameter_m).any():
+            return MotionCheck(False, np.inf, poses, res,
+                               "a wheel would climb a face above the conformable feature height")
         straight = poses.kind == 1
         if straight.sum() >= 2:
             flags = overhang_steps(self.settler.lookup, c[straight], self.spec.wheel_radius_m, self.overhang)
@@ -208,6 +213,9 @@ class MotionChecker:
             rise = np.nan_to_num(np.diff(contacts[..., 2], axis=0).max(axis=1), nan=0.0)
         too_high = same & (rise > self.spec.conformable_feature_m)
         valid &= np.bincount(owner[1:][too_high], minlength=m) == 0
+        climbs = steep_climbs(contacts, self.spec.conformable_feature_m, self.spec.wheel_diameter_m,
+                              same=owner)
+        valid &= np.bincount(owner[climbs], minlength=m) == 0
         straight = np.flatnonzero(kind == 1)
         s_owner = owner[straight]
         live = valid[s_owner]

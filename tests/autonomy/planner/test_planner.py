@@ -83,12 +83,14 @@ def test_several_goals_are_planned_leg_by_leg(bumpy_map: TerrainMap) -> None:
 
 @pytest.mark.parametrize("name", PLANNER_NAMES)
 def test_every_planner_name_plans_a_short_query(bumpy_map: TerrainMap, name: str) -> None:
-    path = Planner(bumpy_map, SPEC).plan((2.0, 5.0, 0.0), [(5.0, 5.5)], planner=name, time_s=4.0,
+    # The direct motion climbs a mound face above the conformable feature height, so every
+    # planner must go round it (EIT* needs ~4.3 s for this seed on an idle core).
+    path = Planner(bumpy_map, SPEC).plan((2.0, 5.0, 0.0), [(5.0, 5.5)], planner=name, time_s=8.0,
                                          stop_at_first=True, seed=3)
     assert path.planner == name
     assert path.status == "exact", f"{name}: {path.counters}"
     assert path.counters["motions_checked"] > 0
-    assert path.first_solution_s is not None and path.plan_time_s < 4.0 + 0.5
+    assert path.first_solution_s is not None and path.plan_time_s < 8.0 + 0.5
 
 
 def test_the_path_holds_its_turns_on_the_spot(bumpy_map: TerrainMap) -> None:
