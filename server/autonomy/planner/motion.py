@@ -164,14 +164,15 @@ class MotionChecker:
         rise = np.diff(c[..., 2], axis=0)
         if rise.size and rise.max() > self.spec.conformable_feature_m:
             return MotionCheck(False, np.inf, poses, res, "wheel rise above the conformable feature height")
-        if steep_climbs(c, self.spec.conformable_feature_m, self.spec.wheel_diameter_m).any():
-            return MotionCheck(False, np.inf, poses, res,
-                               "a wheel would climb a face above the conformable feature height")
         straight = poses.kind == 1
         if straight.sum() >= 2:
             flags = overhang_steps(self.settler.lookup, c[straight], self.spec.wheel_radius_m, self.overhang)
             if flags.any():
                 return MotionCheck(False, np.inf, poses, res, "overhang: a wheel would drive under it")
+        # After the overhang test: a lip is also a tall face, and "overhang" is the better reason.
+        if steep_climbs(c, self.spec.conformable_feature_m, self.spec.wheel_diameter_m).any():
+            return MotionCheck(False, np.inf, poses, res,
+                               "a wheel would climb a face above the conformable feature height")
         return MotionCheck(True, self.cost_of(poses, res), poses, res)
 
     def check_batch(self, starts: np.ndarray, ends: np.ndarray, chunk_poses: int = 20_000) -> np.ndarray:
