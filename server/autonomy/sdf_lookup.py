@@ -41,6 +41,7 @@ class SdfLookup:
         state = np.asarray(terrain_map.state, dtype=np.uint8)
         self._state_flat = np.ascontiguousarray(state).ravel()
         self._occ_near: dict[int, np.ndarray] = {}  # max-filtered occupancy, per radius
+        self._occ_near_asked: dict[int, int] = {}  # block lookups asked before the filter
         nx, ny, nz = (int(s) for s in self.shape)
         self._strides = np.array([ny * nz, nz, 1], dtype=np.int64)
         sx, sy, sz = (int(v) for v in self._strides)
@@ -152,22 +153,29 @@ class SdfLookup:
     def occupied_near(self, points: np.ndarray, radius_vox: int = 2) -> np.ndarray:
         """True where any voxel within +-``radius_vox`` (a cube) of the point's voxel is OCCUPIED.
 
-        The same answer as looking up the ``(2 r + 1)^3`` block of voxels around each point,
-        from one lookup in a max-filtered occupancy grid (built on first use per radius).
-        Points whose block reaches outside the grid are looked up block-wise.
+        The answer is that of looking up the ``(2 r + 1)^3`` block of voxels around each
+        point. Blocks are looked up directly until the lookups asked for so far (per radius)
+        exceed the grid's voxel count; from then on one lookup per point reads a
+        max-filtered occupancy grid, built once. A fully observed survey map asks for few
+        blocks and never pays for the filter; a sparse LiDAR map asks for many.
+        Points whose block reaches outside the grid are always looked up block-wise.
 
         Args:
             points: (..., 3) points in G (m).
             radius_vox: Half-width of the cube in voxels.
         """
-        grids = self._occ_near
-        if radius_vox not in grids:
-            occ = self._state_flat.reshape(tuple(int(v) for v in self.shape)) == OCCUPIED_STATE
-            grids[radius_vox] = np.ascontiguousarray(
-                maximum_filter(occ, size=2 * radius_vox + 1, mode="constant", cval=False)).ravel()
-        near = grids[radius_vox]
         p = np.asarray(points, dtype=float)
         flat = p.reshape(-1, 3)
+        near = self._occ_near.get(radius_vox)
+        if near is None:
+            asked = self._occ_near_asked.get(radius_vox, 0) + len(flat) * (2 * radius_vox + 1) ** 3
+            self._occ_near_asked[radius_vox] = asked
+            if asked < self._state_flat.size:
+                return self._block_occupied(flat, radius_vox).reshape(p.shape[:-1])
+            occ = self._state_flat.reshape(tuple(int(v) for v in self.shape)) == OCCUPIED_STATE
+            near = np.ascontiguousarray(
+                maximum_filter(occ, size=2 * radius_vox + 1, mode="constant", cval=False)).ravel()
+            self._occ_near[radius_vox] = near
         g = np.rint((flat - self.origin) / self.resolution_m)
         g = np.where(np.isfinite(g), g, -1.0e9)
         idx = g.astype(np.int64)
@@ -176,11 +184,15 @@ class SdfLookup:
         out[inner] = near[idx[inner] @ self._strides]
         edge = np.flatnonzero(~inner)
         if edge.size:
-            r = np.arange(-radius_vox, radius_vox + 1)
-            offs = np.stack(np.meshgrid(r, r, r, indexing="ij"), axis=-1).reshape(-1, 3)
-            block = flat[edge][:, None, :] + offs[None] * self.resolution_m
-            out[edge] = (self.state(block) == OCCUPIED_STATE).any(axis=1)
+            out[edge] = self._block_occupied(flat[edge], radius_vox)
         return out.reshape(p.shape[:-1])
+
+    def _block_occupied(self, flat: np.ndarray, radius_vox: int) -> np.ndarray:
+        """(M,) any OCCUPIED voxel in the cube of +-radius_vox voxels around each (M, 3) point."""
+        r = np.arange(-radius_vox, radius_vox + 1)
+        offs = np.stack(np.meshgrid(r, r, r, indexing="ij"), axis=-1).reshape(-1, 3)
+        block = flat[:, None, :] + offs[None] * self.resolution_m
+        return (self.state(block) == OCCUPIED_STATE).any(axis=1)
 
     def observed(self, points: np.ndarray) -> np.ndarray:
         """True where the nearest voxel is inside the grid and not UNOBSERVED."""

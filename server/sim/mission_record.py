@@ -34,12 +34,15 @@ class MissionRecord:
         self.plan_index: list[int] = []  # index into plans, -1 when not tracking
         self.planned_wheel4_z: list[float] = []
         self.track: list[Pose] = []
+        self._distance_m = 0.0  # running sum of the truth track's steps (m)
 
     def add(self, truth: GroundTruth, estimate: Pose, phase: str, plans: list[PlannedPath],
             nearest_index: int) -> float | None:
         """Record one tick; returns the planned wheel-4 contact z at the nearest path pose."""
         pose = truth.world_from_rover
         self.t_s.append(float(truth.t_s))
+        if self.truth_xyz:
+            self._distance_m += float(np.linalg.norm(pose.position - self.truth_xyz[-1]))
         self.truth_xyz.append(pose.position)
         self.truth_yaw.append(pose.yaw)
         self.estimate_xyz.append(estimate.position)
@@ -55,10 +58,10 @@ class MissionRecord:
         return z4
 
     def distance_m(self) -> float:
-        if len(self.truth_xyz) < 2:
-            return 0.0
-        p = np.asarray(self.truth_xyz)
-        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+        """Distance driven so far along the truth track (m), kept as a running sum: the
+        telemetry asks for it twice a second, and re-summing the whole track made each
+        call O(ticks)."""
+        return self._distance_m
 
     def contact_rmse(self, plans: list[PlannedPath]) -> float | None:
         """Pooled RMSE of executed vs planned (active plan, same wheel) contacts (m)."""

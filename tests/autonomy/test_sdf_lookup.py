@@ -34,8 +34,12 @@ def test_occupied_near_matches_the_explicit_block(seed: int, radius: int) -> Non
     lk = SdfLookup(m, top_filter_radius_m=0.1)
     rng = np.random.default_rng(seed + 100)
     lo, hi = lk.bounds_min - 0.2, lk.bounds_max + 0.2  # includes points near and past the edges
-    pts = rng.uniform(lo, hi, size=(3000, 3))
+    few = rng.uniform(lo, hi, size=(3, 3))  # too few to pay for the filter: block lookups
+    np.testing.assert_array_equal(lk.occupied_near(few, radius_vox=radius), _block_check(lk, few, radius))
+    assert radius not in lk._occ_near
+    pts = rng.uniform(lo, hi, size=(3000, 3))  # enough: the max-filtered grid is built
     got = lk.occupied_near(pts, radius_vox=radius)
+    assert radius in lk._occ_near
     want = _block_check(lk, pts, radius)
     assert got.shape == (3000,)
     assert got.any() and not got.all()
