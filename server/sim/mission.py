@@ -60,9 +60,9 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
 
     A Planner (its settle lookup) is reused while the map object and keep-outs are the same.
     When the rover's own pose does not settle on the map (e.g. a wheel over a patch the
-    survey missed), the plan starts from the nearest settleable pose within 1 m (3 m on a
-    local-only map, whose LiDAR blind spot surrounds the rover) instead
-    (the tracker drives there first); a goal that does not settle still fails.
+    survey missed, or a local map whose blind disk the stance ground did not cover), the
+    plan starts from the nearest settleable pose within 1 m (3 m on a local-only map)
+    instead (the tracker drives there first); a goal that does not settle still fails.
     """
     from server.autonomy.errors import GoalNotTraversable
     from server.autonomy.planner import Planner
@@ -104,9 +104,8 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
         except GoalNotTraversable as exc:
             if not str(exc).startswith("start"):
                 raise
-            # Local-only: the LiDAR does not see the ground within ~2 m of the rover, so
-            # the nearest observed settleable pose may be farther than on the survey map.
-            # The navigator tries several sub-goals from one start: search once per start.
+            # Local-only maps are sparse near the rover, so search farther than on the survey
+            # map. The navigator tries several sub-goals from one start: search once per start.
             radius = 3.0 if cfg.map_kind == "local" else 1.0
             near = nearest_settleable(StateValidity(planner.settler, cfg.modes,
                                                     single_mode=cfg.single_mode), start[0],

@@ -96,7 +96,6 @@ class MotionChecker:
         self.settler = settler
         self.spec = settler.spec
         self.policy = ModePolicy.from_modes(int(modes), single_mode)
-        self.modes = int(modes)
         self.config = config or MotionConfig()
         self.overhang = OverhangConfig()
         self._cache: OrderedDict[tuple[float, ...], tuple[bool, float]] = OrderedDict()
@@ -150,8 +149,7 @@ class MotionChecker:
             part = self.settler.settle(poses.x[k:k + batch], poses.y[k:k + batch], poses.yaw[k:k + batch])
             part.mode = self.policy.driven(part.mode)
             parts.append(part)
-            bad_mode = not bool(self.policy.allowed(part.ok, part.mode)[part.ok].all())
-            if not part.ok.all() or bad_mode:
+            if not self.policy.allowed(part.ok, part.mode).all():
                 res = SettleResult.concat(parts)
                 done = MotionPoses(poses.x[:res.ok.size], poses.y[:res.ok.size],
                                    poses.yaw[:res.ok.size], poses.kind[:res.ok.size])

@@ -35,7 +35,6 @@ class StateValidity:
                  single_mode: str = "passive") -> None:
         self.settler = settler
         self.policy = ModePolicy.from_modes(int(modes), single_mode)
-        self.modes = int(modes)
         self.cache_size = cache_size
         self._cache: OrderedDict[tuple[float, float, float], bool] = OrderedDict()
 
