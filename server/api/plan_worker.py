@@ -69,7 +69,7 @@ def _worker_main(conn: Connection) -> None:
                 path = Planner(maps[key], DEFAULT_SPEC).plan(
                     start=job.start, goals=list(job.goals), planner=job.planner,
                     time_s=job.time_s, modes=job.modes, stop_at_first=job.stop_at_first,
-                    seed=job.plan_seed, single_mode=job.single_mode,
+                    seed=job.plan_seed, single_mode=job.single_mode, lattice_fallback=True,
                 )
                 conn.send(("ok", path.to_dict()))
             except Exception as exc:

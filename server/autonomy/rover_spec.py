@@ -140,6 +140,17 @@ class RoverSpec:
     contact_z_max_extension_m: float = -1.05
     contact_z_nominal_m: float = -0.75
     conformable_feature_m: float = 0.375
+    # Tallest vertical step (a face steeper than ~70 deg) a wheel climbs head-on, measured in
+    # the simulator (tests/sim/test_step_climb.py): with locked limbs the rear wheels stall
+    # at 0.125 m, with active suspension at 0.175 m. Far below the conformable feature height:
+    # the suspension conforms to features, the wheels still have to roll up their faces.
+    step_climb_passive_m: float = 0.10
+    step_climb_active_m: float = 0.15
+    # A wheel's climb steeper than this on average over one wheel radius is a face, which it
+    # rolls up only to the step heights above; a gentler climb is a slope. In the simulator
+    # active suspension rolls up 0.3 m at 60 deg and 0.2 m at 70 deg but stalls at 0.3 m at
+    # 70 deg (docs/benchmarks.md); the planner's map smooths faces, so the margin is wide.
+    face_slope_deg: float = 30.0
     # Drive
     drive_speed_nominal_mps: float = 0.10
     drive_speed_max_mps: float = 0.20

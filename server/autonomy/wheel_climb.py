@@ -1,53 +1,108 @@
-"""Faces taller than the conformable feature height, measured as the wheel meets them.
+"""Faces taller than a wheel can climb, measured as the settled wheel meets them.
 
 Settling traces each wheel as a sphere straight down onto the terrain, so along a motion a
 wheel's contact height follows the terrain smoothed by the wheel: at the foot of a vertical
-face of height h the contact jumps by h - r (r the wheel radius) and then rolls up the last
-r within one wheel radius of travel. The motion check's per-step rise limit
-(``RoverSpec.conformable_feature_m``, 1.5 wheel diameters, what the active suspension
-conforms to) therefore saw a 0.5 m ridge face as a 0.375 m step and let it pass; the rover
-then snagged its hub on that face (the site-3 recovery benchmark, docs/benchmarks.md).
+face of height h the contact jumps by h - r (r the wheel radius, when h > r) and then rolls
+up the rest within one wheel radius of travel. A face is therefore a rise of h within about
+one radius of travel (plus the motion's pose spacing).
 
-``steep_climbs`` measures the face itself: the rise of a wheel's contact within one wheel
-diameter of horizontal travel (the smoothing width plus the 5 cm pose spacing), compared with
-the conformable feature height: a climb steeper than 56 deg on average. Drops are left to
-settling (a wheel can roll off a ledge the suspension absorbs). Frames: G, metres.
+How tall a face a wheel rolls up is a property of the wheel, not of the suspension: the
+conformable feature height (``RoverSpec.conformable_feature_m``, 0.375 m) is what the
+limbs conform to, but in the simulator the rear wheels stall head-on at a vertical 0.175 m
+step with active suspension and at 0.125 m with locked limbs (``RoverSpec.step_climb_active_m``
+/ ``step_climb_passive_m``, tests/sim/test_step_climb.py); less steep faces go higher
+(0.3 m at 60 deg). The motion checker used the conformable height, and the site-3 rover
+stalled against 0.2-0.26 m faces (docs/benchmarks.md). It now refuses a wheel climb that
+rises more than the step of the mode it is driven in within two wheel diameters and holds
+a part steeper than ``RoverSpec.face_slope_deg`` (30 deg) over a wheel radius: a face, not
+a slope. That is conservative on steep but climbable faces, because the survey map smooths
+faces (a 70 deg face of 0.2 m looked like 0.13 m per wheel radius). Drops are left to
+settling (a wheel rolls off a ledge the suspension absorbs). Frames: G, metres.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-MAX_LAG = 6
+from server.autonomy.settle_types import MODE_ACTIVE
+
+MAX_LAG = 12
 """Steps compared: a rise is measured from each pose to the next 1..MAX_LAG poses, which
-spans a wheel diameter at the planner's 5 cm / 0.1 rad motion resolution."""
+spans two wheel diameters at the planner's 5 cm / 0.1 rad motion resolution."""
 
 
-def steep_climbs(contacts: np.ndarray, max_rise_m: float, max_run_m: float,
-                 same: np.ndarray | None = None, max_lag: int = MAX_LAG) -> np.ndarray:
-    """(K,) True at pose k where some wheel climbs more than ``max_rise_m`` within ``max_run_m``.
+def _window_rises(c: np.ndarray, max_run_m: float, same: np.ndarray | None,
+                  max_lag: int) -> list[tuple[int, np.ndarray]]:
+    """(lag, (K - lag, W) rise) for every lag, NaN where the run is too long or the
+    window spans two motions."""
+    out = []
+    for lag in range(1, min(max_lag, c.shape[0] - 1) + 1):
+        rise = c[lag:, :, 2] - c[:-lag, :, 2]
+        run = np.linalg.norm(c[lag:, :, :2] - c[:-lag, :, :2], axis=2)
+        bad = run > max_run_m
+        if same is not None:
+            bad |= (same[lag:] != same[:-lag])[:, None]
+        out.append((lag, np.where(bad, np.nan, rise)))
+    return out
+
+
+def steep_climbs(contacts: np.ndarray, max_rise_m: float | np.ndarray, max_run_m: float,
+                 same: np.ndarray | None = None, max_lag: int = MAX_LAG,
+                 steep_rise_m: float | None = None, steep_run_m: float | None = None) -> np.ndarray:
+    """(K,) True at pose k where some wheel climbs a face taller than ``max_rise_m``.
+
+    A face is a rise of more than ``max_rise_m`` within ``max_run_m`` of travel that holds a
+    steep part: a rise of more than ``steep_rise_m`` within ``steep_run_m`` starting inside
+    it (without ``steep_rise_m`` every tall rise counts). A long gentle slope is not a face.
 
     Args:
         contacts: (K, W, 3) wheel contacts in G, poses in driving order (NaN: no contact).
-        max_rise_m: Tallest face a wheel may climb (m): the conformable feature height.
-        max_run_m: Horizontal travel (m) over which a rise counts as one face: a wheel
-            diameter (the settled contact smooths a vertical face over one radius).
+        max_rise_m: Tallest face a wheel may climb (m): one value, or (K,) per pose (the
+            step the rover climbs in the mode it drives that pose in). A window from pose
+            k to pose k + lag uses the larger of its two ends' limits: the tracker drives a
+            whole segment in active suspension when any of its poses needs it, and a
+            face's top pose does.
+        max_run_m: Horizontal travel (m) over which a rise counts as one face.
         same: (K,) motion id per pose when several motions are concatenated; a window only
             counts inside one motion. None: all poses are one motion.
         max_lag: Furthest later pose compared.
+        steep_rise_m, steep_run_m: The steep part (m, m): the settled contact smooths a
+            vertical face over one wheel radius, so a run of a radius plus a pose step.
 
     Returns:
         (K,) bool, True at the first pose of each offending window.
     """
     c = np.asarray(contacts, dtype=float)
     k = c.shape[0]
+    limit = np.broadcast_to(np.asarray(max_rise_m, dtype=float), (k,))
     flags = np.zeros(k, dtype=bool)
-    for lag in range(1, min(max_lag, k - 1) + 1):
-        rise = c[lag:, :, 2] - c[:-lag, :, 2]
-        run = np.linalg.norm(c[lag:, :, :2] - c[:-lag, :, :2], axis=2)
+    if k < 2:
+        return flags
+    steep_cs: np.ndarray | None = None
+    if steep_rise_m is not None:
+        steep = np.zeros(c.shape[:2], dtype=bool)  # (K, W) a steep part starts at pose j
+        for lag, rise in _window_rises(c, steep_run_m if steep_run_m is not None else max_run_m,
+                                       same, max_lag):
+            with np.errstate(invalid="ignore"):
+                steep[:-lag] |= rise > steep_rise_m
+        steep_cs = np.concatenate([np.zeros((1, c.shape[1]), dtype=np.int64),
+                                   np.cumsum(steep, axis=0)])
+    for lag, rise in _window_rises(c, max_run_m, same, max_lag):
+        cap = np.maximum(limit[lag:], limit[:-lag])[:, None]
         with np.errstate(invalid="ignore"):
-            bad = ((rise > max_rise_m) & (run <= max_run_m)).any(axis=1)
-        if same is not None:
-            bad &= same[lag:] == same[:-lag]
-        flags[:-lag] |= bad
+            bad = rise > cap
+        if steep_cs is not None:  # a steep part starts at one of poses k .. k + lag - 1
+            bad &= (steep_cs[lag:k] - steep_cs[:k - lag]) > 0
+        flags[:-lag] |= bad.any(axis=1)
     return flags
+
+
+def step_limits_m(mode: np.ndarray, passive_m: float, active_m: float) -> np.ndarray:
+    """(K,) the tallest step a wheel climbs at each pose, from its driven mode codes.
+
+    Args:
+        mode: (K,) int mode codes (``settle_types.MODE_ACTIVE`` = active suspension).
+        passive_m: Step climbed with locked limbs (m).
+        active_m: Step climbed with active suspension (m).
+    """
+    return np.where(np.asarray(mode) == MODE_ACTIVE, active_m, passive_m)

@@ -50,6 +50,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "suspension throughout")
     p.add_argument("--stop-at-first", action="store_true", help="stop each leg at its first solution")
     p.add_argument("--partial", action="store_true", help="on failure return the best partial path")
+    p.add_argument("--lattice-fallback", action="store_true",
+                   help="when a leg finds no solution in --time, seed it from a 0.5 m grid search and retry")
     p.add_argument("--subprocess", action="store_true", help="plan in a worker process")
     p.add_argument("--figure", help="write a PNG of the path over the elevation map")
     p.add_argument("--json", action="store_true", help="print the PlannedPath as JSON")
@@ -73,7 +75,8 @@ def _run(args: argparse.Namespace) -> int:
     tmap = load_map(args)
     kwargs = dict(planner=args.planner, time_s=args.time, modes=args.modes,
                   single_mode=args.single_mode,
-                  stop_at_first=args.stop_at_first, seed=args.seed, allow_partial=args.partial)
+                  stop_at_first=args.stop_at_first, seed=args.seed, allow_partial=args.partial,
+                  lattice_fallback=args.lattice_fallback)
     if args.subprocess:
         from server.autonomy.planner import plan_in_subprocess
 

@@ -91,7 +91,7 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
                 s, [goal], planner=cfg.planner, time_s=time_s, modes=cfg.modes,
                 single_mode=cfg.single_mode,
                 stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
-                allow_partial=cfg.map_kind == "local")
+                allow_partial=cfg.map_kind == "local", lattice_fallback=cfg.map_kind == "global")
 
         near_key = (key, tuple(start))
         if cache.get("near_key") == near_key:  # same start on the same map: known to fail

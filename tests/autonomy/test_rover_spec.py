@@ -13,6 +13,9 @@ def test_numbers_match_rover_md() -> None:
     assert s.conformable_feature_m == pytest.approx(1.5 * s.wheel_diameter_m)
     assert s.limb_stroke_m == pytest.approx(0.60)
     assert s.contact_z_max_extension_m < s.contact_z_nominal_m < s.contact_z_min_retraction_m
+    # Steps the wheels roll up (measured in tests/sim/test_step_climb.py): locked limbs climb
+    # less than active suspension, both far less than the limbs conform to.
+    assert 0 < s.step_climb_passive_m < s.step_climb_active_m < s.conformable_feature_m
 
 
 def test_spec_is_frozen() -> None:

@@ -1,4 +1,4 @@
-"""Faces above the conformable feature height, as the settled wheel meets them."""
+"""Faces taller than the step a wheel climbs, as the settled wheel meets them."""
 
 from __future__ import annotations
 
@@ -10,11 +10,14 @@ from hypothesis import strategies as st
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.settle import Settler
+from server.autonomy.settle_types import MODE_ACTIVE, MODE_PASSIVE
 from server.autonomy.terrain_map import TerrainMap
-from server.autonomy.wheel_climb import steep_climbs
+from server.autonomy.wheel_climb import steep_climbs, step_limits_m
 
-H = DEFAULT_SPEC.conformable_feature_m
-RUN = DEFAULT_SPEC.wheel_diameter_m
+H = DEFAULT_SPEC.step_climb_active_m
+RUN = 2 * DEFAULT_SPEC.wheel_diameter_m  # the tall window
+STEEP_RUN = DEFAULT_SPEC.wheel_radius_m + 0.05  # MotionChecker.steep_run_m at 5 cm pose spacing
+STEEP = float(np.tan(np.radians(DEFAULT_SPEC.face_slope_deg))) * STEEP_RUN
 
 
 def _one_wheel(z: np.ndarray, spacing: float = 0.05) -> np.ndarray:
@@ -23,19 +26,31 @@ def _one_wheel(z: np.ndarray, spacing: float = 0.05) -> np.ndarray:
     return np.stack([np.arange(k) * spacing, np.zeros(k), np.asarray(z, float)], axis=1)[:, None, :]
 
 
-@settings(max_examples=40, deadline=None)
-@given(h=st.floats(0.0, 1.0), width=st.floats(0.0, 1.0))
-def test_a_rise_is_flagged_exactly_when_taller_than_h_within_a_wheel_diameter(h: float, width: float) -> None:
-    """A ramp of height h over horizontal width: flagged iff h > H over a run <= RUN."""
+def _reference(z: np.ndarray, spacing: float = 0.05) -> bool:
+    """Brute force: some window of <= RUN rising more than H holds a steep part (a rise of
+    more than STEEP within <= STEEP_RUN starting inside the window)."""
+    k = len(z)
+    steep = [any(z[j + m] - z[j] > STEEP for m in range(1, 13) if j + m < k and m * spacing <= STEEP_RUN + 1e-9)
+             for j in range(k)]
+    return any(z[i + lag] - z[i] > H and any(steep[i:i + lag])
+               for i in range(k) for lag in range(1, 13) if i + lag < k and lag * spacing <= RUN + 1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(h=st.floats(0.0, 0.6), width=st.floats(0.0, 1.5), bump=st.floats(0.0, 0.2))
+def test_a_face_is_flagged_exactly_when_tall_and_steep(h: float, width: float, bump: float) -> None:
+    """A ramp of height h over ``width`` (plus a small bump on top of it): flagged exactly as
+    the brute-force definition says; a vertical face taller than H always, a slope
+    gentler than face_slope_deg never."""
     x = np.arange(0.0, 3.0, 0.05)
-    z = np.clip((x - 1.0) / max(width, 1e-9), 0.0, 1.0) * h
-    flags = steep_climbs(_one_wheel(z), H, RUN)
-    # The rise seen within any window of <= RUN of travel (<= 6 steps of 5 cm here).
-    best = max(float((z[lag:] - z[:-lag]).max()) for lag in range(1, 7) if lag * 0.05 <= RUN + 1e-9)
-    assert bool(flags.any()) == (best > H)
-    if width <= RUN - 0.05 and h > H + 1e-6:
-        assert flags.any()  # a face: taller than H and steeper than H / RUN
-    if h <= H:
+    z = np.clip((x - 1.0) / max(width, 1e-9), 0.0, 1.0) * h + bump * (np.abs(x - 2.5) < 0.06)
+    flags = steep_climbs(_one_wheel(z), H, RUN, steep_rise_m=STEEP, steep_run_m=STEEP_RUN)
+    assert bool(flags.any()) == _reference(z)
+    if bump == 0.0 and width <= 0.05 and h > H + 1e-6:
+        assert flags.any()  # a vertical face taller than H
+    if bump == 0.0 and h / max(width, 1e-9) < 0.95 * STEEP / STEEP_RUN:
+        assert not flags.any()  # a slope, however long
+    if h + bump <= H:
         assert not flags.any()
 
 
@@ -52,10 +67,27 @@ def test_drops_nan_contacts_and_motion_boundaries_are_not_climbs() -> None:
     assert not steep_climbs(c, H, RUN, same=owner).any()
 
 
-@pytest.mark.parametrize(("height", "valid"), [(0.30, True), (0.36, True), (0.39, False)])
-def test_motion_across_a_wall_is_refused_only_above_the_conformable_height(height: float, valid: bool) -> None:
-    """A straight motion across a vertical wall: the smoothed per-step rise stays under H
-    for all of these, so only the face check refuses the 0.39 m wall (1.56 wheel diameters)."""
+def test_a_window_uses_the_step_of_the_mode_driven_at_its_ends() -> None:
+    """A 0.12 m face: above the locked-limbs step (0.10 m), below the active one (0.15 m)."""
+    z = np.r_[np.zeros(10), np.full(10, 0.12)]
+    c = _one_wheel(z)
+    passive = step_limits_m(np.full(20, MODE_PASSIVE), DEFAULT_SPEC.step_climb_passive_m, H)
+    active = step_limits_m(np.full(20, MODE_ACTIVE), DEFAULT_SPEC.step_climb_passive_m, H)
+    kw = {"steep_rise_m": STEEP, "steep_run_m": STEEP_RUN}
+    assert steep_climbs(c, passive, RUN, **kw).any()
+    assert not steep_climbs(c, active, RUN, **kw).any()
+    mixed = passive.copy()
+    mixed[10:] = H  # active at the top of the face (as settling finds it): the larger cap
+    assert not steep_climbs(c, mixed, RUN, **kw).any()
+    with pytest.raises(ValueError):
+        steep_climbs(c, np.full(7, H), RUN)  # one limit per pose, or one for all
+
+
+@pytest.mark.parametrize(("height", "valid"), [(0.08, True), (0.14, True), (0.17, False), (0.30, False)])
+def test_motion_across_a_wall_is_refused_only_above_the_step_a_wheel_climbs(height: float, valid: bool) -> None:
+    """A straight motion across a vertical wall. The 0.14 m wall is driven with active
+    suspension (its 0.15 m step); the 0.30 m wall's smoothed per-step rise stays under the
+    conformable feature height, so only the face check refuses it."""
     n = 161
     x = np.arange(n) * 0.05
     hf = np.zeros((n, n))
@@ -67,6 +99,9 @@ def test_motion_across_a_wall_is_refused_only_above_the_conformable_height(heigh
     assert res.valid == valid, res.failure
     assert bool(checker.check_batch(np.array([s0]), np.array([s1]))[0]) == valid
     if not valid:
-        assert "conformable feature height" in res.failure
+        assert "taller than the step it can climb" in res.failure
         steps = np.diff(res.result.contacts_world[..., 2], axis=0)
-        assert np.nanmax(steps) <= H  # the old per-step test alone let it pass
+        assert np.nanmax(steps) <= DEFAULT_SPEC.conformable_feature_m  # the per-step test lets it pass
+    else:
+        assert res.result.mode.max() == (MODE_ACTIVE if height > DEFAULT_SPEC.step_climb_passive_m
+                                         else MODE_PASSIVE)

@@ -6,7 +6,8 @@ resolution), drive the straight line x0 -> x1 (projected onto the surface by set
 poses every ``linear_resolution_m``), then turn on the spot at x1 to yaw1. All poses of
 the motion are settled in one batch; the motion is valid when every pose settles, the
 mode is allowed, no wheel rises more than ``RoverSpec.conformable_feature_m`` between
-two poses or climbs a face taller than that within a wheel diameter (``wheel_climb``)
+two poses or climbs a face taller than the step the rover climbs in its mode
+(``RoverSpec.step_climb_*_m``) within a wheel radius plus one pose step (``wheel_climb``)
 and no wheel drives under an overhang (``server.autonomy.hazards``).
 
 Cost: each straight segment's 3-D chassis length weighted by mode (1 passive,
@@ -16,6 +17,7 @@ free. Euclidean (x, y) distance never exceeds this, so it is an admissible heuri
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -25,8 +27,7 @@ from server.autonomy.hazards import OverhangConfig, overhang_steps
 from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE, SettleReason, SettleResult
-from server.autonomy.transforms import wrap_angle
-from server.autonomy.wheel_climb import steep_climbs
+from server.autonomy.wheel_climb import steep_climbs, step_limits_m
 
 
 @dataclass(frozen=True)
@@ -75,8 +76,8 @@ class MotionCheck:
 
 def turn_yaws(yaw_from: float, yaw_to: float, resolution_rad: float) -> np.ndarray:
     """Yaws from ``yaw_from`` to ``yaw_to`` the short way round, both ends included."""
-    delta = float(wrap_angle(yaw_to - yaw_from))
-    n = max(1, int(np.ceil(abs(delta) / resolution_rad)))
+    delta = (yaw_to - yaw_from + math.pi) % (2 * math.pi) - math.pi  # wrap_angle, in floats
+    n = max(1, math.ceil(abs(delta) / resolution_rad))
     return yaw_from + delta * np.linspace(0.0, 1.0, n + 1)
 
 
@@ -168,9 +169,9 @@ class MotionChecker:
             if flags.any():
                 return MotionCheck(False, np.inf, poses, res, "overhang: a wheel would drive under it")
         # After the overhang test: a lip is also a tall face, and "overhang" is the better reason.
-        if steep_climbs(c, self.spec.conformable_feature_m, self.spec.wheel_diameter_m).any():
+        if self._faces(c, self._step_limits(res.mode)).any():
             return MotionCheck(False, np.inf, poses, res,
-                               "a wheel would climb a face above the conformable feature height")
+                               "a wheel would climb a face taller than the step it can climb")
         return MotionCheck(True, self.cost_of(poses, res), poses, res)
 
     def check_batch(self, starts: np.ndarray, ends: np.ndarray, chunk_poses: int = 20_000) -> np.ndarray:
@@ -200,10 +201,12 @@ class MotionChecker:
         owner = np.repeat(np.arange(m), sizes)
         x, y, yaw, kind = (np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "y", "yaw", "kind"))
         ok = np.empty(x.size, dtype=bool)
+        mode = np.empty(x.size, dtype=np.int8)
         contacts = np.empty((x.size, 4, 3))
         for k in range(0, x.size, chunk_poses):
             res = self.settler.settle(x[k:k + chunk_poses], y[k:k + chunk_poses], yaw[k:k + chunk_poses])
             ok[k:k + chunk_poses] = self.policy.allowed(res.ok, res.mode)
+            mode[k:k + chunk_poses] = self.policy.driven(res.mode)
             contacts[k:k + chunk_poses] = res.contacts_world
         bad = ~ok
         valid = np.bincount(owner, weights=bad, minlength=m) == 0
@@ -212,8 +215,7 @@ class MotionChecker:
             rise = np.nan_to_num(np.diff(contacts[..., 2], axis=0).max(axis=1), nan=0.0)
         too_high = same & (rise > self.spec.conformable_feature_m)
         valid &= np.bincount(owner[1:][too_high], minlength=m) == 0
-        climbs = steep_climbs(contacts, self.spec.conformable_feature_m, self.spec.wheel_diameter_m,
-                              same=owner)
+        climbs = self._faces(contacts, self._step_limits(mode), same=owner)
         valid &= np.bincount(owner[climbs], minlength=m) == 0
         straight = np.flatnonzero(kind == 1)
         s_owner = owner[straight]
@@ -224,6 +226,24 @@ class MotionChecker:
             inner = np.r_[False, s_owner[1:] == s_owner[:-1]]  # a motion's first straight pose has no step
             valid &= np.bincount(s_owner[flags & inner], minlength=m) == 0
         return valid
+
+    @property
+    def steep_run_m(self) -> float:
+        """Travel over which a climb's steepness is judged (m): the settled contact smooths a
+        vertical face over one wheel radius, plus one pose step of sampling."""
+        return self.spec.wheel_radius_m + self.config.linear_resolution_m
+
+    def _faces(self, contacts: np.ndarray, limits: np.ndarray, same: np.ndarray | None = None) -> np.ndarray:
+        """(K,) poses where a wheel starts climbing a face taller than it can (``wheel_climb``):
+        a rise above ``limits`` within two wheel diameters that holds a part steeper than
+        ``RoverSpec.face_slope_deg`` over ``steep_run_m``."""
+        steep_rise = math.tan(math.radians(self.spec.face_slope_deg)) * self.steep_run_m
+        return steep_climbs(contacts, limits, 2.0 * self.spec.wheel_diameter_m, same=same,
+                            steep_rise_m=steep_rise, steep_run_m=self.steep_run_m)
+
+    def _step_limits(self, mode: np.ndarray) -> np.ndarray:
+        """(K,) tallest step a wheel climbs at each pose, in the mode it is driven in (m)."""
+        return step_limits_m(mode, self.spec.step_climb_passive_m, self.spec.step_climb_active_m)
 
     def cost_of(self, poses: MotionPoses, res: SettleResult) -> float:
         """Mode-weighted 3-D chassis length of the straight part of a settled motion (m).

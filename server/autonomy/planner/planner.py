@@ -19,6 +19,7 @@ from server.autonomy.errors import InvalidInput
 from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.path import PathPose, PlannedPath, polyline_length_m
 from server.autonomy.planner.endpoints import settle_endpoint
+from server.autonomy.planner.lattice_seed import lattice_seed
 from server.autonomy.planner.motion import MotionChecker, MotionConfig
 from server.autonomy.planner.ompl_problem import PLANNER_CLASSES, build_leg_problem
 from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
@@ -90,6 +91,7 @@ class Planner:
         allow_partial: bool = False,
         warm_start: Any = None,
         single_mode: str = "passive",
+        lattice_fallback: bool = False,
     ) -> PlannedPath:
         """Plan start (x, y, yaw) -> goals [(x, y[, yaw]), ...], leg by leg.
 
@@ -110,6 +112,10 @@ class Planner:
             single_mode: The mode of a ``modes=1`` plan: "passive" (locked limbs only; poses
                 that need active suspension are invalid) or "active" (active suspension
                 throughout, as in the paper's single-mode trials); see ``ModePolicy``.
+            lattice_fallback: When a leg finds no exact solution in ``time_s``, search the
+                0.5 m traversability grid for one (``lattice_seed.py``) and solve the leg
+                again seeded with it (another ``time_s`` at most). For maze-like terrain
+                (walls the wheels cannot climb), where long sampled motions rarely pass.
 
         Raises:
             InvalidInput: bad planner name, time, modes or goal list.
@@ -151,6 +157,19 @@ class Planner:
         for a, b in zip(endpoints[:-1], endpoints[1:], strict=True):
             leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
                                   sampler, validity, checker, warm_start)
+            if not leg.exact and lattice_fallback:
+                t_lattice = time.perf_counter()
+                chain = lattice_seed(validity, checker, a, b, self.bounds_xy)
+                spent = leg.plan_time_s + (time.perf_counter() - t_lattice)
+                if chain is not None:
+                    retry = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
+                                            sampler, validity, checker, chain)
+                    if retry.exact:  # times count from the leg's first attempt
+                        retry.plan_time_s += spent
+                        retry.first_solution_s = None if retry.first_solution_s is None else \
+                            retry.first_solution_s + spent
+                        retry.history = [(t + spent, c) for t, c in retry.history]
+                        leg = retry
             legs.append(leg)
             if not leg.exact:
                 break

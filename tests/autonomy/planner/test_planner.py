@@ -132,8 +132,11 @@ def test_warm_start_is_rechecked_and_never_made_worse(mild_map: TerrainMap) -> N
         planner.plan(start, [goal, (8.0, 8.0)], time_s=0.5, warm_start=first)
 
 
-def test_a_warm_start_that_does_not_check_is_ignored(mild_map: TerrainMap) -> None:
-    planner = Planner(mild_map, SPEC)
+def test_a_warm_start_that_does_not_check_is_ignored() -> None:
+    from tests.autonomy.planner.conftest import RES, bumpy_heights
+
+    domes = TerrainMap.from_heightfield(bumpy_heights(10.0, seed=5, count=10), RES)  # walls
+    planner = Planner(domes, SPEC)
     start, goal = (2.0, 5.0, 0.0), (8.0, 5.5, 0.0)
     # Through a place where the rover cannot settle: not a drivable chain of motions.
     gx, gy = (a.ravel() for a in np.meshgrid(np.arange(3.0, 7.0, 0.1), np.arange(3.0, 7.0, 0.1)))
