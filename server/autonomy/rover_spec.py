@@ -150,7 +150,7 @@ class RoverSpec:
     # rolls up only to the step heights above; a gentler climb is a slope. In the simulator
     # active suspension rolls up 0.3 m at 60 deg and 0.2 m at 70 deg but stalls at 0.3 m at
     # 70 deg (docs/benchmarks.md); the planner's map smooths faces, so the margin is wide.
-    face_slope_deg: float = 30.0
+    face_slope_deg: float = 35.0
     # Drive
     drive_speed_nominal_mps: float = 0.10
     drive_speed_max_mps: float = 0.20

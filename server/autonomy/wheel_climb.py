@@ -14,7 +14,7 @@ step with active suspension and at 0.125 m with locked limbs (``RoverSpec.step_c
 (0.3 m at 60 deg). The motion checker used the conformable height, and the site-3 rover
 stalled against 0.2-0.26 m faces (docs/benchmarks.md). It now refuses a wheel climb that
 rises more than the step of the mode it is driven in within two wheel diameters and holds
-a part steeper than ``RoverSpec.face_slope_deg`` (30 deg) over a wheel radius: a face, not
+a part steeper than ``RoverSpec.face_slope_deg`` (35 deg) over a wheel radius: a face, not
 a slope. That is conservative on steep but climbable faces, because the survey map smooths
 faces (a 70 deg face of 0.2 m looked like 0.13 m per wheel radius). Drops are left to
 settling (a wheel rolls off a ledge the suspension absorbs). Frames: G, metres.

@@ -68,8 +68,8 @@ def test_drops_nan_contacts_and_motion_boundaries_are_not_climbs() -> None:
 
 
 def test_a_window_uses_the_step_of_the_mode_driven_at_its_ends() -> None:
-    """A 0.12 m face: above the locked-limbs step (0.10 m), below the active one (0.15 m)."""
-    z = np.r_[np.zeros(10), np.full(10, 0.12)]
+    """A 0.13 m face: above the locked-limbs step (0.10 m), below the active one (0.15 m)."""
+    z = np.r_[np.zeros(10), np.full(10, 0.13)]
     c = _one_wheel(z)
     passive = step_limits_m(np.full(20, MODE_PASSIVE), DEFAULT_SPEC.step_climb_passive_m, H)
     active = step_limits_m(np.full(20, MODE_ACTIVE), DEFAULT_SPEC.step_climb_passive_m, H)

@@ -137,8 +137,45 @@ def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionC
     return shortcut(states, checker)  # type: ignore[arg-type]
 
 
+class LatticeGraphs:
+    """Traversability graphs kept for later seeds on the same map (a Planner holds one).
+
+    Building a graph costs seconds (the whole 40 m survey map: about 20 s); a mission asks
+    for seeds again and again on the same map (replans, sub-goals), so a graph whose box
+    holds the new query's box is reused. Graphs are keyed by the mode policy they were
+    checked under.
+
+    Args:
+        max_graphs: Graphs kept (oldest dropped first).
+    """
+
+    def __init__(self, max_graphs: int = 2) -> None:
+        self.max_graphs = int(max_graphs)
+        self._graphs: list[tuple[object, Bounds, TraversabilityGraph]] = []
+        self.built = 0
+
+    def get(self, key: object, box: Bounds, validity: StateValidity, checker: MotionChecker,
+            config: GraphConfig) -> TraversabilityGraph:
+        """A graph for ``key`` covering ``box``: a kept one, or a new one built over ``box``."""
+        for k, b, g in self._graphs:
+            if k == key and g.config == config and _holds(b, box):
+                return g
+        graph = build_traversability_graph(validity, checker, box, config)
+        self.built += 1
+        self._graphs.append((key, box, graph))
+        del self._graphs[:-self.max_graphs]
+        return graph
+
+
+def _holds(outer: Bounds, inner: Bounds) -> bool:
+    (ox0, oy0), (ox1, oy1) = outer
+    (ix0, iy0), (ix1, iy1) = inner
+    return ox0 <= ix0 and oy0 <= iy0 and ox1 >= ix1 and oy1 >= iy1
+
+
 def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, goal: State,
-                 bounds_xy: Bounds, config: LatticeConfig | None = None) -> list[State] | None:
+                 bounds_xy: Bounds, config: LatticeConfig | None = None,
+                 graphs: LatticeGraphs | None = None) -> list[State] | None:
     """A valid state chain start -> goal found on the traversability grid, or None.
 
     Searches the query's bounding box (grown by ``box_margin_m``) first, then the whole map.
@@ -151,14 +188,16 @@ def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, 
         start, goal: (x, y, yaw) in G.
         bounds_xy: ((xmin, ymin), (xmax, ymax)) of the map (m).
         config: Search settings.
+        graphs: Graphs kept from earlier seeds on the same map (None: build afresh).
     """
     cfg = config or LatticeConfig()
+    graphs = graphs if graphs is not None else LatticeGraphs(max_graphs=1)
     boxes = [query_box(start, goal, cfg.box_margin_m, bounds_xy), bounds_xy]
     for box in boxes:
         (x0, y0), (x1, y1) = box
         if min(x1 - x0, y1 - y0) < 2 * cfg.graph.margin_m + 2 * cfg.graph.spacing_m:
             continue
-        graph = build_traversability_graph(validity, checker, box, cfg.graph)
+        graph = graphs.get(checker.policy, box, validity, checker, cfg.graph)
         chain = search(graph, validity, checker, start, goal, cfg)
         if chain is not None:
             return chain

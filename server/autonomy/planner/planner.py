@@ -19,7 +19,7 @@ from server.autonomy.errors import InvalidInput
 from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.path import PathPose, PlannedPath, polyline_length_m
 from server.autonomy.planner.endpoints import settle_endpoint
-from server.autonomy.planner.lattice_seed import lattice_seed
+from server.autonomy.planner.lattice_seed import LatticeGraphs, lattice_seed
 from server.autonomy.planner.motion import MotionChecker, MotionConfig
 from server.autonomy.planner.ompl_problem import PLANNER_CLASSES, build_leg_problem
 from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
@@ -78,6 +78,7 @@ class Planner:
         lk = self.settler.lookup
         self.bounds_xy = ((float(lk.bounds_min[0]), float(lk.bounds_min[1])),
                           (float(lk.bounds_max[0]), float(lk.bounds_max[1])))
+        self.lattice_graphs = LatticeGraphs()  # kept for ``lattice_fallback`` replans
 
     def plan(
         self,
@@ -159,7 +160,7 @@ class Planner:
                                   sampler, validity, checker, warm_start)
             if not leg.exact and lattice_fallback:
                 t_lattice = time.perf_counter()
-                chain = lattice_seed(validity, checker, a, b, self.bounds_xy)
+                chain = lattice_seed(validity, checker, a, b, self.bounds_xy, graphs=self.lattice_graphs)
                 spent = leg.plan_time_s + (time.perf_counter() - t_lattice)
                 if chain is not None:
                     retry = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,

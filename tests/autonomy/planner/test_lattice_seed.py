@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from server.autonomy.planner import MotionChecker, Planner
-from server.autonomy.planner.lattice_seed import LatticeConfig, lattice_seed, query_box, shortcut
+from server.autonomy.planner.lattice_seed import (
+    LatticeConfig,
+    LatticeGraphs,
+    lattice_seed,
+    query_box,
+    shortcut,
+)
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.rover_spec import DEFAULT_SPEC as SPEC
 from server.autonomy.settle import Settler
@@ -52,6 +58,19 @@ def test_the_seed_goes_through_the_gap_and_every_motion_is_valid(wall_map: Terra
         assert np.nanmax(contacts[..., 2]) < 0.05, (a, b)
     assert max(s[1] for s in chain) > GAP_Y[0]
     assert len(chain) <= 8  # shortcut: a handful of states, not the grid's ~40 nodes
+
+
+def test_a_kept_graph_serves_later_seeds_inside_its_box(wall_map: TerrainMap) -> None:
+    validity, checker, planner = _tools(wall_map)
+    graphs = LatticeGraphs()
+    first = lattice_seed(validity, checker, START, GOAL, planner.bounds_xy, graphs=graphs)
+    assert first is not None and graphs.built == 1
+    again = lattice_seed(validity, checker, (3.0, 2.5, 0.0), (8.0, 2.5, 0.0), planner.bounds_xy, graphs=graphs)
+    assert again is not None and graphs.built == 1  # inside the first query's box
+    one_mode = MotionChecker(planner.settler, 1, single_mode="active")
+    lattice_seed(StateValidity(planner.settler, 1, single_mode="active"), one_mode, START, GOAL,
+                 planner.bounds_xy, graphs=graphs)
+    assert graphs.built == 2  # another mode policy: its own graph
 
 
 def test_planner_falls_back_to_the_lattice_and_the_path_settles(wall_map: TerrainMap) -> None:
