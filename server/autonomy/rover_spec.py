@@ -146,8 +146,9 @@ class RoverSpec:
     # the suspension conforms to features, the wheels still have to roll up their faces.
     step_climb_passive_m: float = 0.10
     step_climb_active_m: float = 0.15
-    # A wheel's climb steeper than this on average over one wheel radius is a face, which it
-    # rolls up only to the step heights above; a gentler climb is a slope. In the simulator
+    # A wheel's climb steeper than this on average over one wheel radius (plus a pose step)
+    # is a face, which it rolls up only to the step heights above; a gentler climb is a
+    # slope. In the simulator
     # active suspension rolls up 0.3 m at 60 deg and 0.2 m at 70 deg but stalls at 0.3 m at
     # 70 deg (docs/benchmarks.md); the planner's map smooths faces, so the margin is wide.
     face_slope_deg: float = 35.0

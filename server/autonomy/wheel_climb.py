@@ -14,9 +14,9 @@ step with active suspension and at 0.125 m with locked limbs (``RoverSpec.step_c
 (0.3 m at 60 deg). The motion checker used the conformable height, and the site-3 rover
 stalled against 0.2-0.26 m faces (docs/benchmarks.md). It now refuses a wheel climb that
 rises more than the step of the mode it is driven in within two wheel diameters and holds
-a part steeper than ``RoverSpec.face_slope_deg`` (35 deg) over a wheel radius: a face, not
-a slope. That is conservative on steep but climbable faces, because the survey map smooths
-faces (a 70 deg face of 0.2 m looked like 0.13 m per wheel radius). Drops are left to
+a part steeper than ``RoverSpec.face_slope_deg`` (35 deg) over a wheel radius plus one pose
+step (or rising more than the step there): a face, not a slope. That is conservative on steep but climbable faces, because the survey map smooths
+faces (a 70 deg face of 0.2 m looked like 0.12-0.13 m per 0.175 m of travel). Drops are left to
 settling (a wheel rolls off a ledge the suspension absorbs). Frames: G, metres.
 """
 
@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.settle_types import MODE_ACTIVE
 
 MAX_LAG = 12
@@ -52,8 +53,11 @@ def steep_climbs(contacts: np.ndarray, max_rise_m: float | np.ndarray, max_run_m
     """(K,) True at pose k where some wheel climbs a face taller than ``max_rise_m``.
 
     A face is a rise of more than ``max_rise_m`` within ``max_run_m`` of travel that holds a
-    steep part: a rise of more than ``steep_rise_m`` within ``steep_run_m`` starting inside
-    it (without ``steep_rise_m`` every tall rise counts). A long gentle slope is not a face.
+    steep part: a rise of more than ``steep_rise_m`` (or of the step limit there, if that
+    is lower: a face just above the step is still a face) within ``steep_run_m`` starting
+    inside it. Without ``steep_rise_m`` every tall rise counts. A long gentle slope is not a
+    face. The steep part only has to start inside the tall window, so a gentle rise that
+    runs into a separate, climbable step may be refused too (conservative).
 
     Args:
         contacts: (K, W, 3) wheel contacts in G, poses in driving order (NaN: no contact).
@@ -71,10 +75,17 @@ def steep_climbs(contacts: np.ndarray, max_rise_m: float | np.ndarray, max_run_m
 
     Returns:
         (K,) bool, True at the first pose of each offending window.
+
+    Raises:
+        InvalidInput: ``max_rise_m`` is an array whose length is not K.
     """
     c = np.asarray(contacts, dtype=float)
     k = c.shape[0]
-    limit = np.broadcast_to(np.asarray(max_rise_m, dtype=float), (k,))
+    rise_limit = np.asarray(max_rise_m, dtype=float)
+    if rise_limit.ndim and rise_limit.shape != (k,):
+        raise InvalidInput(f"max_rise_m must be one value or one per pose ({k}), got shape "
+                           f"{rise_limit.shape}")
+    limit = np.broadcast_to(rise_limit, (k,))
     flags = np.zeros(k, dtype=bool)
     if k < 2:
         return flags
@@ -83,8 +94,9 @@ def steep_climbs(contacts: np.ndarray, max_rise_m: float | np.ndarray, max_run_m
         steep = np.zeros(c.shape[:2], dtype=bool)  # (K, W) a steep part starts at pose j
         for lag, rise in _window_rises(c, steep_run_m if steep_run_m is not None else max_run_m,
                                        same, max_lag):
+            cap = np.minimum(np.maximum(limit[lag:], limit[:-lag]), steep_rise_m)[:, None]
             with np.errstate(invalid="ignore"):
-                steep[:-lag] |= rise > steep_rise_m
+                steep[:-lag] |= rise > cap
         steep_cs = np.concatenate([np.zeros((1, c.shape[1]), dtype=np.int64),
                                    np.cumsum(steep, axis=0)])
     for lag, rise in _window_rises(c, max_run_m, same, max_lag):

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.settle import Settler
@@ -30,7 +31,7 @@ def _reference(z: np.ndarray, spacing: float = 0.05) -> bool:
     """Brute force: some window of <= RUN rising more than H holds a steep part (a rise of
     more than STEEP within <= STEEP_RUN starting inside the window)."""
     k = len(z)
-    steep = [any(z[j + m] - z[j] > STEEP for m in range(1, 13) if j + m < k and m * spacing <= STEEP_RUN + 1e-9)
+    steep = [any(z[j + m] - z[j] > min(STEEP, H) for m in range(1, 13) if j + m < k and m * spacing <= STEEP_RUN + 1e-9)
              for j in range(k)]
     return any(z[i + lag] - z[i] > H and any(steep[i:i + lag])
                for i in range(k) for lag in range(1, 13) if i + lag < k and lag * spacing <= RUN + 1e-9)
@@ -79,8 +80,17 @@ def test_a_window_uses_the_step_of_the_mode_driven_at_its_ends() -> None:
     mixed = passive.copy()
     mixed[10:] = H  # active at the top of the face (as settling finds it): the larger cap
     assert not steep_climbs(c, mixed, RUN, **kw).any()
-    with pytest.raises(ValueError):
+    with pytest.raises(InvalidInput, match="one per pose"):
         steep_climbs(c, np.full(7, H), RUN)  # one limit per pose, or one for all
+
+
+def test_a_face_just_above_the_locked_limbs_step_is_a_face() -> None:
+    """0.11 m: above the 0.10 m step, but less than the steep-part rise at 35 deg (0.12 m
+    per 0.175 m); the steep part is judged against the lower of the two."""
+    assert STEEP > 0.11 > DEFAULT_SPEC.step_climb_passive_m
+    c = _one_wheel(np.r_[np.zeros(10), np.full(10, 0.11)])
+    passive = step_limits_m(np.full(20, MODE_PASSIVE), DEFAULT_SPEC.step_climb_passive_m, H)
+    assert steep_climbs(c, passive, RUN, steep_rise_m=STEEP, steep_run_m=STEEP_RUN).any()
 
 
 @pytest.mark.parametrize(("height", "valid"), [(0.08, True), (0.14, True), (0.17, False), (0.30, False)])

@@ -1,8 +1,8 @@
 """Lattice seeds: a path found on the traversability grid, to warm-start a sampling planner.
 
 Among walls and faces the rover cannot climb (site 3's ridges), ABIT* and RRT-Connect spend
-their budget on long motions that cross a wall: on one site-3 query 1,628 motions in 10 s, 184
-valid, no solution, while the 0.5 m grid of ``traversability`` connects start and goal.
+their budget on long motions that cross a wall: on one site-3 query RRT-Connect checked 1,628
+motions in 10 s, 184 valid, and found no solution, while the 0.5 m grid of ``traversability`` connects start and goal.
 This module searches that grid instead: the graph is built over the query's bounding box
 (plus a margin; the whole map if that fails), Dijkstra runs over drive edges weighted by
 length and mode (``RoverSpec.active_suspension_cost_weight``, as the planner's cost) and
@@ -52,7 +52,13 @@ class LatticeConfig:
 
 
 def query_box(start: State, goal: State, margin_m: float, bounds_xy: Bounds) -> Bounds:
-    """The start-goal bounding box grown by ``margin_m``, clipped to ``bounds_xy``."""
+    """The start-goal bounding box grown by ``margin_m`` (m), clipped to ``bounds_xy``.
+
+    Args:
+        start, goal: (x, y, yaw) in G (m, m, rad).
+        margin_m: Growth on every side (m).
+        bounds_xy: ((xmin, ymin), (xmax, ymax)) of the map in G (m).
+    """
     (bx0, by0), (bx1, by1) = bounds_xy
     lo = (max(bx0, min(start[0], goal[0]) - margin_m), max(by0, min(start[1], goal[1]) - margin_m))
     hi = (min(bx1, max(start[0], goal[0]) + margin_m), min(by1, max(start[1], goal[1]) + margin_m))
@@ -62,7 +68,17 @@ def query_box(start: State, goal: State, margin_m: float, bounds_xy: Bounds) -> 
 def edge_costs(graph: TraversabilityGraph, active: np.ndarray, active_weight: float,
                turn_cost_m: float) -> sparse.csr_matrix:
     """The graph's adjacency with each edge's cost: drives by length times the mean mode
-    weight of their ends, turns ``turn_cost_m``."""
+    weight of their ends, turns ``turn_cost_m``.
+
+    Args:
+        graph: The traversability graph.
+        active: (N,) bool, node driven in active suspension.
+        active_weight: Cost weight of an active-suspension metre (1 for passive).
+        turn_cost_m: Cost of one heading step on the spot (m-equivalent).
+
+    Returns:
+        (N, N) sparse matrix of edge costs (m-equivalent).
+    """
     a = graph.adjacency.tocoo()
     p = graph.poses
     length = np.hypot(p[a.col, 0] - p[a.row, 0], p[a.col, 1] - p[a.row, 1])
@@ -73,8 +89,17 @@ def edge_costs(graph: TraversabilityGraph, active: np.ndarray, active_weight: fl
 
 def shortcut(states: list[State], checker: MotionChecker, max_skip: int = 12) -> list[State]:
     """Greedy shortcutting: from each kept state, jump to the furthest of the next
-    ``max_skip`` states that a valid motion reaches (the next state always does: it is a
-    graph edge). Drops turn-on-the-spot states and the grid's 45-degree staircases.
+    ``max_skip`` states that a valid motion reaches (the next state is taken otherwise: it
+    is a graph edge; the caller re-checks the chain). Drops turn-on-the-spot states and
+    the grid's 45-degree staircases.
+
+    Args:
+        states: (x, y, yaw) states in G (m, m, rad), a chain of valid motions.
+        checker: The motion checker that judges a shortcut.
+        max_skip: Furthest later state tried from each kept one.
+
+    Returns:
+        The kept states, first and last included.
     """
     if len(states) <= 2:
         return list(states)
@@ -110,8 +135,17 @@ def _attach(graph: TraversabilityGraph, checker: MotionChecker, state: State, ra
 
 
 def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionChecker,
-           start: State, goal: State, config: LatticeConfig) -> list[State] | None:
-    """Cheapest lattice path start -> goal on a built graph, shortened; None if none."""
+           start: State, goal: State, config: LatticeConfig,
+           active: np.ndarray | None = None) -> list[State] | None:
+    """Cheapest lattice path start -> goal on a built graph, shortcut; None if none.
+
+    Args:
+        graph: The traversability graph.
+        validity, checker: The plan's state validity and motion checker.
+        start, goal: (x, y, yaw) in G (m, m, rad).
+        config: Search settings.
+        active: (N,) bool, node driven in active suspension (None: settled here).
+    """
     if graph.node_count == 0:
         return None
     src, src_cost = _attach(graph, checker, start, config.attach_radius_m, to_graph=True)
@@ -119,7 +153,8 @@ def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionC
     if src.size == 0 or dst.size == 0:
         return None
     p = graph.poses
-    _, active = validity.verdicts_and_modes(p[:, 0].copy(), p[:, 1].copy(), p[:, 2].copy())
+    if active is None:
+        _, active = validity.verdicts_and_modes(p[:, 0].copy(), p[:, 1].copy(), p[:, 2].copy())
     costs = edge_costs(graph, active, checker.spec.active_suspension_cost_weight, config.turn_cost_m)
     # One virtual source joined to the start's nodes by their attach costs.
     n = graph.node_count
@@ -142,8 +177,8 @@ class LatticeGraphs:
 
     Building a graph costs seconds (the whole 40 m survey map: about 20 s); a mission asks
     for seeds again and again on the same map (replans, sub-goals), so a graph whose box
-    holds the new query's box is reused. Graphs are keyed by the mode policy they were
-    checked under.
+    holds the new query's box is reused. Graphs are keyed by what they were checked under:
+    the settler (map), the mode policy and the motion resolutions.
 
     Args:
         max_graphs: Graphs kept (oldest dropped first).
@@ -152,11 +187,19 @@ class LatticeGraphs:
     def __init__(self, max_graphs: int = 2) -> None:
         self.max_graphs = int(max_graphs)
         self._graphs: list[tuple[object, Bounds, TraversabilityGraph]] = []
+        self._active: dict[int, np.ndarray] = {}
         self.built = 0
 
     def get(self, key: object, box: Bounds, validity: StateValidity, checker: MotionChecker,
             config: GraphConfig) -> TraversabilityGraph:
-        """A graph for ``key`` covering ``box``: a kept one, or a new one built over ``box``."""
+        """A graph for ``key`` covering ``box``: a kept one, or a new one built over ``box``.
+
+        Args:
+            key: What the graph was checked under (settler, mode policy, motion config).
+            box: ((xmin, ymin), (xmax, ymax)) the graph must cover, in G (m).
+            validity, checker: Used to build a new graph (same settler and policy as key).
+            config: Grid settings; a kept graph must have been built with the same.
+        """
         for k, b, g in self._graphs:
             if k == key and g.config == config and _holds(b, box):
                 return g
@@ -164,7 +207,18 @@ class LatticeGraphs:
         self.built += 1
         self._graphs.append((key, box, graph))
         del self._graphs[:-self.max_graphs]
+        kept = {id(g) for _, _, g in self._graphs}
+        self._active = {i: a for i, a in self._active.items() if i in kept}
         return graph
+
+    def active(self, graph: TraversabilityGraph, validity: StateValidity) -> np.ndarray:
+        """(N,) bool, each node of a kept graph driven in active suspension (settled once)."""
+        hit = self._active.get(id(graph))
+        if hit is None:
+            p = graph.poses
+            _, hit = validity.verdicts_and_modes(p[:, 0].copy(), p[:, 1].copy(), p[:, 2].copy())
+            self._active[id(graph)] = hit
+        return hit
 
 
 def _holds(outer: Bounds, inner: Bounds) -> bool:
@@ -197,8 +251,9 @@ def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, 
         (x0, y0), (x1, y1) = box
         if min(x1 - x0, y1 - y0) < 2 * cfg.graph.margin_m + 2 * cfg.graph.spacing_m:
             continue
-        graph = graphs.get(checker.policy, box, validity, checker, cfg.graph)
-        chain = search(graph, validity, checker, start, goal, cfg)
+        key = (id(checker.settler), checker.policy, checker.config)
+        graph = graphs.get(key, box, validity, checker, cfg.graph)
+        chain = search(graph, validity, checker, start, goal, cfg, graphs.active(graph, validity))
         if chain is not None:
             return chain
         if box == bounds_xy:

@@ -7,8 +7,9 @@ poses every ``linear_resolution_m``), then turn on the spot at x1 to yaw1. All p
 the motion are settled in one batch; the motion is valid when every pose settles, the
 mode is allowed, no wheel rises more than ``RoverSpec.conformable_feature_m`` between
 two poses or climbs a face taller than the step the rover climbs in its mode
-(``RoverSpec.step_climb_*_m``) within a wheel radius plus one pose step (``wheel_climb``)
-and no wheel drives under an overhang (``server.autonomy.hazards``).
+(``RoverSpec.step_climb_*_m``: a rise above it within two wheel diameters that holds a part
+steeper than ``RoverSpec.face_slope_deg`` over a wheel radius plus one pose step;
+``wheel_climb``) and no wheel drives under an overhang (``server.autonomy.hazards``).
 
 Cost: each straight segment's 3-D chassis length weighted by mode (1 passive,
 ``RoverSpec.active_suspension_cost_weight`` active); turns on the spot are checked but

@@ -115,8 +115,11 @@ class Planner:
                 throughout, as in the paper's single-mode trials); see ``ModePolicy``.
             lattice_fallback: When a leg finds no exact solution in ``time_s``, search the
                 0.5 m traversability grid for one (``lattice_seed.py``) and solve the leg
-                again seeded with it (another ``time_s`` at most). For maze-like terrain
-                (walls the wheels cannot climb), where long sampled motions rarely pass.
+                again seeded with it. That adds the grid search (building the grid over the
+                query's box, then maybe the whole map: up to about 30 s on a 40 m map, once
+                per Planner, see ``LatticeGraphs``) and another ``time_s`` at most. For
+                maze-like terrain (walls the wheels cannot climb), where long sampled
+                motions rarely pass.
 
         Raises:
             InvalidInput: bad planner name, time, modes or goal list.
@@ -159,23 +162,36 @@ class Planner:
             leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
                                   sampler, validity, checker, warm_start)
             if not leg.exact and lattice_fallback:
-                t_lattice = time.perf_counter()
-                chain = lattice_seed(validity, checker, a, b, self.bounds_xy, graphs=self.lattice_graphs)
-                spent = leg.plan_time_s + (time.perf_counter() - t_lattice)
-                if chain is not None:
-                    retry = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
-                                            sampler, validity, checker, chain)
-                    if retry.exact:  # times count from the leg's first attempt
-                        retry.plan_time_s += spent
-                        retry.first_solution_s = None if retry.first_solution_s is None else \
-                            retry.first_solution_s + spent
-                        retry.history = [(t + spent, c) for t, c in retry.history]
-                        leg = retry
+                leg = self._lattice_retry(leg, a, b, planner, time_s, stop_at_first, allow_partial,
+                                          sampler, validity, checker)
             legs.append(leg)
             if not leg.exact:
                 break
         return self._assemble(legs, len(endpoints) - 1, planner, checker, sampler,
                               self.settler.settles - settles0, allow_partial)
+
+    def _lattice_retry(
+        self, leg: LegOutcome, a: tuple[float, float, float], b: tuple[float, float, float],
+        planner: str, time_s: float, stop_at_first: bool, allow_partial: bool,
+        sampler: SurfaceSampler, validity: StateValidity, checker: MotionChecker,
+    ) -> LegOutcome:
+        """The leg solved again, seeded by a lattice path (``lattice_seed``), or the failed
+        leg with the grid search's time added. Times count from the leg's first attempt."""
+        t0 = time.perf_counter()
+        chain = lattice_seed(validity, checker, a, b, self.bounds_xy, graphs=self.lattice_graphs)
+        if chain is None or chain_cost(chain, checker) is None:
+            leg.plan_time_s += time.perf_counter() - t0
+            return leg
+        spent = leg.plan_time_s + (time.perf_counter() - t0)
+        retry = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
+                                sampler, validity, checker, chain)
+        if not retry.exact:
+            leg.plan_time_s = spent + retry.plan_time_s
+            return leg
+        retry.plan_time_s += spent
+        retry.first_solution_s = None if retry.first_solution_s is None else retry.first_solution_s + spent
+        retry.history = [(t + spent, c) for t, c in retry.history]
+        return retry
 
     def _solve_leg(
         self, start: tuple[float, float, float], goal: tuple[float, float, float], planner: str,

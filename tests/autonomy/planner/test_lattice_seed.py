@@ -62,21 +62,27 @@ def test_the_seed_goes_through_the_gap_and_every_motion_is_valid(wall_map: Terra
 
 def test_a_kept_graph_serves_later_seeds_inside_its_box(wall_map: TerrainMap) -> None:
     validity, checker, planner = _tools(wall_map)
-    graphs = LatticeGraphs()
-    first = lattice_seed(validity, checker, START, GOAL, planner.bounds_xy, graphs=graphs)
+    graphs = LatticeGraphs(max_graphs=3)
+    cfg = LatticeConfig(box_margin_m=5.5)  # box x 0-10, y 0-7.5 (holds the gap): not the whole map
+    first = lattice_seed(validity, checker, START, GOAL, planner.bounds_xy, cfg, graphs=graphs)
     assert first is not None and graphs.built == 1
-    again = lattice_seed(validity, checker, (3.0, 2.5, 0.0), (8.0, 2.5, 0.0), planner.bounds_xy, graphs=graphs)
+    again = lattice_seed(validity, checker, (3.0, 1.5, 0.0), (8.0, 2.0, 0.0), planner.bounds_xy, cfg,
+                         graphs=graphs)
     assert again is not None and graphs.built == 1  # inside the first query's box
+    lattice_seed(validity, checker, (2.5, 7.2, 0.0), (8.5, 7.2, 0.0), planner.bounds_xy, cfg, graphs=graphs)
+    assert graphs.built == 2  # its box reaches y 8: outside the first one
     one_mode = MotionChecker(planner.settler, 1, single_mode="active")
     lattice_seed(StateValidity(planner.settler, 1, single_mode="active"), one_mode, START, GOAL,
-                 planner.bounds_xy, graphs=graphs)
-    assert graphs.built == 2  # another mode policy: its own graph
+                 planner.bounds_xy, cfg, graphs=graphs)
+    assert graphs.built == 3  # another mode policy: its own graph
 
 
 def test_planner_falls_back_to_the_lattice_and_the_path_settles(wall_map: TerrainMap) -> None:
-    path = Planner(wall_map, SPEC).plan(START, [GOAL[:2]], planner="abitstar", time_s=0.3,
-                                        stop_at_first=True, seed=0, lattice_fallback=True)
+    planner = Planner(wall_map, SPEC)
+    path = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=0.05,
+                        stop_at_first=True, seed=0, lattice_fallback=True)
     assert path.status == "exact"
+    assert planner.lattice_graphs.built >= 1  # ABIT* alone did not solve it in 0.05 s
     xs = np.array([p.pose.x for p in path.poses])
     ys = np.array([p.pose.y for p in path.poses])
     yaws = np.array([p.pose.yaw for p in path.poses])

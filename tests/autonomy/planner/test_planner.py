@@ -133,7 +133,7 @@ def test_warm_start_is_rechecked_and_never_made_worse(mild_map: TerrainMap) -> N
 
 
 def test_a_warm_start_that_does_not_check_is_ignored() -> None:
-    from tests.autonomy.planner.conftest import RES, bumpy_heights
+    from tests.autonomy.planner.maps import RES, bumpy_heights
 
     domes = TerrainMap.from_heightfield(bumpy_heights(10.0, seed=5, count=10), RES)  # walls
     planner = Planner(domes, SPEC)

@@ -15,7 +15,7 @@ from server.autonomy.planner.traversability import (
     build_traversability_graph,
 )
 from server.autonomy.terrain_map import TerrainMap
-from tests.autonomy.planner.conftest import RES, bumpy_heights
+from tests.autonomy.planner.maps import RES, bumpy_heights
 
 
 @pytest.fixture(scope="module")
