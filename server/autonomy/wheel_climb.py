@@ -32,18 +32,16 @@ MAX_LAG = 12
 spans two wheel diameters at the planner's 5 cm / 0.1 rad motion resolution."""
 
 
-def _window_rises(c: np.ndarray, max_run_m: float, same: np.ndarray | None,
-                  max_lag: int) -> list[tuple[int, np.ndarray]]:
-    """(lag, (K - lag, W) rise) for every lag, NaN where the run is too long or the
-    window spans two motions."""
+def _window_rises(c: np.ndarray, same: np.ndarray | None,
+                  max_lag: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """(lag, (K - lag, W) rise, (K - lag, W) run) for every lag; NaN rise where the window
+    spans two motions. Computed once and read by both the steep and the tall test."""
     out = []
     for lag in range(1, min(max_lag, c.shape[0] - 1) + 1):
         rise = c[lag:, :, 2] - c[:-lag, :, 2]
-        run = np.linalg.norm(c[lag:, :, :2] - c[:-lag, :, :2], axis=2)
-        bad = run > max_run_m
         if same is not None:
-            bad |= (same[lag:] != same[:-lag])[:, None]
-        out.append((lag, np.where(bad, np.nan, rise)))
+            rise = np.where((same[lag:] != same[:-lag])[:, None], np.nan, rise)
+        out.append((lag, rise, np.linalg.norm(c[lag:, :, :2] - c[:-lag, :, :2], axis=2)))
     return out
 
 
@@ -89,20 +87,21 @@ def steep_climbs(contacts: np.ndarray, max_rise_m: float | np.ndarray, max_run_m
     flags = np.zeros(k, dtype=bool)
     if k < 2:
         return flags
+    windows = _window_rises(c, same, max_lag)
     steep_cs: np.ndarray | None = None
     if steep_rise_m is not None:
+        steep_run = steep_run_m if steep_run_m is not None else max_run_m
         steep = np.zeros(c.shape[:2], dtype=bool)  # (K, W) a steep part starts at pose j
-        for lag, rise in _window_rises(c, steep_run_m if steep_run_m is not None else max_run_m,
-                                       same, max_lag):
+        for lag, rise, run in windows:
             cap = np.minimum(np.maximum(limit[lag:], limit[:-lag]), steep_rise_m)[:, None]
             with np.errstate(invalid="ignore"):
-                steep[:-lag] |= rise > cap
+                steep[:-lag] |= (rise > cap) & (run <= steep_run)
         steep_cs = np.concatenate([np.zeros((1, c.shape[1]), dtype=np.int64),
                                    np.cumsum(steep, axis=0)])
-    for lag, rise in _window_rises(c, max_run_m, same, max_lag):
+    for lag, rise, run in windows:
         cap = np.maximum(limit[lag:], limit[:-lag])[:, None]
         with np.errstate(invalid="ignore"):
-            bad = rise > cap
+            bad = (rise > cap) & (run <= max_run_m)
         if steep_cs is not None:  # a steep part starts at one of poses k .. k + lag - 1
             bad &= (steep_cs[lag:k] - steep_cs[:k - lag]) > 0
         flags[:-lag] |= bad.any(axis=1)

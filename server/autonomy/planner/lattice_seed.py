@@ -2,8 +2,8 @@
 
 Among walls and faces the rover cannot climb (site 3's ridges), ABIT* and RRT-Connect spend
 their budget on long motions that cross a wall: on one site-3 query RRT-Connect checked 1,628
-motions in 10 s, 184 valid, and found no solution, while the 0.5 m grid of ``traversability`` connects start and goal.
-This module searches that grid instead: the graph is built over the query's bounding box
+motions in 10 s, 184 valid, and found no solution, while the 0.5 m grid of ``traversability``
+connects start and goal. This module searches that grid instead: the graph is built over the query's bounding box
 (plus a margin; the whole map if that fails), Dijkstra runs over drive edges weighted by
 length and mode (``RoverSpec.active_suspension_cost_weight``, as the planner's cost) and
 turn edges with a small cost, and the node path is shortcut greedily with valid motions.
@@ -135,8 +135,7 @@ def _attach(graph: TraversabilityGraph, checker: MotionChecker, state: State, ra
 
 
 def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionChecker,
-           start: State, goal: State, config: LatticeConfig,
-           active: np.ndarray | None = None) -> list[State] | None:
+           start: State, goal: State, config: LatticeConfig, active: np.ndarray) -> list[State] | None:
     """Cheapest lattice path start -> goal on a built graph, shortcut; None if none.
 
     Args:
@@ -144,7 +143,7 @@ def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionC
         validity, checker: The plan's state validity and motion checker.
         start, goal: (x, y, yaw) in G (m, m, rad).
         config: Search settings.
-        active: (N,) bool, node driven in active suspension (None: settled here).
+        active: (N,) bool, node driven in active suspension (``LatticeGraphs.active``).
     """
     if graph.node_count == 0:
         return None
@@ -153,8 +152,6 @@ def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionC
     if src.size == 0 or dst.size == 0:
         return None
     p = graph.poses
-    if active is None:
-        _, active = validity.verdicts_and_modes(p[:, 0].copy(), p[:, 1].copy(), p[:, 2].copy())
     costs = edge_costs(graph, active, checker.spec.active_suspension_cost_weight, config.turn_cost_m)
     # One virtual source joined to the start's nodes by their attach costs.
     n = graph.node_count
@@ -247,11 +244,11 @@ def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, 
     cfg = config or LatticeConfig()
     graphs = graphs if graphs is not None else LatticeGraphs(max_graphs=1)
     boxes = [query_box(start, goal, cfg.box_margin_m, bounds_xy), bounds_xy]
+    key = (id(checker.settler), checker.policy, checker.config)
     for box in boxes:
         (x0, y0), (x1, y1) = box
         if min(x1 - x0, y1 - y0) < 2 * cfg.graph.margin_m + 2 * cfg.graph.spacing_m:
             continue
-        key = (id(checker.settler), checker.policy, checker.config)
         graph = graphs.get(key, box, validity, checker, cfg.graph)
         chain = search(graph, validity, checker, start, goal, cfg, graphs.active(graph, validity))
         if chain is not None:
