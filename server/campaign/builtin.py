@@ -12,6 +12,12 @@ site      global single 1m   global single 2m   global multi 1m    local single 
 
 The paper gave the planner 45-120 s per plan on the robot; here each plan gets
 ``plan_time_s`` (s) so the 38 trials fit the 45 min budget on two cores.
+
+Goals: the paper's 38 trials drove 435.3 m, 11.5 m per trial, and its longest (a site-3
+multiple-goal trial) 31.0 m. The sites' suggested legs are 10-25 m, and two of them made
+41-82 m trials. So each trial draws its goals with straight-line legs of ``TABLE1_LEG_M``
+from its site's start (``server.sim.sites.goals``): a single-goal trial drives one such leg,
+a multiple-goal trial two.
 """
 
 from __future__ import annotations
@@ -20,6 +26,10 @@ from collections.abc import Callable, Mapping
 from types import MappingProxyType
 
 from server.campaign.spec import CampaignSpec, parse_spec
+
+
+TABLE1_LEG_M = (6.0, 12.0)
+"""Straight-line goal leg range of the table1 trials (m)."""
 
 
 def table1_spec() -> CampaignSpec:
@@ -34,14 +44,14 @@ def table1_spec() -> CampaignSpec:
                 "localizer": "slam",
                 "planner": "abitstar",
                 "plan_time_s": 5.0,
-                "max_sim_s": 900.0,
+                "max_sim_s": 600.0,  # a 12 m leg takes 2-3 min at 0.1 m/s
                 "wall_timeout_s": 900.0,
                 "recovery": True,
             },
             "sites": [
-                {"name": "site1", "site_id": 1},
-                {"name": "site2", "site_id": 2},
-                {"name": "site3", "site_id": 3},
+                {"name": "site1", "site_id": 1, "leg_m": list(TABLE1_LEG_M)},
+                {"name": "site2", "site_id": 2, "leg_m": list(TABLE1_LEG_M)},
+                {"name": "site3", "site_id": 3, "leg_m": list(TABLE1_LEG_M)},
             ],
             "cells": [
                 {"site": "site1", "map": "global", "goals": "single", "modes": 1, "trials": 2},
@@ -50,7 +60,8 @@ def table1_spec() -> CampaignSpec:
                 {"site": "site2", "map": "global", "goals": "single", "modes": 1, "trials": 9},
                 {"site": "site2", "map": "global", "goals": "single", "modes": 2, "trials": 3},
                 {"site": "site3", "map": "global", "goals": "single", "modes": 1, "trials": 13},
-                {"site": "site3", "map": "global", "goals": "multi", "modes": 1, "trials": 7},
+                {"site": "site3", "map": "global", "goals": "multi", "modes": 1, "trials": 7,
+                 "max_sim_s": 900.0, "wall_timeout_s": 1200.0},
             ],
         },
         "table1 (built-in)",

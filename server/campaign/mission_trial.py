@@ -24,25 +24,35 @@ MULTI_GOALS = 2
 """Goals of a "multi" trial: the first two suggested (25-45 m of legs on the 40 m sites;
 the paper's longest multiple-goal trial drove 31 m, and all four suggested goals, 40-78 m,
 would not fit the campaign's time budget)."""
+GOAL_STREAM = 0x60A1
+"""Second SeedSequence entropy word of the goal-drawing rng (apart from the mission's)."""
 
 
 def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
     """The goals to pass to run_mission (x, y in G, m).
 
-    Explicit goal sets are used as given; otherwise a "single" trial takes the first of the
-    site's suggested goals (the site is generated from the trial's seed, as run_mission does)
-    and a "multi" trial the first ``MULTI_GOALS`` of them, in order.
+    Explicit goal sets are used as given. Otherwise the site is generated from the trial's
+    seed (as run_mission does). With ``leg_m``, 1 ("single") or ``MULTI_GOALS`` ("multi")
+    goals are drawn from its drivable ground with legs in that range, from an rng seeded by
+    the trial's seed (so every cell's trial k on a site drives the same goals). Without,
+    a "single" trial takes the first of the site's suggested goals and a "multi" trial the
+    first ``MULTI_GOALS`` of them, in order.
     """
     if trial.goals is not None:
         return [tuple(g) for g in trial.goals]  # type: ignore[misc]
     from server.sim.sites import generate_site
 
     site = generate_site(trial.site_id, trial.seed, trial.size_m)
+    count = MULTI_GOALS if trial.goal_count == "multi" else 1
+    if trial.leg_m is not None:
+        from server.sim.sites.goals import pick_goals
+
+        rng = np.random.default_rng(np.random.SeedSequence([trial.seed, GOAL_STREAM]))
+        return list(pick_goals(site, rng, count, *trial.leg_m))
     if site.mission is None or not site.mission.goals:
         from server.autonomy.errors import InvalidInput
 
         raise InvalidInput(f"site {trial.site_id} seed {trial.seed} suggests no goal: give goal_sets")
-    count = MULTI_GOALS if trial.goal_count == "multi" else 1
     return [(float(x), float(y)) for x, y in site.mission.goals[:count]]
 
 

@@ -71,12 +71,32 @@ class SiteSpec(_Strict):
         goal_sets: Optional fixed goal sets, each a list of (x, y) in G (m). Trial k of a cell
             uses goal set k mod len(goal_sets); a "single" cell uses the set's first goal.
             None = the site's suggested goals.
+        leg_m: Optional [min, max] straight-line leg length (m) of goals drawn for each
+            trial from its site's drivable ground (from the site's start; see
+            ``server.sim.sites.goals``). None = the site's suggested goals (legs of
+            10-25 m). Not with ``goal_sets``.
     """
 
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     site_id: int = Field(ge=1, le=3)
     size_m: float | None = Field(None, ge=5.0, le=100.0)
     goal_sets: list[list[tuple[float, float]]] | None = None
+    leg_m: tuple[float, float] | None = None
+
+    @field_validator("leg_m")
+    @classmethod
+    def _leg_range(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
+        if v is not None and not (1.0 <= v[0] <= v[1] <= 100.0):
+            raise ValueError(
+                f"leg_m must be [min, max] with 1 <= min <= max <= 100 (m), got {list(v)}")
+        return v
+
+    @model_validator(mode="after")
+    def _one_goal_source(self) -> SiteSpec:
+        if self.leg_m is not None and self.goal_sets is not None:
+            raise ValueError("give goal_sets or leg_m, not both (leg_m draws goals; "
+                             "goal_sets fixes them)")
+        return self
 
     @field_validator("goal_sets")
     @classmethod

@@ -36,6 +36,8 @@ class TrialConfig:
             with suggested goals, the first ``mission_trial.MULTI_GOALS``).
         modes, map_kind, localizer, recovery, planner, plan_time_s, max_sim_s: As MissionConfig.
         single_mode: As MissionConfig (the mode of a ``modes=1`` trial).
+        leg_m: With ``goals`` None: [min, max] leg length (m) of goals drawn from the site's
+            drivable ground (``mission_trial.resolve_goals``); None = the suggested goals.
         wall_timeout_s: Wall-clock limit (s) after which the runner kills the trial.
     """
 
@@ -57,22 +59,27 @@ class TrialConfig:
     max_sim_s: float
     wall_timeout_s: float
     single_mode: str = "active"
+    leg_m: tuple[float, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (goals as lists)."""
         d = asdict(self)
         d["goals"] = None if self.goals is None else [list(g) for g in self.goals]
+        d["leg_m"] = None if self.leg_m is None else list(self.leg_m)
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrialConfig:
-        goals = d.get("goals")
-        return cls(**{**d, "goals": None if goals is None else tuple(tuple(g) for g in goals)})
+        goals, leg = d.get("goals"), d.get("leg_m")
+        return cls(**{**d, "goals": None if goals is None else tuple(tuple(g) for g in goals),
+                      "leg_m": None if leg is None else tuple(leg)})
 
     def fingerprint(self) -> str:
         """Hash of everything that decides the trial's outcome (used to detect stale stores)."""
         d = self.to_dict()
         d.pop("wall_timeout_s")
+        if d["leg_m"] is None:  # stores written before leg_m existed stay valid
+            d.pop("leg_m")
         return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -138,6 +145,7 @@ def expand_trials(spec: CampaignSpec) -> list[TrialConfig]:
                         plan_time_s=cell.plan_time_s or d.plan_time_s,
                         max_sim_s=cell.max_sim_s or d.max_sim_s,
                         wall_timeout_s=cell.wall_timeout_s or d.wall_timeout_s,
+                        leg_m=site.leg_m,
                     )
                 )
     return trials

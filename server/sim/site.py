@@ -52,6 +52,10 @@ class Site:
         heightfield_m: (nx, ny) heightfield in G (m), node (i, j) at (i, j) * resolution_m;
             the mesh is this heightfield plus any overhang slabs. None for a loaded mesh.
         resolution_m: Heightfield node spacing (m).
+        drivable_xy: (N, 2) float32 centres (x, y in G, m) of the drivable 0.2 m blocks,
+            >= 2 m inside the map, away from overhangs and >= 1.5 m clear of fragile
+            patches: where other goals may go (``sites.missions.pick_goals``). None for a
+            loaded mesh.
     """
 
     site_id: int
@@ -64,3 +68,4 @@ class Site:
     stats: dict[str, object] = field(default_factory=dict)
     heightfield_m: np.ndarray | None = None
     resolution_m: float = 0.05
+    drivable_xy: np.ndarray | None = None

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import numpy as np
+
 from server.campaign.mission_trial import MULTI_GOALS, resolve_goals
 from server.campaign.trials import TrialConfig
 from server.sim.sites import generate_site
@@ -25,3 +29,15 @@ def test_single_and_multi_take_the_first_suggested_goals() -> None:
 def test_explicit_goals_are_used_as_given() -> None:
     goals = ((1.0, 2.0), (3.0, 4.0), (5.0, 6.0))
     assert resolve_goals(_trial("multi", goals)) == list(goals)
+
+
+def test_leg_range_draws_the_same_goals_for_every_cell_of_a_replicate() -> None:
+    t = replace(_trial("single"), leg_m=(5.0, 8.0))
+    single = resolve_goals(t)
+    multi = resolve_goals(replace(t, goal_count="multi", cell="other", modes=2))
+    assert len(single) == 1 and len(multi) == MULTI_GOALS and multi[0] == single[0]
+    start = generate_site(3, 7, 24.0).mission.start[:2]  # type: ignore[union-attr]
+    pts = np.array([start, *multi])
+    legs = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    assert np.all((legs >= 5.0 - 1e-3) & (legs <= 8.0 + 1e-3))
+    assert resolve_goals(replace(t, seed=8)) != single

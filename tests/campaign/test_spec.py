@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections import Counter
+from dataclasses import replace
 
 import pytest
 
@@ -39,6 +41,7 @@ def test_table1_matches_the_paper_cells() -> None:
     }
     assert Counter(t.site_id for t in trials) == {1: 6, 2: 12, 3: 20}
     assert all(t.recovery for t in trials)
+    assert {t.leg_m for t in trials} == {(6.0, 12.0)}
 
 
 def test_smoke_has_three_short_trials_with_recovery_on_and_off() -> None:
@@ -195,3 +198,24 @@ def test_a_bad_single_mode_is_refused_with_its_field() -> None:
     with pytest.raises(InvalidCampaignSpec, match="cells.0.single_mode"):
         parse_spec({"name": "x", "sites": [{"name": "a", "site_id": 1}],
                     "cells": [{"site": "a", "modes": 1, "single_mode": "both", "trials": 1}]})
+
+
+def test_leg_range_reaches_the_trials_and_is_validated() -> None:
+    spec = parse_spec(_minimal(sites=[{"name": "a", "site_id": 1, "size_m": 12, "leg_m": [3, 5]}]))
+    assert {t.leg_m for t in expand_trials(spec)} == {(3.0, 5.0)}
+    t = expand_trials(spec)[0]
+    assert TrialConfig.from_dict(json.loads(json.dumps(t.to_dict()))) == t
+    assert replace(t, leg_m=(3.0, 6.0)).fingerprint() != t.fingerprint()
+    with pytest.raises(InvalidCampaignSpec, match=r"sites\.0\.leg_m"):
+        parse_spec(_minimal(sites=[{"name": "a", "site_id": 1, "leg_m": [5, 3]}]))
+    with pytest.raises(InvalidCampaignSpec, match="not both"):
+        parse_spec(_minimal(sites=[{"name": "a", "site_id": 1, "leg_m": [3, 5],
+                                    "goal_sets": [[[1, 2]]]}]))
+
+
+def test_fingerprint_without_legs_is_unchanged_by_the_leg_field() -> None:
+    t = expand_trials(load_spec("smoke"))[0]
+    d = t.to_dict()
+    d.pop("leg_m")
+    d.pop("wall_timeout_s")
+    assert t.fingerprint() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]

@@ -17,6 +17,7 @@ from server.autonomy.errors import InvalidInput
 from server.sim.site import Site
 from server.sim.sites.crust import crust_plates
 from server.sim.sites.fields import SiteGrid, fractal_noise, smooth_noise
+from server.sim.sites.goals import goal_ground
 from server.sim.sites.heightfield import heightfield_mesh
 from server.sim.sites.missions import drivability, drivable_candidates, place_fragile, plan_mission
 from server.sim.sites.nodules import sample_nodules, stamp_nodules
@@ -202,4 +203,5 @@ def generate_site(site_id: int, seed: int = 0, size_m: float = 40.0, resolution_
         stats=stats,
         heightfield_m=heights,
         resolution_m=grid.resolution_m,
+        drivable_xy=goal_ground(cand[:, :2], fragile),
     )
