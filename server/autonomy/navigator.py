@@ -5,39 +5,47 @@ controller and a failure monitor), never against the simulator. One ``step()`` i
 control tick: read the sensors, localize, check for failures, advance the tracker or the
 recovery, command the joints and step the rover by ``control_dt_s``. Planning blocks
 the tick (the rover stands still meanwhile). Frames: poses are R in G (z up); SI units.
+The protocols, ``NavigatorParams`` and ``NavTick`` live in ``navigator_types`` and are
+re-exported here.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
 from server.autonomy.errors import EuropaNavError, InvalidInput
 from server.autonomy.ground_below_wheels import GroundBelowWheels
-from server.autonomy.local_goal import LocalGoalParams, local_subgoals
+from server.autonomy.local_goal import local_subgoals
+from server.autonomy.navigator_types import (
+    FailureMonitorLike,
+    LocalizerLike,
+    MobilityLike,
+    NavigatorParams,
+    NavTick,
+    PlanFn,
+)
 from server.autonomy.path import Mode, PlannedPath
 from server.autonomy.recovery import (
     BackAway,
     KeepOut,
-    RecoveryParams,
     backoff_for_turn_m,
     keep_out_at_wheel,
 )
 from server.autonomy.rover_io import JointCommand, RoverIO, SensorFrame
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.stance_ground import fill_stance_ground
-from server.autonomy.tracker import PathTracker, TrackerParams
+from server.autonomy.thermal_hold import ThermalHold
+from server.autonomy.tracker import PathTracker
 from server.autonomy.transforms import Pose, wrap_angle
 
-PlanFn = Callable[[Any, tuple[float, float, float], tuple[float, float], Sequence[KeepOut]],
-                  PlannedPath]
-"""plan(map, start (x, y, yaw), goal (x, y), keep_outs) -> PlannedPath; may raise
-PlanningFailed / GoalNotTraversable / OutsideMap."""
+__all__ = ["RECOVERABLE", "STALL_GRACE_S", "FailureMonitorLike", "LocalizerLike",
+           "MobilityLike", "NavTick", "Navigator", "NavigatorParams", "PlanFn"]
 
 RECOVERABLE = frozenset({"hub_snag", "overhang_stuck", "no_progress", "limb_saturation",
                          "collapse"})
@@ -48,88 +56,6 @@ each of them ends the trial, as in the paper."""
 
 STALL_GRACE_S = 1.0
 """Stall-type events (RECOVERABLE) are ignored when no motion was commanded for this long."""
-
-
-class LocalizerLike(Protocol):
-    def update(self, frame: SensorFrame) -> Any: ...  # LocalizerState
-
-    def local_map(self) -> Any: ...  # TerrainMap | None
-
-
-class MobilityLike(Protocol):
-    def update(self, frame: SensorFrame, vx_mps: float, wz_rad_s: float, mode: Mode,
-               body_z_window: tuple[float, float] | None = None, dt: float = ...
-               ) -> JointCommand: ...
-
-
-class FailureMonitorLike(Protocol):
-    def update(self, frame: SensorFrame, odom_pose: Pose, commanded_vx_mps: float | None = None,
-               commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None,
-               mapped_contact_z: np.ndarray | None = None) -> list[Any]: ...  # FailureEvent
-
-
-@dataclass(frozen=True)
-class NavigatorParams:
-    """Mission-level options.
-
-    Attributes:
-        map_kind: "global" (plan on the prior map) or "local" (plan on the SLAM local map).
-        control_dt_s: Control period (s).
-        goal_tolerance_m: R within this xy distance of a goal reaches it (m).
-        replan_every_m: Local-only: replan after driving this far on one plan (m).
-        off_path_replan_m: Replan when R is this far (xy) from the planned path (m).
-        plan_retry_wait_s: Wait (standing still) after a failed plan before the next (s).
-        max_plan_failures: Consecutive failed plans (each a new planner seed) before the
-            trial fails; a failure during a recovery is then a failed recovery.
-        lost_timeout_s: Localization "lost" for this long ends the trial (s).
-        map_wait_s: Local-only: longest wait for the first local map (s).
-        tracker: Path tracker tuning.
-        recovery: Recovery tuning (recovery.enabled switches it).
-        local_goal: Sub-goal selection on the local map.
-    """
-
-    map_kind: str = "global"
-    control_dt_s: float = 0.05
-    goal_tolerance_m: float = 0.35
-    replan_every_m: float = 2.0
-    off_path_replan_m: float = 1.0
-    max_plan_failures: int = 3
-    plan_retry_wait_s: float = 2.0
-    lost_timeout_s: float = 10.0
-    map_wait_s: float = 10.0
-    tracker: TrackerParams = field(default_factory=TrackerParams)
-    recovery: RecoveryParams = field(default_factory=RecoveryParams)
-    local_goal: LocalGoalParams = field(default_factory=LocalGoalParams)
-
-    def validate(self) -> None:
-        if self.map_kind not in ("global", "local"):
-            raise InvalidInput(f"map_kind must be 'global' or 'local', got {self.map_kind!r}")
-        for name in ("control_dt_s", "goal_tolerance_m", "replan_every_m",
-                     "off_path_replan_m", "lost_timeout_s", "map_wait_s"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise InvalidInput(f"NavigatorParams.{name} must be finite and > 0, got {v}")
-        self.tracker.validate()
-        self.recovery.validate()
-
-
-@dataclass
-class NavTick:
-    """What one step did (the mission runner records and reports it)."""
-
-    t_s: float
-    frame: SensorFrame
-    estimate: Pose
-    health: str
-    phase: str  # tracker state, or wait_map / plan / recover / done
-    goal_index: int
-    waypoint_index: int
-    nearest_index: int
-    mode: Mode
-    vx_mps: float
-    wz_rad_s: float
-    events: list[Any]
-    new_plan: PlannedPath | None
 
 
 def _kind(event: Any) -> str:
@@ -194,6 +120,10 @@ class Navigator:
         self._last_cmd: tuple[float, float, Mode] = (0.0, 0.0, Mode.PASSIVE)
         self._plan_retry_t = -math.inf
         self._last_motion_t = -math.inf  # last time a non-zero twist was commanded (s)
+        rp = self.params.recovery
+        self.thermal = ThermalHold(spec.thermal.limit_c, rp.thermal_hold if rp.enabled else
+                                   replace(rp.thermal_hold, enabled=False))
+        self._cool_from = ""  # the phase a thermal hold interrupted
 
     # ----------------------------------------------------------------- helpers
     def _fail(self, kind: str, message: str) -> None:
@@ -318,6 +248,7 @@ class Navigator:
             else:
                 self._lost_since = None
             self._handle_events(events, pose, t)
+            self._thermal_step(frame, t)
         lost = health == "lost" and self.status is None
         if lost:
             pass  # hold still (zero twist below) until the localizer recovers or times out
@@ -379,7 +310,13 @@ class Navigator:
             vx, wz, mode = self._recover_step(pose, t)
         if self.status is not None:
             vx = wz = 0.0
-        self.rover.command(self.mobility.update(frame, vx, wz, mode, window, p.control_dt_s))
+        if self.phase == "cool":  # hold every joint where it is: a jammed joint lets go
+            q = np.asarray(frame.joint_positions_rad, dtype=float)
+            self.rover.command(JointCommand(steer_angles_rad=q[:, 3].copy(),
+                                            wheel_speeds_rad_s=np.zeros(4),
+                                            limb_positions_rad=q[:, :3].copy()))
+        else:
+            self.rover.command(self.mobility.update(frame, vx, wz, mode, window, p.control_dt_s))
         self._last_cmd = (vx, wz, mode)
         if vx != 0.0 or wz != 0.0:
             self._last_motion_t = t
@@ -417,6 +354,35 @@ class Navigator:
                 self.phase, self._recover_t0 = "stop", t
                 self.tracker.clear()
                 return
+
+    def _thermal_step(self, frame: SensorFrame, t: float) -> None:
+        """Enter or leave a thermal hold (phase "cool"; the rover stands with its limbs
+        locked where they are). A hold while tracking or planning ends in a re-plan from
+        where the rover stands; one while backing off goes on backing, its clocks moved on
+        by the hold."""
+        if self.phase == "done":
+            return
+        _, change = self.thermal.update(frame.winding_temps_c, t)
+        if change == "start":
+            self._cool_from, self.phase = self.phase, "cool"
+            self.tracker.clear()
+            self._reset_parts()
+        elif change == "end":
+            held = t - self.thermal.since_s
+            if self._cool_from == "backing" and self._backaway is not None:
+                self._backaway.shift_clock(held)
+            elif self._cool_from == "stop":
+                self._recover_t0 += held
+            self.phase = self._cool_from if self._cool_from in ("stop", "backing", "wait_map") \
+                else "plan"
+            self._reset_parts()
+
+    def _reset_parts(self) -> None:
+        """Forget the monitor's stall history and the controller's integrated limb targets."""
+        for part in (self.monitor, self.mobility):
+            reset = getattr(part, "reset", None)
+            if callable(reset):
+                reset()
 
     def _start_backaway(self, pose: Pose, t: float, distance_m: float) -> None:
         """Reverse along the executed track from pose: the part before the event that the
@@ -457,10 +423,7 @@ class Navigator:
             if self._pending_keep_out is not None:
                 self.keep_outs.append(self._pending_keep_out)
                 self._pending_keep_out = None
-            for part in (self.monitor, self.mobility):
-                reset = getattr(part, "reset", None)
-                if callable(reset):
-                    reset()  # forget the stall history / integrated limb targets
+            self._reset_parts()
             self.phase = "plan"
         return vx, wz, Mode.ACTIVE
 

@@ -12,13 +12,14 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import RoverSpec
+from server.autonomy.thermal_hold import ThermalHoldParams
 from server.autonomy.transforms import Pose, wrap_angle
 
 OCCUPIED_STATE = 2  # TerrainMap voxel state OCCUPIED (see INTERFACES.md)
@@ -125,6 +126,8 @@ class RecoveryParams:
         backoff_stall_s: A back-off whose displacement has not grown by 2 cm for this
             long ends there (a wedged rover reversing on for 40 s overheated a hip motor
             on site 3) (s).
+        thermal_hold: Stop and cool before a winding passes its limit
+            (``server.autonomy.thermal_hold``).
     """
 
     enabled: bool = True
@@ -144,8 +147,10 @@ class RecoveryParams:
     turn_margin_m: float = 0.10
     max_extra_backoffs: int = 2
     backoff_stall_s: float = 6.0
+    thermal_hold: ThermalHoldParams = field(default_factory=ThermalHoldParams)
 
     def validate(self) -> None:
+        self.thermal_hold.validate()
         if self.max_recoveries < 0 or self.max_extra_backoffs < 0:
             raise InvalidInput("max_recoveries and max_extra_backoffs must be >= 0, got "
                                f"{self.max_recoveries}, {self.max_extra_backoffs}")
@@ -285,6 +290,11 @@ class BackAway:
         self.displacement_m = 0.0
         self._best_m = 0.0
         self._best_t_s = t_s
+
+    def shift_clock(self, held_s: float) -> None:
+        """Move the timeout and stall clocks on by held_s (s) the rover stood still."""
+        self.t0_s += held_s
+        self._best_t_s += held_s
 
     def update(self, pose: Pose, t_s: float) -> tuple[float, float, str]:
         """Twist (vx_mps, wz_rad_s) and status "backing" | "done" | "failed".

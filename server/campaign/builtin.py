@@ -27,7 +27,6 @@ from types import MappingProxyType
 
 from server.campaign.spec import CampaignSpec, parse_spec
 
-
 TABLE1_LEG_M = (6.0, 12.0)
 """Straight-line goal leg range of the table1 trials (m)."""
 

@@ -1,0 +1,109 @@
+"""The types the Navigator takes and gives: its protocols, options and per-tick record.
+
+The Navigator (``server.autonomy.navigator``) drives through protocols, never a simulator:
+a RoverIO, a LocalizerLike, a MobilityLike, a FailureMonitorLike and a PlanFn.
+``NavigatorParams`` are its mission options and ``NavTick`` what one control step did.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from server.autonomy.errors import InvalidInput
+from server.autonomy.local_goal import LocalGoalParams
+from server.autonomy.path import Mode, PlannedPath
+from server.autonomy.recovery import KeepOut, RecoveryParams
+from server.autonomy.rover_io import JointCommand, SensorFrame
+from server.autonomy.tracker import TrackerParams
+from server.autonomy.transforms import Pose
+
+PlanFn = Callable[[Any, tuple[float, float, float], tuple[float, float], Sequence[KeepOut]],
+                  PlannedPath]
+"""plan(map, start (x, y, yaw), goal (x, y), keep_outs) -> PlannedPath; may raise
+PlanningFailed / GoalNotTraversable / OutsideMap."""
+
+class LocalizerLike(Protocol):
+    def update(self, frame: SensorFrame) -> Any: ...  # LocalizerState
+
+    def local_map(self) -> Any: ...  # TerrainMap | None
+
+
+class MobilityLike(Protocol):
+    def update(self, frame: SensorFrame, vx_mps: float, wz_rad_s: float, mode: Mode,
+               body_z_window: tuple[float, float] | None = None, dt: float = ...
+               ) -> JointCommand: ...
+
+
+class FailureMonitorLike(Protocol):
+    def update(self, frame: SensorFrame, odom_pose: Pose, commanded_vx_mps: float | None = None,
+               commanded_wz_rad_s: float = 0.0, mode: Mode | str | None = None,
+               mapped_contact_z: np.ndarray | None = None) -> list[Any]: ...  # FailureEvent
+
+
+@dataclass(frozen=True)
+class NavigatorParams:
+    """Mission-level options.
+
+    Attributes:
+        map_kind: "global" (plan on the prior map) or "local" (plan on the SLAM local map).
+        control_dt_s: Control period (s).
+        goal_tolerance_m: R within this xy distance of a goal reaches it (m).
+        replan_every_m: Local-only: replan after driving this far on one plan (m).
+        off_path_replan_m: Replan when R is this far (xy) from the planned path (m).
+        plan_retry_wait_s: Wait (standing still) after a failed plan before the next (s).
+        max_plan_failures: Consecutive failed plans (each a new planner seed) before the
+            trial fails; a failure during a recovery is then a failed recovery.
+        lost_timeout_s: Localization "lost" for this long ends the trial (s).
+        map_wait_s: Local-only: longest wait for the first local map (s).
+        tracker: Path tracker tuning.
+        recovery: Recovery tuning (recovery.enabled switches it).
+        local_goal: Sub-goal selection on the local map.
+    """
+
+    map_kind: str = "global"
+    control_dt_s: float = 0.05
+    goal_tolerance_m: float = 0.35
+    replan_every_m: float = 2.0
+    off_path_replan_m: float = 1.0
+    max_plan_failures: int = 3
+    plan_retry_wait_s: float = 2.0
+    lost_timeout_s: float = 10.0
+    map_wait_s: float = 10.0
+    tracker: TrackerParams = field(default_factory=TrackerParams)
+    recovery: RecoveryParams = field(default_factory=RecoveryParams)
+    local_goal: LocalGoalParams = field(default_factory=LocalGoalParams)
+
+    def validate(self) -> None:
+        if self.map_kind not in ("global", "local"):
+            raise InvalidInput(f"map_kind must be 'global' or 'local', got {self.map_kind!r}")
+        for name in ("control_dt_s", "goal_tolerance_m", "replan_every_m",
+                     "off_path_replan_m", "lost_timeout_s", "map_wait_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InvalidInput(f"NavigatorParams.{name} must be finite and > 0, got {v}")
+        self.tracker.validate()
+        self.recovery.validate()
+
+
+@dataclass
+class NavTick:
+    """What one step did (the mission runner records and reports it)."""
+
+    t_s: float
+    frame: SensorFrame
+    estimate: Pose
+    health: str
+    phase: str  # tracker state, or wait_map / plan / recover / done
+    goal_index: int
+    waypoint_index: int
+    nearest_index: int
+    mode: Mode
+    vx_mps: float
+    wz_rad_s: float
+    events: list[Any]
+    new_plan: PlannedPath | None
