@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from server.autonomy.errors import InvalidInput
-from server.campaign.aggregate import TrialRow, cell_stats, trial_row
+from server.campaign.aggregate import MIN_DISTANCE_M, TrialRow, cell_stats, trial_row
 from server.campaign.paper_table import FAILURE_CLASSES, PAPER_FAILURE_COUNTS
 from server.campaign.progress import format_duration
 from server.campaign.store import DB_NAME, CampaignStore
@@ -137,10 +137,12 @@ def _trials_markdown(rows: Sequence[TrialRow]) -> str:
     lines = ["| Trial | Seed | Status | Dist. [m] | Rot. [m] | Fail. | Raw ev. | Recov. "
              "| kJ/m | RMSE [m] | Wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        # Energy per metre of a trial that hardly moved is standing power over ~0 m.
+        kj_m = r.energy_kj_per_m if r.distance_m >= MIN_DISTANCE_M else math.nan
         lines.append(
             f"| {r.trial_id} | {r.seed} | {r.status}{' (' + r.failure_class + ')' if r.failure_class else ''} "
             f"| {_f(r.distance_m, 1)} | {_f(r.rot_distance_m, 1)} | {r.failures} | {r.raw_events} "
-            f"| {r.recoveries} | {_f(r.energy_kj_per_m, 1)} | {_f(r.rmse_wheel_contact_m, 3)} "
+            f"| {r.recoveries} | {_f(kj_m, 1)} | {_f(r.rmse_wheel_contact_m, 3)} "
             f"| {r.wall_s:.0f} |"
         )
     return "\n".join(lines)

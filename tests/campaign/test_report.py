@@ -151,3 +151,12 @@ def _rows_with_distance(d: float):
     result = {"status": "failed", "distance_m": d, "rot_distance_m": 0.0, "failures": 1,
               "energy_kj_per_m": 5.0 / max(d, 1e-9), "failure_class": "hub_snag", "events": []}
     yield trial_row(TrialRecord(t, "done", result, None, "", 1.0, "pool"))
+
+
+def test_the_trials_table_shows_no_energy_per_metre_for_a_trial_that_never_drove() -> None:
+    from server.campaign.report import _trials_markdown
+
+    still = _trials_markdown(list(_rows_with_distance(0.0002))).splitlines()[-1].split("|")
+    moved = _trials_markdown(list(_rows_with_distance(2.0))).splitlines()[-1].split("|")
+    assert still[9].strip() == "-"  # not 25,000 kJ/m
+    assert moved[9].strip() == "2.5"
