@@ -35,6 +35,7 @@ from server.autonomy.recovery import (
     BackAway,
     KeepOut,
     backoff_for_turn_m,
+    clear_of_rover,
     keep_out_at_wheel,
 )
 from server.autonomy.rover_io import JointCommand, RoverIO, SensorFrame
@@ -421,7 +422,8 @@ class Navigator:
                             f"{self._backaway.distance_m:.2f} m")
         if st in ("done", "failed"):
             if self._pending_keep_out is not None:
-                self.keep_outs.append(self._pending_keep_out)
+                self.keep_outs.append(clear_of_rover(self.spec, self._pending_keep_out, pose,
+                                                     rp.clear_margin_m, rp.min_keep_out_radius_m))
                 self._pending_keep_out = None
             self._reset_parts()
             self.phase = "plan"

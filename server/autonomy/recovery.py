@@ -126,6 +126,9 @@ class RecoveryParams:
         backoff_stall_s: A back-off whose displacement has not grown by 2 cm for this
             long ends there (a wedged rover reversing on for 40 s overheated a hip motor
             on site 3) (s).
+        clear_margin_m: A keep-out placed after a back-off is shrunk to keep this gap to
+            the rover where it stands (``clear_of_rover``) (m)...
+        min_keep_out_radius_m: ...down to at most this radius (m).
         thermal_hold: Stop and cool before a winding passes its limit
             (``server.autonomy.thermal_hold``).
     """
@@ -147,6 +150,8 @@ class RecoveryParams:
     turn_margin_m: float = 0.10
     max_extra_backoffs: int = 2
     backoff_stall_s: float = 6.0
+    clear_margin_m: float = 0.10
+    min_keep_out_radius_m: float = 0.10
     thermal_hold: ThermalHoldParams = field(default_factory=ThermalHoldParams)
 
     def validate(self) -> None:
@@ -157,7 +162,7 @@ class RecoveryParams:
         for name in ("backoff_m", "max_backoff_m", "min_backoff_m", "backoff_speed_mps",
                      "backoff_timeout_s", "berth_m", "repeat_within_m", "repeat_growth",
                      "max_keep_out_radius_m", "keep_out_height_m", "lookahead_m",
-                     "backoff_stall_s"):
+                     "backoff_stall_s", "clear_margin_m", "min_keep_out_radius_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InvalidInput(f"RecoveryParams.{name} must be finite and > 0, got {v}")
@@ -219,6 +224,37 @@ def keep_out_at_wheel(spec: RoverSpec, params: RecoveryParams, event_pose: Pose,
         radius = max(radius, params.repeat_growth * nearest.radius_m)
     radius = min(radius, params.max_keep_out_radius_m)
     return KeepOut(float(cx), float(cyy), float(radius), float(z_top_m), kind)
+
+
+def clear_of_rover(spec: RoverSpec, keep_out: KeepOut, pose: Pose, margin_m: float,
+                   min_radius_m: float) -> KeepOut:
+    """The keep-out, shrunk so that the rover standing at ``pose`` lies outside it.
+
+    A repeat snag grows the keep-out (``repeat_growth``), and a back-off that stalls ends
+    close to the spot, so the pillar could swallow the rover itself; the replan then starts
+    inside an obstacle and finds no path (site 3, seed 11: the rover stood 0.69 m from the
+    centre of a 0.9 m pillar). The rover is taken as the rectangle of its wheel footprint
+    grown by a wheel radius (and the hub, sideways); the pillar's edge keeps ``margin_m``
+    from it, and its radius never drops below ``min_radius_m``.
+
+    Args:
+        spec: Rover geometry.
+        keep_out: The pillar to place (G, m).
+        pose: world_from_rover where the back-off ended (G).
+        margin_m: Gap between the pillar and the rover's outline (m).
+        min_radius_m: Smallest radius kept (m).
+    """
+    fp = spec.footprint_array
+    ax = float(np.max(np.abs(fp[:, 0]))) + spec.wheel_radius_m
+    ay = float(np.max(np.abs(fp[:, 1]))) + spec.wheel_radius_m + spec.hub_length_m
+    cy, sy = math.cos(pose.yaw), math.sin(pose.yaw)
+    dx, dy = keep_out.x - pose.x, keep_out.y - pose.y
+    px, py = cy * dx + sy * dy, -sy * dx + cy * dy
+    gap = math.hypot(max(abs(px) - ax, 0.0), max(abs(py) - ay, 0.0)) - margin_m
+    radius = min(keep_out.radius_m, max(gap, min_radius_m))
+    if radius == keep_out.radius_m:
+        return keep_out
+    return KeepOut(keep_out.x, keep_out.y, float(radius), keep_out.z_top_m, keep_out.kind)
 
 
 def backoff_for_turn_m(spec: RoverSpec, params: RecoveryParams, event_pose: Pose,

@@ -2,6 +2,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.recovery import (
@@ -10,6 +12,7 @@ from server.autonomy.recovery import (
     RecoveryParams,
     apply_keep_outs,
     backoff_for_turn_m,
+    clear_of_rover,
     keep_out_at_wheel,
     reverse_track,
 )
@@ -175,3 +178,41 @@ def test_a_wedged_back_off_ends_when_it_stops_gaining_ground() -> None:
     assert ba.update(stuck, 1.0 + p.backoff_stall_s - 0.5)[2] == "backing"
     assert ba.update(stuck, 1.0 + p.backoff_stall_s + 0.1)[2] == "done"
     assert 1.0 + p.backoff_stall_s + 0.1 < ba.timeout_s
+
+
+def _rover_area_points(pose: Pose) -> np.ndarray:
+    """A 61 x 61 grid over the area clear_of_rover keeps free: footprint + wheel (+ hub)."""
+    fp = SPEC.footprint_array
+    ax = np.max(np.abs(fp[:, 0])) + SPEC.wheel_radius_m
+    ay = np.max(np.abs(fp[:, 1])) + SPEC.wheel_radius_m + SPEC.hub_length_m
+    gx, gy = np.meshgrid(np.linspace(-ax, ax, 61), np.linspace(-ay, ay, 61))
+    c, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
+    return np.column_stack([pose.x + c * gx.ravel() - s_ * gy.ravel(),
+                            pose.y + s_ * gx.ravel() + c * gy.ravel()])
+
+
+@settings(max_examples=60, deadline=None)
+@given(x=st.floats(-3, 3), y=st.floats(-3, 3), r=st.floats(0.2, 0.9), yaw=st.floats(-math.pi, math.pi))
+def test_a_keep_out_never_swallows_the_rover_it_was_placed_for(x, y, r, yaw) -> None:
+    pose = Pose.from_xyz_rpy(0.3, -0.2, 0.75, 0.0, 0.0, yaw)
+    k = KeepOut(x, y, r, 1.0, "hub_snag")
+    out = clear_of_rover(SPEC, k, pose, margin_m=0.1, min_radius_m=0.1)
+    assert (out.x, out.y, out.z_top_m, out.kind) == (k.x, k.y, k.z_top_m, k.kind)
+    assert 0.1 - 1e-9 <= out.radius_m <= r + 1e-12
+    gap = float(np.min(np.hypot(*(_rover_area_points(pose) - [x, y]).T)))
+    step = 0.03  # grid spacing is about 2.5 cm
+    if out.radius_m > 0.1 + 1e-9:
+        assert gap >= out.radius_m + 0.1 - step  # the pillar stays 10 cm off the rover
+    if out.radius_m < r:
+        assert gap <= r + 0.1 + step  # only shrunk when it would come nearer than that
+
+
+def test_a_far_keep_out_is_left_as_it_is_and_a_near_one_shrinks() -> None:
+    pose = Pose.from_xyz_rpy(0.0, 0.0, 0.75, 0.0, 0.0, 0.0)
+    far = KeepOut(5.0, 0.0, 0.9, 1.0, "hub_snag")
+    assert clear_of_rover(SPEC, far, pose, 0.1, 0.1) is far
+    ax = float(np.max(np.abs(SPEC.footprint_array[:, 0]))) + SPEC.wheel_radius_m
+    near = KeepOut(ax + 0.5, 0.0, 0.9, 1.0, "hub_snag")  # 0.5 m ahead of the front wheels
+    assert clear_of_rover(SPEC, near, pose, 0.1, 0.1).radius_m == pytest.approx(0.4)
+    on = KeepOut(0.0, 0.0, 0.9, 1.0, "hub_snag")  # under the rover
+    assert clear_of_rover(SPEC, on, pose, 0.1, 0.1).radius_m == pytest.approx(0.1)
