@@ -422,8 +422,10 @@ class Navigator:
                             f"{self._backaway.distance_m:.2f} m")
         if st in ("done", "failed"):
             if self._pending_keep_out is not None:
-                self.keep_outs.append(clear_of_rover(self.spec, self._pending_keep_out, pose,
-                                                     rp.clear_margin_m, rp.min_keep_out_radius_m))
+                kept = clear_of_rover(self.spec, self._pending_keep_out, pose,
+                                      rp.clear_margin_m, rp.min_keep_out_radius_m)
+                if kept is not None:
+                    self.keep_outs.append(kept)
                 self._pending_keep_out = None
             self._reset_parts()
             self.phase = "plan"

@@ -128,7 +128,7 @@ class RecoveryParams:
             on site 3) (s).
         clear_margin_m: A keep-out placed after a back-off is shrunk to keep this gap to
             the rover where it stands (``clear_of_rover``) (m)...
-        min_keep_out_radius_m: ...down to at most this radius (m).
+        min_keep_out_radius_m: ...or dropped if it would be smaller than this (m).
         thermal_hold: Stop and cool before a winding passes its limit
             (``server.autonomy.thermal_hold``).
     """
@@ -227,7 +227,7 @@ def keep_out_at_wheel(spec: RoverSpec, params: RecoveryParams, event_pose: Pose,
 
 
 def clear_of_rover(spec: RoverSpec, keep_out: KeepOut, pose: Pose, margin_m: float,
-                   min_radius_m: float) -> KeepOut:
+                   min_radius_m: float) -> KeepOut | None:
     """The keep-out, shrunk so that the rover standing at ``pose`` lies outside it.
 
     A repeat snag grows the keep-out (``repeat_growth``), and a back-off that stalls ends
@@ -235,7 +235,9 @@ def clear_of_rover(spec: RoverSpec, keep_out: KeepOut, pose: Pose, margin_m: flo
     inside an obstacle and finds no path (site 3, seed 11: the rover stood 0.69 m from the
     centre of a 0.9 m pillar). The rover is taken as the rectangle of its wheel footprint
     grown by a wheel radius (and the hub, sideways); the pillar's edge keeps ``margin_m``
-    from it, and its radius never drops below ``min_radius_m``.
+    from it. A pillar that would have to shrink below ``min_radius_m`` is dropped (None):
+    its spot lies under the rover, which stands there, and a pillar under the wheels makes
+    the start pose unsettleable (site 3, seed 7).
 
     Args:
         spec: Rover geometry.
@@ -243,6 +245,9 @@ def clear_of_rover(spec: RoverSpec, keep_out: KeepOut, pose: Pose, margin_m: flo
         pose: world_from_rover where the back-off ended (G).
         margin_m: Gap between the pillar and the rover's outline (m).
         min_radius_m: Smallest radius kept (m).
+
+    Returns:
+        The keep-out (itself if it already clears the rover), or None.
     """
     fp = spec.footprint_array
     ax = float(np.max(np.abs(fp[:, 0]))) + spec.wheel_radius_m
@@ -251,9 +256,11 @@ def clear_of_rover(spec: RoverSpec, keep_out: KeepOut, pose: Pose, margin_m: flo
     dx, dy = keep_out.x - pose.x, keep_out.y - pose.y
     px, py = cy * dx + sy * dy, -sy * dx + cy * dy
     gap = math.hypot(max(abs(px) - ax, 0.0), max(abs(py) - ay, 0.0)) - margin_m
-    radius = min(keep_out.radius_m, max(gap, min_radius_m))
-    if radius == keep_out.radius_m:
+    if gap >= keep_out.radius_m:
         return keep_out
+    if gap < min_radius_m:
+        return None
+    radius = gap
     return KeepOut(keep_out.x, keep_out.y, float(radius), keep_out.z_top_m, keep_out.kind)
 
 

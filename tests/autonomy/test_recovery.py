@@ -197,22 +197,24 @@ def test_a_keep_out_never_swallows_the_rover_it_was_placed_for(x, y, r, yaw) -> 
     pose = Pose.from_xyz_rpy(0.3, -0.2, 0.75, 0.0, 0.0, yaw)
     k = KeepOut(x, y, r, 1.0, "hub_snag")
     out = clear_of_rover(SPEC, k, pose, margin_m=0.1, min_radius_m=0.1)
-    assert (out.x, out.y, out.z_top_m, out.kind) == (k.x, k.y, k.z_top_m, k.kind)
-    assert 0.1 - 1e-9 <= out.radius_m <= r + 1e-12
     gap = float(np.min(np.hypot(*(_rover_area_points(pose) - [x, y]).T)))
     step = 0.03  # grid spacing is about 2.5 cm
-    if out.radius_m > 0.1 + 1e-9:
-        assert gap >= out.radius_m + 0.1 - step  # the pillar stays 10 cm off the rover
+    if out is None:  # dropped: even a 0.1 m pillar would come within 10 cm of the rover
+        assert gap <= 0.1 + 0.1 + step
+        return
+    assert (out.x, out.y, out.z_top_m, out.kind) == (k.x, k.y, k.z_top_m, k.kind)
+    assert 0.1 - 1e-9 <= out.radius_m <= r + 1e-12
+    assert gap >= out.radius_m + 0.1 - step  # the pillar stays 10 cm off the rover
     if out.radius_m < r:
         assert gap <= r + 0.1 + step  # only shrunk when it would come nearer than that
 
 
-def test_a_far_keep_out_is_left_as_it_is_and_a_near_one_shrinks() -> None:
+def test_a_far_keep_out_is_left_as_it_is_a_near_one_shrinks_and_one_underneath_goes() -> None:
     pose = Pose.from_xyz_rpy(0.0, 0.0, 0.75, 0.0, 0.0, 0.0)
     far = KeepOut(5.0, 0.0, 0.9, 1.0, "hub_snag")
     assert clear_of_rover(SPEC, far, pose, 0.1, 0.1) is far
     ax = float(np.max(np.abs(SPEC.footprint_array[:, 0]))) + SPEC.wheel_radius_m
     near = KeepOut(ax + 0.5, 0.0, 0.9, 1.0, "hub_snag")  # 0.5 m ahead of the front wheels
-    assert clear_of_rover(SPEC, near, pose, 0.1, 0.1).radius_m == pytest.approx(0.4)
-    on = KeepOut(0.0, 0.0, 0.9, 1.0, "hub_snag")  # under the rover
-    assert clear_of_rover(SPEC, on, pose, 0.1, 0.1).radius_m == pytest.approx(0.1)
+    shrunk = clear_of_rover(SPEC, near, pose, 0.1, 0.1)
+    assert shrunk is not None and shrunk.radius_m == pytest.approx(0.4)
+    assert clear_of_rover(SPEC, KeepOut(0.0, 0.0, 0.9, 1.0, "hub_snag"), pose, 0.1, 0.1) is None
