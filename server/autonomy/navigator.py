@@ -125,6 +125,7 @@ class Navigator:
         self.thermal = ThermalHold(spec.thermal.limit_c, rp.thermal_hold if rp.enabled else
                                    replace(rp.thermal_hold, enabled=False))
         self._cool_from = ""  # the phase a thermal hold interrupted
+        self._hold_q = np.zeros((4, 5))  # joint angles held during it (rad)
 
     # ----------------------------------------------------------------- helpers
     def _fail(self, kind: str, message: str) -> None:
@@ -150,9 +151,15 @@ class Navigator:
         else:
             targets = [goal]
         last_err = "no reachable sub-goal on the local map"
+        rp = self.params.recovery
+        # Keep-outs are kept at full size; each plan sees them shrunk (or dropped) to stay
+        # off the rover where it stands (a pillar under the wheels: no settleable start).
+        cleared = (clear_of_rover(self.spec, k, pose, rp.clear_margin_m, rp.min_keep_out_radius_m)
+                   for k in self.keep_outs)
+        keep_outs = tuple(k for k in cleared if k is not None)
         for target in targets:
             try:
-                path = self.plan_fn(tmap, start, target, tuple(self.keep_outs))
+                path = self.plan_fn(tmap, start, target, keep_outs)
             except EuropaNavError as exc:
                 last_err = f"{type(exc).__name__}: {exc}"
                 continue
@@ -311,8 +318,8 @@ class Navigator:
             vx, wz, mode = self._recover_step(pose, t)
         if self.status is not None:
             vx = wz = 0.0
-        if self.phase == "cool":  # hold every joint where it is: a jammed joint lets go
-            q = np.asarray(frame.joint_positions_rad, dtype=float)
+        if self.phase == "cool":  # hold every joint where the hold began: a jam lets go
+            q = self._hold_q
             self.rover.command(JointCommand(steer_angles_rad=q[:, 3].copy(),
                                             wheel_speeds_rad_s=np.zeros(4),
                                             limb_positions_rad=q[:, :3].copy()))
@@ -366,6 +373,7 @@ class Navigator:
         _, change = self.thermal.update(frame.winding_temps_c, t)
         if change == "start":
             self._cool_from, self.phase = self.phase, "cool"
+            self._hold_q = np.array(frame.joint_positions_rad, dtype=float)
             self.tracker.clear()
             self._reset_parts()
         elif change == "end":
@@ -422,10 +430,7 @@ class Navigator:
                             f"{self._backaway.distance_m:.2f} m")
         if st in ("done", "failed"):
             if self._pending_keep_out is not None:
-                kept = clear_of_rover(self.spec, self._pending_keep_out, pose,
-                                      rp.clear_margin_m, rp.min_keep_out_radius_m)
-                if kept is not None:
-                    self.keep_outs.append(kept)
+                self.keep_outs.append(self._pending_keep_out)  # full size; see _plan
                 self._pending_keep_out = None
             self._reset_parts()
             self.phase = "plan"

@@ -98,7 +98,7 @@ class NavTick:
     frame: SensorFrame
     estimate: Pose
     health: str
-    phase: str  # tracker state, or wait_map / plan / recover / done
+    phase: str  # tracker state, or wait_map / plan / stop / backing / cool / localizing / done
     goal_index: int
     waypoint_index: int
     nearest_index: int

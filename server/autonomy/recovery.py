@@ -126,8 +126,8 @@ class RecoveryParams:
         backoff_stall_s: A back-off whose displacement has not grown by 2 cm for this
             long ends there (a wedged rover reversing on for 40 s overheated a hip motor
             on site 3) (s).
-        clear_margin_m: A keep-out placed after a back-off is shrunk to keep this gap to
-            the rover where it stands (``clear_of_rover``) (m)...
+        clear_margin_m: Each plan sees every keep-out shrunk to keep this gap to the rover
+            where it stands (``clear_of_rover``; stored keep-outs keep their size) (m)...
         min_keep_out_radius_m: ...or dropped if it would be smaller than this (m).
         thermal_hold: Stop and cool before a winding passes its limit
             (``server.autonomy.thermal_hold``).
@@ -228,9 +228,10 @@ def keep_out_at_wheel(spec: RoverSpec, params: RecoveryParams, event_pose: Pose,
 
 def clear_of_rover(spec: RoverSpec, keep_out: KeepOut, pose: Pose, margin_m: float,
                    min_radius_m: float) -> KeepOut | None:
-    """The keep-out, shrunk so that the rover standing at ``pose`` lies outside it.
+    """The keep-out as a plan from ``pose`` sees it: shrunk so the rover there lies outside.
 
-    A repeat snag grows the keep-out (``repeat_growth``), and a back-off that stalls ends
+    The navigator stores keep-outs at full size and applies this to each at every plan. A
+    repeat snag grows the keep-out (``repeat_growth``), and a back-off that stalls ends
     close to the spot, so the pillar could swallow the rover itself; the replan then starts
     inside an obstacle and finds no path (site 3, seed 11: the rover stood 0.69 m from the
     centre of a 0.9 m pillar). The rover is taken as the rectangle of its wheel footprint

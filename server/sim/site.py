@@ -54,7 +54,7 @@ class Site:
         resolution_m: Heightfield node spacing (m).
         drivable_xy: (N, 2) float32 centres (x, y in G, m) of the drivable 0.2 m blocks,
             >= 2 m inside the map, away from overhangs and >= 1.5 m clear of fragile
-            patches: where other goals may go (``sites.missions.pick_goals``). None for a
+            patches: where other goals may go (``sites.goals.pick_goals``). None for a
             loaded mesh.
     """
 

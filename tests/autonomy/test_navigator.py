@@ -452,3 +452,18 @@ def test_no_path_after_a_back_off_backs_away_further_then_replans() -> None:
                recovery=RecoveryParams(max_extra_backoffs=0))
     run(nav)
     assert nav.status == "failed" and nav.failure_class == "hub_snag"
+
+
+def test_each_plan_sees_keep_outs_clear_of_the_rover_while_they_keep_their_size() -> None:
+    from server.autonomy.recovery import KeepOut
+
+    rover = UnicycleRover()
+    plan, calls = straight_plan()
+    nav = make(rover, plan, goals=[(6.0, 0.0)])
+    under = KeepOut(0.0, 0.0, 0.9, 1.0, "hub_snag")  # right under the rover's start
+    ahead = KeepOut(3.0, 0.0, 0.5, 1.0, "hub_snag")
+    nav.keep_outs = [under, ahead]
+    run(nav)
+    assert nav.status == "completed", nav.message
+    assert calls[0] == (ahead,)  # the pillar under the wheels is dropped for this plan
+    assert nav.keep_outs == [under, ahead]  # the stored ones are unchanged

@@ -100,7 +100,12 @@ def test_the_navigator_stands_to_cool_then_replans_and_completes() -> None:
     assert nav.status == "completed", nav.message
     assert nav.thermal.holds >= 1 and rover.peak_c < LIMIT_C
     cool = [t for t in ticks if t.phase == "cool"]
-    assert cool and all(t.vx_mps == 0.0 and t.wz_rad_s == 0.0 for t in cool)
+    assert cool
+    # The rover stands while it cools: no pose change across any tick of a hold.
+    for a, b in zip(ticks[:-1], ticks[1:], strict=True):
+        if a.phase == "cool" and b.phase == "cool":
+            assert (b.estimate.x, b.estimate.y, b.estimate.yaw) == (a.estimate.x, a.estimate.y,
+                                                                   a.estimate.yaw)
     assert len(calls) == 1 + nav.thermal.holds  # each hold ends in a re-plan from there
     assert nav.recoveries == 0 and not nav.events
 
