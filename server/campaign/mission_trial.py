@@ -21,7 +21,8 @@ TRACE_DECIMALS = 4
 MAX_PLANS = 8
 """Most plans (the last ones) kept per trial for the figures."""
 MULTI_GOALS = 2
-"""Goals of a "multi" trial: the first two suggested (25-45 m of legs on the 40 m sites;
+"""Goals of a "multi" trial: two drawn with the site's ``leg_m``, or else the first two
+suggested (25-45 m of legs on the 40 m sites;
 the paper's longest multiple-goal trial drove 31 m, and all four suggested goals, 40-78 m,
 would not fit the campaign's time budget)."""
 GOAL_STREAM = 0x60A1
@@ -34,7 +35,8 @@ def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
     Explicit goal sets are used as given. Otherwise the site is generated from the trial's
     seed (as run_mission does). With ``leg_m``, 1 ("single") or ``MULTI_GOALS`` ("multi")
     goals are drawn from its drivable ground with legs in that range, from an rng seeded by
-    the trial's seed (so every cell's trial k on a site drives the same goals). Without,
+    the trial's seed (so every cell's trial k on a site drives the same first goal, unless
+    the two-goal draw needed a second attempt). Without,
     a "single" trial takes the first of the site's suggested goals and a "multi" trial the
     first ``MULTI_GOALS`` of them, in order.
     """
