@@ -125,7 +125,6 @@ class Navigator:
         self.thermal = ThermalHold(spec.thermal.limit_c, rp.thermal_hold if rp.enabled else
                                    replace(rp.thermal_hold, enabled=False))
         self._cool_from = ""  # the phase a thermal hold interrupted
-        self._hold_q = np.zeros((4, 5))  # joint angles held during it (rad)
 
     # ----------------------------------------------------------------- helpers
     def _fail(self, kind: str, message: str) -> None:
@@ -318,8 +317,11 @@ class Navigator:
             vx, wz, mode = self._recover_step(pose, t)
         if self.status is not None:
             vx = wz = 0.0
-        if self.phase == "cool":  # hold every joint where the hold began: a jam lets go
-            q = self._hold_q
+        if self.phase == "cool":
+            # Hold every joint at this tick's angle: a compliant hold, so a joint jammed at
+            # its current limit yields and unloads. Holding the angles of the hold's start
+            # instead kept a hip loaded and seed 7 (site 3) overheated again in the hold.
+            q = np.asarray(frame.joint_positions_rad, dtype=float)
             self.rover.command(JointCommand(steer_angles_rad=q[:, 3].copy(),
                                             wheel_speeds_rad_s=np.zeros(4),
                                             limb_positions_rad=q[:, :3].copy()))
@@ -373,7 +375,6 @@ class Navigator:
         _, change = self.thermal.update(frame.winding_temps_c, t)
         if change == "start":
             self._cool_from, self.phase = self.phase, "cool"
-            self._hold_q = np.array(frame.joint_positions_rad, dtype=float)
             self.tracker.clear()
             self._reset_parts()
         elif change == "end":
