@@ -72,8 +72,8 @@ def test_holding_always_starts_hot_and_ends_cool_or_late(temps) -> None:
 class HotRover(UnicycleRover):
     """Moving inside a hot zone heats a winding 4 C/s; it cools towards 35 C otherwise."""
 
-    def __init__(self, hot_zone):
-        super().__init__()
+    def __init__(self, hot_zone, snag_zones=()):
+        super().__init__(snag_zones=snag_zones)
         self.hot_zone = hot_zone
         self.temp_c = 35.0
         self.peak_c = 35.0
@@ -118,3 +118,25 @@ def test_without_recovery_there_is_no_hold() -> None:
     assert nav.status == "completed"  # this fake has no overheating check
     assert nav.thermal.holds == 0 and "cool" not in {t.phase for t in ticks}
     assert rover.peak_c > LIMIT_C
+
+
+def test_a_hold_while_backing_off_goes_on_backing_afterwards_and_completes() -> None:
+    # Snag at x = 3 m; moving near it heats a winding, so the back-off itself runs hot.
+    rover = HotRover(hot_zone=(3.0, 0.0, 2.5), snag_zones=[(3.0, 0.0, 0.3)])
+    rover.temp_c = 100.0  # already warm when the snag comes
+    plan, _ = straight_plan()
+    nav = make(rover, plan, goals=[(6.0, 0.0)])
+    ticks = run(nav, t_max=3000.0)
+    assert nav.status == "completed", nav.message
+    assert nav.recoveries == 1 and rover.peak_c < LIMIT_C
+    phases = [t.phase for t in ticks]
+    backing_then_cool = [i for i in range(1, len(phases))
+                         if phases[i - 1] == "backing" and phases[i] == "cool"]
+    assert backing_then_cool, "the hold should start during the back-off"
+    i = backing_then_cool[0]
+    j = i + phases[i:].index(next(p for p in phases[i:] if p != "cool"))
+    assert phases[j] == "backing"  # the back-off goes on after the hold...
+    held_s = ticks[j].t_s - ticks[i].t_s
+    assert held_s > 5.0
+    # ...and the hold's time did not count against the back-off's timeout or stall clocks.
+    assert min(t.vx_mps for t in ticks[j:] if t.phase == "backing") < 0.0
