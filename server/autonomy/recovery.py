@@ -12,7 +12,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -243,7 +243,7 @@ def clear_of_rover(spec: RoverSpec, keep_out: KeepOut, pose: Pose, margin_m: flo
     Args:
         spec: Rover geometry.
         keep_out: The pillar to place (G, m).
-        pose: world_from_rover where the back-off ended (G).
+        pose: world_from_rover where the plan starts (G).
         margin_m: Gap between the pillar and the rover's outline (m).
         min_radius_m: Smallest radius kept (m).
 
@@ -261,8 +261,7 @@ def clear_of_rover(spec: RoverSpec, keep_out: KeepOut, pose: Pose, margin_m: flo
         return keep_out
     if gap < min_radius_m:
         return None
-    radius = gap
-    return KeepOut(keep_out.x, keep_out.y, float(radius), keep_out.z_top_m, keep_out.kind)
+    return replace(keep_out, radius_m=float(gap))
 
 
 def backoff_for_turn_m(spec: RoverSpec, params: RecoveryParams, event_pose: Pose,

@@ -14,10 +14,11 @@ import numpy as np
 
 from server.autonomy.errors import InvalidInput
 from server.sim.site import FragilePatch, Site
+from server.sim.sites.missions import LEG_SPREAD, extend_legs
 
 FRAGILE_CLEARANCE_M = 1.5
 """Goals keep this far (m) beyond a fragile patch's radius, as the suggested goals do."""
-SPREAD = 0.6
+SPREAD = LEG_SPREAD
 """A new goal keeps at least SPREAD x leg_min_m (m) from the start and earlier goals."""
 ATTEMPTS = 60
 
@@ -67,14 +68,7 @@ def pick_goals(
     xy = np.asarray(site.drivable_xy, dtype=np.float64)
     start = np.asarray(site.mission.start[:2], dtype=np.float64)
     for _ in range(ATTEMPTS):
-        pts = [start]
-        for _g in range(count):
-            d = np.linalg.norm(xy - pts[-1], axis=1)
-            far = np.min(np.stack([np.linalg.norm(xy - p, axis=1) for p in pts]), axis=0)
-            ok = np.nonzero((d >= leg_min_m) & (d <= leg_max_m) & (far >= SPREAD * leg_min_m))[0]
-            if ok.size == 0:
-                break
-            pts.append(xy[int(rng.choice(ok))])
+        pts = extend_legs(rng, xy, [start], count, leg_min_m, leg_max_m)
         if len(pts) == count + 1:
             return tuple((round(float(p[0]), 3), round(float(p[1]), 3)) for p in pts[1:])
     raise InvalidInput(

@@ -95,6 +95,33 @@ def drivable_candidates(drv: Drivability, size_m: float, max_relief_m: float) ->
     return np.column_stack([c[ok], r[ok]])
 
 
+LEG_SPREAD = 0.6
+"""A new mission point keeps at least LEG_SPREAD x the shortest leg from every earlier one."""
+
+
+def extend_legs(rng: np.random.Generator, xy: np.ndarray, pts: list[np.ndarray], count: int,
+                leg_min: float, leg_max: float) -> list[np.ndarray]:
+    """``pts`` extended by up to ``count`` points of ``xy``, each leg_min..leg_max (m) from
+    the last and >= LEG_SPREAD x leg_min from all earlier; stops early where none fits.
+
+    Args:
+        rng: Random generator (one ``choice`` per point added).
+        xy: (N, 2) candidate points in G (m).
+        pts: The points so far (at least the start); a new list is returned.
+        count: Points to add.
+        leg_min, leg_max: Leg length range (m).
+    """
+    pts = list(pts)
+    for _ in range(count):
+        d = np.linalg.norm(xy - pts[-1], axis=1)
+        far = np.min(np.stack([np.linalg.norm(xy - p, axis=1) for p in pts]), axis=0)
+        ok = np.nonzero((d >= leg_min) & (d <= leg_max) & (far >= LEG_SPREAD * leg_min))[0]
+        if ok.size == 0:
+            break
+        pts.append(xy[int(rng.choice(ok))])
+    return pts
+
+
 def plan_mission(
     rng: np.random.Generator, cand: np.ndarray, size_m: float
 ) -> SiteMission | None:
@@ -113,14 +140,7 @@ def plan_mission(
         xy = xy[np.sort(rng.choice(len(xy), 20000, replace=False))]
     for n_goals in range(int(rng.integers(2, 5)), 1, -1):
         for _ in range(60):
-            pts = [xy[int(rng.integers(len(xy)))]]
-            for _g in range(n_goals):
-                d = np.linalg.norm(xy - pts[-1], axis=1)
-                far = np.min(np.stack([np.linalg.norm(xy - p, axis=1) for p in pts]), axis=0)
-                ok = np.nonzero((d >= leg_min) & (d <= leg_max) & (far >= 0.6 * leg_min))[0]
-                if ok.size == 0:
-                    break
-                pts.append(xy[int(rng.choice(ok))])
+            pts = extend_legs(rng, xy, [xy[int(rng.integers(len(xy)))]], n_goals, leg_min, leg_max)
             if len(pts) == n_goals + 1:
                 start, first = pts[0], pts[1]
                 yaw = float(np.arctan2(first[1] - start[1], first[0] - start[0]))
