@@ -7,6 +7,12 @@ connects start and goal. This module searches that grid instead: the graph is bu
 (plus a margin; the whole map if that fails), Dijkstra runs over drive edges weighted by
 length and mode (``RoverSpec.active_suspension_cost_weight``, as the planner's cost) and
 turn edges with a small cost, and the node path is shortcut greedily with valid motions.
+
+The start and goal join the grid by direct motions to nodes within ``attach_radius_m``.
+When none is valid (a rover wedged between faces after backing off a snag: on site 2 every
+motion out of its pose but one heading climbed a face, and no grid node within 1.5 m was
+reachable), a fan of straight motions along ``fan_headings`` headings and ``fan_lengths_m``
+lengths is tried, and the grid is joined from the ends of the valid ones (``fan_states``).
 ``Planner.plan(..., warm_start=...)`` re-checks every motion of the seed with its own
 checker, so a seed can never make a plan invalid. ``Planner.plan(..., lattice_fallback=True)``
 uses it when a leg finds no solution in its time (missions on the survey map, the API).
@@ -16,6 +22,7 @@ Frames: G, metres, radians.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +36,7 @@ from server.autonomy.planner.traversability import (
     TraversabilityGraph,
     build_traversability_graph,
 )
+from server.autonomy.transforms import wrap_angle
 
 State = tuple[float, float, float]
 Bounds = tuple[tuple[float, float], tuple[float, float]]
@@ -43,12 +51,20 @@ class LatticeConfig:
         box_margin_m: The graph first covers the start-goal bounding box grown by this (m).
         turn_cost_m: Cost of one heading step on the spot (m-equivalent).
         attach_radius_m: Grid nodes this close to the start or goal may be joined to it.
+        fan_lengths_m: Lengths of the fan's straight motions, tried when no node attaches
+            directly (m); empty: no fan.
+        fan_headings: Headings of the fan, evenly spaced from the state's own yaw (so
+            straight ahead and straight back are among them).
+        fan_max_ends: Valid fan ends joined to the grid at most (longest first).
     """
 
     graph: GraphConfig = GraphConfig(spacing_m=0.5, yaws=8, margin_m=0.6)
     box_margin_m: float = 8.0
     turn_cost_m: float = 0.1
     attach_radius_m: float = 0.75
+    fan_lengths_m: tuple[float, ...] = (0.25, 0.5, 0.75, 1.0, 1.5)
+    fan_headings: int = 32
+    fan_max_ends: int = 24
 
 
 def query_box(start: State, goal: State, margin_m: float, bounds_xy: Bounds) -> Bounds:
@@ -134,9 +150,85 @@ def _attach(graph: TraversabilityGraph, checker: MotionChecker, state: State, ra
     return np.asarray(nodes, dtype=np.int64), np.asarray(costs, dtype=float)
 
 
+def fan_states(checker: MotionChecker, state: State, config: LatticeConfig,
+               outward: bool, arrive: bool = False) -> list[tuple[State, float]]:
+    """States one straight motion from ``state`` (``outward``) or to it, with its cost.
+
+    Outward: ends ``state`` + L (cos a, sin a) at yaw a, reached by turning to a and driving
+    straight (no final turn). Inward: starts ``state`` - L (cos a, sin a) at yaw a, which
+    drive straight to ``state`` and then turn to its yaw, or (``arrive``) stop there at yaw
+    a (for a goal whose yaw is free: no turn at the goal). Headings a run from ``state``'s yaw
+    in ``fan_headings`` steps, lengths L over ``fan_lengths_m``. Only motions the checker
+    accepts are kept, longest first (the farther out of a pocket, the better it attaches),
+    at most ``fan_max_ends``.
+
+    Args:
+        checker: The plan's motion checker.
+        state: (x, y, yaw) in G (m, m, rad).
+        config: Fan settings.
+        outward: True for motions out of ``state`` (a start), False into it (a goal).
+        arrive: Inward motions end at yaw a, not at ``state``'s yaw.
+    """
+    x, y, yaw = state
+    cands: list[State] = []
+    for length in sorted(config.fan_lengths_m, reverse=True):
+        for k in range(config.fan_headings):
+            a = float(wrap_angle(yaw + 2.0 * np.pi * k / config.fan_headings))
+            sign = 1.0 if outward else -1.0
+            cands.append((x + sign * length * np.cos(a), y + sign * length * np.sin(a), a))
+    if not cands:
+        return []
+    there = np.asarray(cands, dtype=float)
+    here = np.tile(np.asarray(state, dtype=float), (len(cands), 1))
+    if arrive and not outward:
+        here[:, 2] = there[:, 2]
+    ok = checker.check_batch(here, there) if outward else checker.check_batch(there, here)
+    out: list[tuple[State, float]] = []
+    for c in (c for c, v in zip(cands, ok.tolist(), strict=True) if v):
+        end = (x, y, c[2]) if arrive else state
+        valid, cost = checker.evaluate(state, c) if outward else checker.evaluate(c, end)
+        if valid:
+            out.append((c, cost))
+        if len(out) >= config.fan_max_ends:
+            break
+    return out
+
+
+Joins = tuple[np.ndarray, np.ndarray, list[State | None]]
+"""Nodes joined to a state, the cheapest join cost of each, and the fan state each join
+goes through (None: a direct motion)."""
+
+
+def _join(graph: TraversabilityGraph, checker: MotionChecker, state: State,
+          config: LatticeConfig, to_graph: bool, how: str) -> Joins:
+    """Nodes joined to ``state`` by direct motions (``how`` "direct"), or through the fan's
+    ends (``fan_states``; "fan", or "arrive" for a goal reached at the fan's headings)."""
+    if how == "direct":
+        nodes, costs = _attach(graph, checker, state, config.attach_radius_m, to_graph)
+        return nodes, costs, [None] * int(nodes.size)
+    best: dict[int, tuple[float, State]] = {}
+    for via, fan_cost in fan_states(checker, state, config, outward=to_graph,
+                                    arrive=how == "arrive"):
+        n_via, c_via = _attach(graph, checker, via, config.attach_radius_m, to_graph)
+        for n, c in zip(n_via.tolist(), (c_via + fan_cost).tolist(), strict=True):
+            if n not in best or c < best[n][0]:
+                best[n] = (c, via)
+    keys = sorted(best)
+    return (np.asarray(keys, dtype=np.int64), np.asarray([best[k][0] for k in keys], dtype=float),
+            [best[k][1] for k in keys])
+
+
 def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionChecker,
-           start: State, goal: State, config: LatticeConfig, active: np.ndarray) -> list[State] | None:
+           start: State, goal: State, config: LatticeConfig, active: np.ndarray,
+           goal_yaws: Sequence[float] = ()) -> list[State] | None:
     """Cheapest lattice path start -> goal on a built graph, shortcut; None if none.
+
+    The start joins the grid by direct motions; if no goal is reached that way (nothing
+    joins, or only nodes of a dead end: a rover wedged in a pocket), through the fan too.
+    The goal is tried at its own yaw (joined directly, then through the fan), then, if
+    ``goal_yaws`` are given (a free yaw), at each of them in order (joined directly), and
+    last at whatever heading a fan motion arrives with; the chain ends at the first goal
+    pose a grid path reaches.
 
     Args:
         graph: The traversability graph.
@@ -144,29 +236,76 @@ def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionC
         start, goal: (x, y, yaw) in G (m, m, rad).
         config: Search settings.
         active: (N,) bool, node driven in active suspension (``LatticeGraphs.active``).
+        goal_yaws: Other yaws the goal may be reached at (rad), for a goal whose yaw is
+            free (the navigator only needs to get there).
     """
     if graph.node_count == 0:
         return None
-    src, src_cost = _attach(graph, checker, start, config.attach_radius_m, to_graph=True)
-    dst, dst_cost = _attach(graph, checker, goal, config.attach_radius_m, to_graph=False)
-    if src.size == 0 or dst.size == 0:
-        return None
-    p = graph.poses
     costs = edge_costs(graph, active, checker.spec.active_suspension_cost_weight, config.turn_cost_m)
-    # One virtual source joined to the start's nodes by their attach costs.
+    goals: list[tuple[State, str]] = [(goal, "direct"), (goal, "fan")]
+    goals += [((goal[0], goal[1], float(a)), "direct") for a in goal_yaws]
+    if goal_yaws:
+        goals.append((goal, "arrive"))
+    goal_joins: dict[int, Joins] = {}
+    direct = _join(graph, checker, start, config, to_graph=True, how="direct")
+    for fan in (False, True):
+        src = direct if not fan else _merge(direct, _join(graph, checker, start, config, True, "fan"))
+        if src[0].size == 0 or (fan and len(src[0]) == len(direct[0])):
+            continue  # nothing joins (or the fan added nothing to the direct try)
+        chain = _route(graph, checker, costs, src, goals, goal_joins, config, start)
+        if chain is not None:
+            return chain
+    return None
+
+
+def _merge(a: Joins, b: Joins) -> Joins:
+    """The union of two joins, keeping the cheaper join of a node in both."""
+    best: dict[int, tuple[float, State | None]] = {}
+    for nodes, costs, vias in (a, b):
+        for n, c, v in zip(nodes.tolist(), costs.tolist(), vias, strict=True):
+            if n not in best or c < best[n][0]:
+                best[n] = (c, v)
+    keys = sorted(best)
+    return (np.asarray(keys, dtype=np.int64), np.asarray([best[k][0] for k in keys], dtype=float),
+            [best[k][1] for k in keys])
+
+
+def _route(graph: TraversabilityGraph, checker: MotionChecker, costs: sparse.csr_matrix,
+           src: Joins, goals: list[tuple[State, str]], goal_joins: dict[int, Joins],
+           config: LatticeConfig, start: State) -> list[State] | None:
+    """Dijkstra from the start's joins; the chain to the first of ``goals`` (pose, how it
+    joins) that it reaches, shortcut; None if none. ``goal_joins`` caches each goal's
+    joins."""
+    p = graph.poses
     n = graph.node_count
-    src_row = sparse.csr_matrix((src_cost + 1e-9, (np.zeros(src.size, dtype=np.int64), src)), shape=(1, n + 1))
+    nodes, join_cost, vias = src
+    # One virtual source joined to the start's nodes by their join costs.
+    src_row = sparse.csr_matrix((join_cost + 1e-9, (np.zeros(nodes.size, dtype=np.int64), nodes)),
+                                shape=(1, n + 1))
     full = sparse.vstack([sparse.hstack([costs, sparse.csr_matrix((n, 1))]), src_row]).tocsr()
     dist, pred = csgraph.dijkstra(full, directed=True, indices=n, return_predecessors=True)
-    total = dist[dst] + dst_cost
-    if not np.isfinite(total).any():
-        return None
-    k = int(dst[int(np.argmin(total))])
-    nodes = [k]
-    while pred[nodes[-1]] != n:
-        nodes.append(int(pred[nodes[-1]]))
-    states = [start] + [tuple(float(v) for v in p[m]) for m in reversed(nodes)] + [goal]
-    return shortcut(states, checker)  # type: ignore[arg-type]
+    for i, (target, how) in enumerate(goals):
+        if i not in goal_joins:
+            goal_joins[i] = _join(graph, checker, target, config, to_graph=False, how=how)
+        dst, dst_cost, dst_via = goal_joins[i]
+        if dst.size == 0:
+            continue
+        total = dist[dst] + dst_cost
+        if not np.isfinite(total).any():
+            continue
+        end = int(np.argmin(total))
+        path = [int(dst[end])]
+        while pred[path[-1]] != n:
+            path.append(int(pred[path[-1]]))
+        first_via = vias[int(np.flatnonzero(nodes == path[-1])[0])]
+        states: list[State] = [start] + ([first_via] if first_via is not None else [])
+        states += [(float(p[m, 0]), float(p[m, 1]), float(p[m, 2])) for m in reversed(path)]
+        last_via = dst_via[end]
+        if last_via is not None and how == "arrive":
+            target = (target[0], target[1], last_via[2])
+        states += ([last_via] if last_via is not None else []) + [target]
+        return shortcut(states, checker)
+    return None
 
 
 class LatticeGraphs:
@@ -226,12 +365,16 @@ def _holds(outer: Bounds, inner: Bounds) -> bool:
 
 def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, goal: State,
                  bounds_xy: Bounds, config: LatticeConfig | None = None,
-                 graphs: LatticeGraphs | None = None) -> list[State] | None:
+                 graphs: LatticeGraphs | None = None, free_goal_yaw: bool = False,
+                 goal_yaw_steps: int = 24) -> list[State] | None:
     """A valid state chain start -> goal found on the traversability grid, or None.
 
     Searches the query's bounding box (grown by ``box_margin_m``) first, then the whole map.
     Every motion of the chain is a graph edge, an attachment or a shortcut, each checked by
-    ``checker``.
+    ``checker``. The chain ends at ``goal``, or with ``free_goal_yaw`` maybe at the goal's
+    (x, y) with another settleable yaw (the nearest to the goal's that the grid reaches):
+    a goal's yaw picked for the direction of arrival may be one no motion ends in (on
+    site 2 a goal at -2.31 rad joined no node, while 17 of its 20 settleable yaws did).
 
     Args:
         validity: State validity with the plan's settler and mode policy.
@@ -240,8 +383,18 @@ def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, 
         bounds_xy: ((xmin, ymin), (xmax, ymax)) of the map (m).
         config: Search settings.
         graphs: Graphs kept from earlier seeds on the same map (None: build afresh).
+        free_goal_yaw: The goal may be reached at any settleable yaw.
+        goal_yaw_steps: Yaws tried for a free goal, evenly spaced from the goal's own.
     """
     cfg = config or LatticeConfig()
+    goal_yaws: list[float] = []
+    if free_goal_yaw:
+        offsets = 2.0 * np.pi * np.arange(1, goal_yaw_steps) / goal_yaw_steps
+        offsets = np.asarray(wrap_angle(offsets), dtype=float)
+        offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
+        yaws = np.asarray(wrap_angle(goal[2] + offsets), dtype=float)
+        ok = validity.verdicts(np.full(yaws.size, goal[0]), np.full(yaws.size, goal[1]), yaws)
+        goal_yaws = [float(a) for a in yaws[ok]]
     graphs = graphs if graphs is not None else LatticeGraphs(max_graphs=1)
     boxes = [query_box(start, goal, cfg.box_margin_m, bounds_xy), bounds_xy]
     key = (id(checker.settler), checker.policy, checker.config)
@@ -250,7 +403,8 @@ def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, 
         if min(x1 - x0, y1 - y0) < 2 * cfg.graph.margin_m + 2 * cfg.graph.spacing_m:
             continue
         graph = graphs.get(key, box, validity, checker, cfg.graph)
-        chain = search(graph, validity, checker, start, goal, cfg, graphs.active(graph, validity))
+        chain = search(graph, validity, checker, start, goal, cfg, graphs.active(graph, validity),
+                       goal_yaws)
         if chain is not None:
             return chain
         if box == bounds_xy:

@@ -158,12 +158,15 @@ class Planner:
             endpoints.append((gx, gy, settle_endpoint(validity, f"goal {i + 1}", gx, gy, gyaw, hint)))
 
         legs: list[LegOutcome] = []
-        for a, b in zip(endpoints[:-1], endpoints[1:], strict=True):
+        for i in range(len(goals)):
+            a, b = endpoints[i], endpoints[i + 1]
             leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
                                   sampler, validity, checker, warm_start)
             if not leg.exact and lattice_fallback:
                 leg = self._lattice_retry(leg, a, b, planner, time_s, stop_at_first, allow_partial,
-                                          sampler, validity, checker)
+                                          sampler, validity, checker, free_yaw=len(goals[i]) == 2)
+                if leg.exact:
+                    endpoints[i + 1] = leg.states[-1]  # a free goal yaw the grid reached
             legs.append(leg)
             if not leg.exact:
                 break
@@ -174,15 +177,20 @@ class Planner:
         self, leg: LegOutcome, a: tuple[float, float, float], b: tuple[float, float, float],
         planner: str, time_s: float, stop_at_first: bool, allow_partial: bool,
         sampler: SurfaceSampler, validity: StateValidity, checker: MotionChecker,
+        free_yaw: bool = False,
     ) -> LegOutcome:
         """The leg solved again, seeded by a lattice path (``lattice_seed``), or the failed
-        leg with the grid search's time added. Times count from the leg's first attempt."""
+        leg with the grid search's time added. Times count from the leg's first attempt.
+        With ``free_yaw`` (a goal given without a yaw) the grid may reach the goal at another
+        yaw; the retried leg then ends there."""
         t0 = time.perf_counter()
-        chain = lattice_seed(validity, checker, a, b, self.bounds_xy, graphs=self.lattice_graphs)
+        chain = lattice_seed(validity, checker, a, b, self.bounds_xy, graphs=self.lattice_graphs,
+                             free_goal_yaw=free_yaw)
         if chain is None or chain_cost(chain, checker) is None:
             leg.plan_time_s += time.perf_counter() - t0
             return leg
         spent = leg.plan_time_s + (time.perf_counter() - t0)
+        b = chain[-1]
         retry = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
                                 sampler, validity, checker, chain)
         if not retry.exact:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -9,14 +11,18 @@ from server.autonomy.planner import MotionChecker, Planner
 from server.autonomy.planner.lattice_seed import (
     LatticeConfig,
     LatticeGraphs,
+    _attach,
+    fan_states,
     lattice_seed,
     query_box,
     shortcut,
 )
 from server.autonomy.planner.sampler import StateValidity
+from server.autonomy.planner.traversability import build_traversability_graph
 from server.autonomy.rover_spec import DEFAULT_SPEC as SPEC
 from server.autonomy.settle import Settler
 from server.autonomy.terrain_map import TerrainMap
+from server.autonomy.transforms import wrap_angle
 
 RES = 0.05
 WALL_X = (5.0, 5.4)  # a 0.4 m thick, 0.3 m tall wall across y ...
@@ -109,3 +115,104 @@ def test_query_box_is_grown_and_clipped() -> None:
     bounds = ((0.0, 0.0), (10.0, 8.0))
     assert query_box((2.0, 3.0, 0.0), (6.0, 1.0, 0.0), 1.0, bounds) == ((1.0, 0.0), (7.0, 4.0))
     assert query_box((2.0, 3.0, 0.0), (6.0, 1.0, 0.0), 50.0, bounds) == bounds
+
+
+# A rover wedged in a dead-end slot, 1.44 m wide (the rover's outline is 1.27 m), cut into
+# a 0.3 m plateau at 22.5 deg, off the grid's 45 deg headings: it cannot turn in the slot,
+# so it can only leave straight ahead, and no grid node near it is joined by a motion.
+SLOT_YAW = float(np.radians(22.5))
+SLOT_START = (4.4, 4.0, SLOT_YAW)
+SLOT_GOAL = (9.0, 4.0, 0.0)
+FAN = LatticeConfig(box_margin_m=3.0, fan_lengths_m=(1.0, 2.0, 3.0))
+
+
+def _slot_map(half_width_m: float = 0.72) -> TerrainMap:
+    n_x, n_y = int(12.0 / RES) + 1, int(8.0 / RES) + 1
+    x = np.arange(n_x)[:, None] * RES + np.zeros(n_y)[None, :]
+    y = np.arange(n_y)[None, :] * RES + np.zeros(n_x)[:, None]
+    c, s = np.cos(SLOT_YAW), np.sin(SLOT_YAW)
+    u = (x - SLOT_START[0]) * c + (y - SLOT_START[1]) * s
+    v = -(x - SLOT_START[0]) * s + (y - SLOT_START[1]) * c
+    low = ((u > -1.2) & (np.abs(v) < half_width_m)) | (x >= 6.0)
+    return TerrainMap.from_heightfield(np.where(low, 0.0, 0.3), RES)
+
+
+@pytest.fixture(scope="module")
+def slot_map() -> TerrainMap:
+    return _slot_map()
+
+
+def test_a_wedged_start_leaves_through_the_fan(slot_map: TerrainMap) -> None:
+    validity, checker, planner = _tools(slot_map)
+    graph = build_traversability_graph(validity, checker, planner.bounds_xy, FAN.graph)
+    direct, _ = _attach(graph, checker, SLOT_START, FAN.attach_radius_m, to_graph=True)
+    assert direct.size == 0  # the case the fan is for: no grid node joins the start
+    assert lattice_seed(validity, checker, SLOT_START, SLOT_GOAL, planner.bounds_xy,
+                        replace(FAN, fan_lengths_m=())) is None
+    chain = lattice_seed(validity, checker, SLOT_START, SLOT_GOAL, planner.bounds_xy, FAN)
+    assert chain is not None and chain[0] == SLOT_START and chain[-1] == SLOT_GOAL
+    checks = [checker.check(a, b) for a, b in zip(chain[:-1], chain[1:], strict=True)]
+    assert all(c.valid for c in checks)
+    # The first motion drives out along the slot, turning by a few degrees at most, and no
+    # wheel ever touches the plateau.
+    first = checks[0]
+    assert np.allclose(first.poses.yaw[first.poses.kind < 2], SLOT_YAW, atol=0.06)
+    for c in checks:
+        assert np.nanmax(c.result.contacts_world[..., 2]) < 0.05
+
+
+def test_a_wedged_start_in_a_dead_end_of_the_grid_still_leaves() -> None:
+    # 1.6 m wide: two grid nodes in the slot join the start, but they lead nowhere.
+    tmap = _slot_map(half_width_m=0.8)
+    validity, checker, planner = _tools(tmap)
+    graph = build_traversability_graph(validity, checker, planner.bounds_xy, FAN.graph)
+    direct, _ = _attach(graph, checker, SLOT_START, FAN.attach_radius_m, to_graph=True)
+    assert direct.size > 0
+    assert not any(np.isin(graph.reachable_from(int(d)),
+                           np.flatnonzero(graph.poses[:, 0] > 7.0)).any() for d in direct)
+    chain = lattice_seed(validity, checker, SLOT_START, SLOT_GOAL, planner.bounds_xy, FAN)
+    assert chain is not None and chain[-1] == SLOT_GOAL
+    assert all(checker.check(a, b).valid for a, b in zip(chain[:-1], chain[1:], strict=True))
+
+
+def test_fan_states_are_valid_motions_longest_first(slot_map: TerrainMap) -> None:
+    _, checker, _ = _tools(slot_map)
+    out = fan_states(checker, SLOT_START, FAN, outward=True)
+    assert out  # straight along the slot
+    lengths = [np.hypot(s[0] - SLOT_START[0], s[1] - SLOT_START[1]) for s, _ in out]
+    assert lengths == sorted(lengths, reverse=True)
+    for s, cost in out:
+        chk = checker.check(SLOT_START, s)
+        assert chk.valid and cost == pytest.approx(chk.cost)
+        assert abs(float(wrap_angle(s[2] - SLOT_YAW))) < 0.2  # only along the slot
+    inward = fan_states(checker, (8.0, 2.0, 0.0), replace(FAN, fan_max_ends=5), outward=False)
+    assert len(inward) == 5  # open ground: capped
+    assert all(checker.check(s, (8.0, 2.0, 0.0)).valid for s, _ in inward)
+
+
+def test_a_free_goal_yaw_is_reached_at_a_yaw_the_grid_ends_in(slot_map: TerrainMap) -> None:
+    # A goal at the slot's closed end facing out of it: settleable, but no motion ends
+    # there (the rover drives in facing in, and cannot turn in the slot).
+    validity, checker, planner = _tools(slot_map)
+    goal = (SLOT_START[0] - 0.3 * np.cos(SLOT_YAW), SLOT_START[1] - 0.3 * np.sin(SLOT_YAW),
+            SLOT_YAW)
+    assert validity(*goal)
+    start = (8.0, 4.5, np.pi)
+    assert lattice_seed(validity, checker, start, goal, planner.bounds_xy, FAN) is None
+    chain = lattice_seed(validity, checker, start, goal, planner.bounds_xy, FAN, free_goal_yaw=True)
+    assert chain is not None and chain[-1][:2] == goal[:2]
+    assert abs(float(wrap_angle(chain[-1][2] - SLOT_YAW - np.pi))) < 0.3  # facing in
+    assert all(checker.check(a, b).valid for a, b in zip(chain[:-1], chain[1:], strict=True))
+
+
+def test_the_planner_leaves_a_wedged_start_and_the_path_settles(slot_map: TerrainMap) -> None:
+    planner = Planner(slot_map, SPEC)
+    path = planner.plan(SLOT_START, [SLOT_GOAL[:2]], time_s=0.5, stop_at_first=True, seed=0,
+                        lattice_fallback=True)
+    assert path.status == "exact"
+    first = path.poses[0].pose
+    assert (first.x, first.y) == pytest.approx(SLOT_START[:2])
+    xs, ys, yaws = (np.array([getattr(p.pose, f) for p in path.poses]) for f in ("x", "y", "yaw"))
+    assert Settler(slot_map, SPEC).settle(xs, ys, yaws).ok.all()
+    end = path.poses[-1].pose
+    assert np.hypot(end.x - SLOT_GOAL[0], end.y - SLOT_GOAL[1]) < 1e-6
