@@ -36,6 +36,8 @@ def _common(p: argparse.ArgumentParser, site: int) -> None:
                    help="with no --goal: all of each seed's suggested goals, or the first only")
     p.add_argument("--localizer", default="slam", choices=("slam", "truth"))
     p.add_argument("--plan-time", type=float, default=5.0)
+    p.add_argument("--plan-budget", default="motions", choices=("motions", "time"),
+                   help="count --plan-time in motion checks (deterministic) or in seconds")
     p.add_argument("--max-sim", type=float, default=900.0)
     p.add_argument("--json", action="store_true", help="(output is always JSON)")
 
@@ -75,7 +77,7 @@ def _run(args: argparse.Namespace, **over: Any) -> dict[str, Any]:
             goals = [(float(gx), float(gy))]
     kw: dict[str, Any] = {"site_id": args.site, "size_m": args.size, "goals": goals,
                           "localizer": args.localizer, "plan_time_s": args.plan_time,
-                          "max_sim_s": args.max_sim}
+                          "plan_budget": args.plan_budget, "max_sim_s": args.max_sim}
     kw.update(over)
     res = run_mission(MissionConfig(**kw)).to_dict()
     out = {k: res.get(k) for k in SUMMARY_KEYS}

@@ -49,6 +49,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--recovery", action=argparse.BooleanOptionalAction, default=True)
     r.add_argument("--planner", default="abitstar")
     r.add_argument("--plan-time", type=float, default=5.0, help="planner budget per plan (s)")
+    r.add_argument("--plan-budget", default="motions", choices=("motions", "time"),
+                   help="count --plan-time in motion checks (200 per s: same seed, same run "
+                        "on any machine) or in wall-clock seconds")
     r.add_argument("--max-sim", type=float, default=1200.0, help="sim-time limit (s)")
     r.add_argument("--out", type=Path, default=None, help="folder for log, summary, figures")
     r.add_argument("--json", action="store_true", help="print the full JSON result")
@@ -60,7 +63,8 @@ def config_from_args(args: argparse.Namespace) -> MissionConfig:
     return MissionConfig(site_id=args.site, seed=args.seed, size_m=args.size, goals=goals,
                          modes=args.modes, single_mode=args.single_mode, map_kind=args.map_kind, localizer=args.localizer,
                          recovery=args.recovery, planner=args.planner,
-                         plan_time_s=args.plan_time, max_sim_s=args.max_sim, out_dir=args.out)
+                         plan_time_s=args.plan_time, plan_budget=args.plan_budget,
+                         max_sim_s=args.max_sim, out_dir=args.out)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -5,8 +5,8 @@ puts a SimRover at the site's start, and runs the engine's Navigator with a Loca
 (SLAM or truth), the Planner (in process), the MobilityController and the FailureMonitor
 until the last goal, a disengagement, a cancel or the sim-time limit. Truth is used only
 to score the run. The types live in ``server.sim.mission_types`` and are re-exported.
-Same config (seed) -> same run: the planner stops at its first solution (time-independent)
-unless ``MissionConfig.plan_stop_at_first`` is False.
+Same config (seed) -> same run: the planner's budget is counted in motion checks
+(``MissionConfig.plan_budget``), not in seconds, so a loaded machine plans the same paths.
 """
 
 from __future__ import annotations
@@ -27,6 +27,8 @@ from server.autonomy.transforms import Pose
 from server.sim.mission_record import MissionRecord
 from server.sim.mission_types import (
     METRIC_KEYS,
+    MOTIONS_PER_PLAN_S,
+    PLAN_TIME_CAP_FACTOR,
     MissionConfig,
     MissionControl,
     MissionResult,
@@ -83,15 +85,21 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
         # A local-only sub-goal lies within a few metres and may be unreachable on the
         # partial map; allow_partial then spends the whole budget (no exact solution ends
         # it early), for each of up to four candidates, at every replan. Cap it.
-        time_s = cfg.plan_time_s if cfg.map_kind == "global" else \
+        budget_s = cfg.plan_time_s if cfg.map_kind == "global" else \
             min(cfg.plan_time_s, LOCAL_PLAN_TIME_S)
+        # A budget in motion checks: the same seed plans the same paths on a loaded machine
+        # (a first plan past a 5 s wall-clock budget used to go to the lattice fallback).
+        by_motions = cfg.plan_budget == "motions"
+        max_motions = max(1, round(budget_s * MOTIONS_PER_PLAN_S)) if by_motions else None
+        time_s = budget_s * PLAN_TIME_CAP_FACTOR if by_motions else budget_s
 
         def run(s: tuple[float, float, float]) -> PlannedPath:
             return planner.plan(
                 s, [goal], planner=cfg.planner, time_s=time_s, modes=cfg.modes,
                 single_mode=cfg.single_mode,
                 stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
-                allow_partial=cfg.map_kind == "local", lattice_fallback=cfg.map_kind == "global")
+                allow_partial=cfg.map_kind == "local", lattice_fallback=cfg.map_kind == "global",
+                max_motions=max_motions)
 
         near_key = (key, tuple(start))
         if cache.get("near_key") == near_key:  # same start on the same map: known to fail

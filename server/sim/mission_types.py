@@ -20,6 +20,14 @@ from server.autonomy.transforms import Pose
 MissionStatus = Literal["completed", "failed", "cancelled", "error"]
 MAP_KINDS = ("global", "local")
 LOCALIZERS = ("slam", "truth")
+PLAN_BUDGETS = ("motions", "time")
+MOTIONS_PER_PLAN_S = 200
+"""Motion checks per second of planning budget (``plan_budget`` "motions"): ABIT* checked
+793-1,038 motions in 5 s on site-2 and site-3 queries it did not solve, on the idle 2-core
+reference machine (docs/benchmarks.md)."""
+PLAN_TIME_CAP_FACTOR = 10.0
+"""With a motion budget, a plan still stops after this many times plan_time_s of wall clock
+(a very loaded machine); only then does the run depend on machine speed."""
 
 
 @dataclass
@@ -39,13 +47,16 @@ class MissionConfig:
         localizer: "slam" (LiDAR SLAM) or "truth" (simulator ground truth).
         recovery: Back away, mark a keep-out and replan on a snag (paper V future work).
         planner: OMPL planner name (abitstar default).
-        plan_time_s: Planner time budget per plan (s).
+        plan_time_s: Planner budget per plan (s). With ``plan_budget`` "motions" (the
+            default) it is counted in motion checks, ``MOTIONS_PER_PLAN_S`` per second (what
+            ABIT* checks per second on the 2-core reference machine), with a wall-clock cap
+            of ``PLAN_TIME_CAP_FACTOR`` times it; "time" stops at plan_time_s of wall clock.
+        plan_budget: "motions" (same seed, same run on any machine) or "time".
         max_sim_s: Simulated-time limit of the mission (s); past it the mission fails.
         out_dir: Where the MCAP log and the JSON summary go (None: nowhere); the CLI
             adds the figures.
-        plan_stop_at_first: End each plan at the planner's first solution, which makes
-            a run independent of machine speed (same seed, same run). False uses the whole
-            plan_time_s (better paths, wall-clock dependent).
+        plan_stop_at_first: End each plan at the planner's first solution. False uses
+            the whole budget (better paths).
     """
 
     site_id: int
@@ -62,6 +73,7 @@ class MissionConfig:
     max_sim_s: float = 1200.0
     out_dir: Path | None = None
     plan_stop_at_first: bool = True
+    plan_budget: str = "motions"
 
     def validate(self) -> None:
         """Raise InvalidInput naming the bad field and its allowed values."""
@@ -76,6 +88,8 @@ class MissionConfig:
             raise InvalidInput(f"map_kind must be one of {MAP_KINDS}, got {self.map_kind!r}")
         if self.localizer not in LOCALIZERS:
             raise InvalidInput(f"localizer must be one of {LOCALIZERS}, got {self.localizer!r}")
+        if self.plan_budget not in PLAN_BUDGETS:
+            raise InvalidInput(f"plan_budget must be one of {PLAN_BUDGETS}, got {self.plan_budget!r}")
         if not self.plan_time_s > 0:
             raise InvalidInput(f"plan_time_s must be > 0 s, got {self.plan_time_s}")
         if not self.max_sim_s > 0:
@@ -99,7 +113,7 @@ class MissionConfig:
             "recovery": self.recovery, "planner": self.planner,
             "plan_time_s": self.plan_time_s, "max_sim_s": self.max_sim_s,
             "out_dir": None if self.out_dir is None else str(self.out_dir),
-            "plan_stop_at_first": self.plan_stop_at_first,
+            "plan_stop_at_first": self.plan_stop_at_first, "plan_budget": self.plan_budget,
         }
 
 

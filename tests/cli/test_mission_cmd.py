@@ -8,13 +8,15 @@ from server.cli.mission_cmd import config_from_args, parse_goal
 def test_args_map_onto_mission_config() -> None:
     args = build_parser().parse_args(
         ["mission", "run", "--site", "3", "--seed", "7", "--goal", "10,12.5", "--goal", "20,20",
-         "--modes", "1", "--map", "local", "--localizer", "truth", "--no-recovery"])
+         "--modes", "1", "--map", "local", "--localizer", "truth", "--no-recovery",
+         "--plan-budget", "time"])
     cfg = config_from_args(args)
+    assert cfg.plan_budget == "time"
     assert (cfg.site_id, cfg.seed, cfg.modes, cfg.map_kind, cfg.localizer) == (3, 7, 1, "local",
                                                                                "truth")
     assert cfg.goals == [(10.0, 12.5), (20.0, 20.0)] and cfg.recovery is False
-    assert config_from_args(build_parser().parse_args(["mission", "run", "--site", "1"])).goals \
-        is None
+    default = config_from_args(build_parser().parse_args(["mission", "run", "--site", "1"]))
+    assert default.goals is None and default.plan_budget == "motions"
 
 
 def test_bad_goal_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:

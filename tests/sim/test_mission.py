@@ -80,3 +80,26 @@ def test_cancel_from_another_thread_stops_the_rover(tmp_path) -> None:
     res = run_mission(cfg, control, on_telemetry=on_tele)
     assert res.status == "cancelled" and res.metrics["failures"] == 0
     assert res.metrics["distance_m"] < 1.5
+
+
+def test_the_plan_function_budgets_motion_checks_not_seconds() -> None:
+    from server.autonomy.rover_spec import DEFAULT_SPEC
+    from server.autonomy.terrain_map import TerrainMap
+    from server.sim.mission import make_plan_fn
+    from server.sim.mission_types import MOTIONS_PER_PLAN_S
+    from tests.autonomy.planner.maps import RES, bumpy_heights
+
+    tmap = TerrainMap.from_heightfield(bumpy_heights(10.0, seed=4, count=25, smooth=True), RES)
+    budget_s = 0.5
+    paths = []
+    for _ in range(2):
+        plan = make_plan_fn(DEFAULT_SPEC, MissionConfig(site_id=1, seed=3, plan_time_s=budget_s,
+                                                        plan_stop_at_first=False))
+        paths.append(plan(tmap, (1.2, 1.2, 0.0), (8.8, 8.8), ()))
+    a, b = paths
+    want = budget_s * MOTIONS_PER_PLAN_S
+    assert a.status == "exact" and want <= a.counters["motions_checked"] < want + 50
+    assert [p.pose for p in a.poses] == [p.pose for p in b.poses]
+    timed = make_plan_fn(DEFAULT_SPEC, MissionConfig(site_id=1, seed=3, plan_time_s=budget_s,
+                                                     plan_stop_at_first=False, plan_budget="time"))
+    assert timed(tmap, (1.2, 1.2, 0.0), (8.8, 8.8), ()).plan_time_s >= budget_s

@@ -23,6 +23,8 @@ def test_config_validation_names_the_bad_field() -> None:
         MissionConfig(site_id=1, size_m=20.0, goals=[(25.0, 1.0)]).validate()
     with pytest.raises(InvalidInput, match="empty"):
         MissionConfig(site_id=1, goals=[]).validate()
+    with pytest.raises(InvalidInput, match="plan_budget"):
+        MissionConfig(site_id=1, plan_budget="seconds").validate()
 
 
 def test_control_pause_resume_cancel_across_threads() -> None:

@@ -8,6 +8,7 @@ until the first solution with ``stop_at_first``) and joins the legs into one
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -93,6 +94,7 @@ class Planner:
         warm_start: Any = None,
         single_mode: str = "passive",
         lattice_fallback: bool = False,
+        max_motions: int | None = None,
     ) -> PlannedPath:
         """Plan start (x, y, yaw) -> goals [(x, y[, yaw]), ...], leg by leg.
 
@@ -120,6 +122,9 @@ class Planner:
                 per Planner, see ``LatticeGraphs``) and another ``time_s`` at most. For
                 maze-like terrain (walls the wheels cannot climb), where long sampled
                 motions rarely pass.
+            max_motions: End each leg's search once it has checked this many motions (a
+                budget that does not depend on machine speed, so the same seed plans the
+                same path on a loaded machine; ``time_s`` still caps it). None: time only.
 
         Raises:
             InvalidInput: bad planner name, time, modes or goal list.
@@ -130,6 +135,8 @@ class Planner:
             raise InvalidInput(f"unknown planner {planner!r}; choose one of {sorted(PLANNER_CLASSES)}")
         if not (np.isfinite(time_s) and time_s > 0):
             raise InvalidInput(f"time_s must be a positive number of seconds, got {time_s}")
+        if max_motions is not None and not int(max_motions) >= 1:
+            raise InvalidInput(f"max_motions must be a positive count or None, got {max_motions}")
         ModePolicy.from_modes(modes, single_mode)  # InvalidInput on a bad modes / single_mode
         if len(start) != 3:
             raise InvalidInput(f"start must be (x, y, yaw), got {tuple(start)}")
@@ -161,10 +168,11 @@ class Planner:
         for i in range(len(goals)):
             a, b = endpoints[i], endpoints[i + 1]
             leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
-                                  sampler, validity, checker, warm_start)
+                                  sampler, validity, checker, warm_start, max_motions)
             if not leg.exact and lattice_fallback:
                 leg = self._lattice_retry(leg, a, b, planner, time_s, stop_at_first, allow_partial,
-                                          sampler, validity, checker, free_yaw=len(goals[i]) == 2)
+                                          sampler, validity, checker, free_yaw=len(goals[i]) == 2,
+                                          max_motions=max_motions)
                 if leg.exact:
                     endpoints[i + 1] = leg.states[-1]  # a free goal yaw the grid reached
             legs.append(leg)
@@ -177,7 +185,7 @@ class Planner:
         self, leg: LegOutcome, a: tuple[float, float, float], b: tuple[float, float, float],
         planner: str, time_s: float, stop_at_first: bool, allow_partial: bool,
         sampler: SurfaceSampler, validity: StateValidity, checker: MotionChecker,
-        free_yaw: bool = False,
+        free_yaw: bool = False, max_motions: int | None = None,
     ) -> LegOutcome:
         """The leg solved again, seeded by a lattice path (``lattice_seed``), or the failed
         leg with the grid search's time added. Times count from the leg's first attempt.
@@ -192,7 +200,7 @@ class Planner:
         spent = leg.plan_time_s + (time.perf_counter() - t0)
         b = chain[-1]
         retry = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
-                                sampler, validity, checker, chain)
+                                sampler, validity, checker, chain, max_motions)
         if not retry.exact:
             leg.plan_time_s = spent + retry.plan_time_s
             return leg
@@ -205,6 +213,7 @@ class Planner:
         self, start: tuple[float, float, float], goal: tuple[float, float, float], planner: str,
         time_s: float, stop_at_first: bool, allow_partial: bool, sampler: SurfaceSampler,
         validity: StateValidity, checker: MotionChecker, warm_start: Any = None,
+        max_motions: int | None = None,
     ) -> LegOutcome:
         from ompl import base as ob
 
@@ -242,8 +251,11 @@ class Planner:
             ompl_planner.setConsiderApproximateSolutions(True)
         deadline = [0.0]
 
+        budget = math.inf if max_motions is None else int(max_motions)
+
         def should_stop() -> bool:
-            return time.perf_counter() >= deadline[0] or (stop_at_first and bool(history))
+            return time.perf_counter() >= deadline[0] or (stop_at_first and bool(history)) or \
+                checker.motions_checked - motions0 >= budget
 
         stop_fn = ob.PlannerTerminationConditionFn(should_stop)
         ptc = ob.PlannerTerminationCondition(stop_fn)

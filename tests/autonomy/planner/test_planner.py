@@ -147,3 +147,23 @@ def test_a_warm_start_that_does_not_check_is_ignored() -> None:
     assert not all(checker.evaluate(a, b)[0] for a, b in zip(bad[:-1], bad[1:], strict=True))
     path = planner.plan(start, [goal], time_s=1.5, modes=2, seed=5, warm_start=bad)
     assert path.status == "exact" and path.first_solution_s is not None and path.first_solution_s > 0.0
+
+
+def test_a_motion_budget_plans_the_same_path_whatever_the_wall_clock(bumpy_map: TerrainMap) -> None:
+    # The whole budget is used (no stop at the first solution): with a budget in seconds
+    # the path depends on how fast the machine is; in motion checks it does not.
+    def run(time_s: float) -> PlannedPath:
+        return Planner(bumpy_map, SPEC).plan(START, [GOAL], planner="abitstar", time_s=time_s,
+                                             seed=7, max_motions=150)
+
+    a, b = run(30.0), run(60.0)
+    assert a.status == b.status == "exact"
+    assert a.plan_time_s < 30.0  # the budget ended it, not the clock
+    assert 150 <= a.counters["motions_checked"] < 150 + 50
+    assert [p.pose for p in a.poses] == [p.pose for p in b.poses]
+    assert a.cost == b.cost
+
+
+def test_a_bad_motion_budget_is_refused(bumpy_map: TerrainMap) -> None:
+    with pytest.raises(InvalidInput, match="max_motions"):
+        Planner(bumpy_map, SPEC).plan(START, [GOAL], max_motions=0)
