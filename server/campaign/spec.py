@@ -22,6 +22,7 @@ Lengths are metres, times seconds (``max_sim_s`` simulated, ``wall_timeout_s`` w
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -161,6 +162,16 @@ class CampaignSpec(_Strict):
         dupes = sorted({n for n in names if names.count(n) > 1})
         if dupes:
             raise ValueError(f"site names must be unique; repeated: {dupes}")
+        from server.sim.sites.missions import MAP_MARGIN_M  # heavy: only when validating
+
+        for i, s in enumerate(self.sites):
+            size = s.size_m if s.size_m is not None else self.defaults.size_m
+            longest = (size - 2.0 * MAP_MARGIN_M) * math.sqrt(2.0)
+            if s.leg_m is not None and s.leg_m[0] > longest:
+                raise ValueError(
+                    f"sites[{i}] ({s.name!r}): leg_m {list(s.leg_m)} cannot be drawn on a "
+                    f"{size:g} m site, whose goals lie {MAP_MARGIN_M:g} m inside the edge (the "
+                    f"longest leg there is {longest:.1f} m); lower leg_m or raise size_m")
         by_name = {s.name: s for s in self.sites}
         for i, cell in enumerate(self.cells):
             site = by_name.get(cell.site)

@@ -211,6 +211,12 @@ def test_leg_range_reaches_the_trials_and_is_validated() -> None:
     with pytest.raises(InvalidCampaignSpec, match="not both"):
         parse_spec(_minimal(sites=[{"name": "a", "site_id": 1, "leg_m": [3, 5],
                                     "goal_sets": [[[1, 2]]]}]))
+    # Goals lie 2 m inside a 12 m site: no leg is longer than 8 * sqrt(2) = 11.3 m.
+    parse_spec(_minimal(sites=[{"name": "a", "site_id": 1, "size_m": 12, "leg_m": [11, 20]}]))
+    with pytest.raises(InvalidCampaignSpec, match=r"longest leg there is 11\.3 m"):
+        parse_spec(_minimal(sites=[{"name": "a", "site_id": 1, "size_m": 12, "leg_m": [12, 20]}]))
+    with pytest.raises(InvalidCampaignSpec, match="40 m site"):  # the defaults' size
+        parse_spec(_minimal(sites=[{"name": "a", "site_id": 1, "leg_m": [60, 90]}]))
 
 
 def test_fingerprint_without_legs_is_unchanged_by_the_leg_field() -> None:
