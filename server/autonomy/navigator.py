@@ -45,7 +45,7 @@ from server.autonomy.thermal_hold import ThermalHold
 from server.autonomy.tracker import PathTracker
 from server.autonomy.transforms import Pose, wrap_angle
 
-__all__ = ["RECOVERABLE", "STALL_GRACE_S", "FailureMonitorLike", "LocalizerLike",
+__all__ = ["RECOVERABLE", "SNAG_KINDS", "STALL_GRACE_S", "FailureMonitorLike", "LocalizerLike",
            "MobilityLike", "NavTick", "Navigator", "NavigatorParams", "PlanFn"]
 
 RECOVERABLE = frozenset({"hub_snag", "overhang_stuck", "no_progress", "limb_saturation",
@@ -53,6 +53,10 @@ RECOVERABLE = frozenset({"hub_snag", "overhang_stuck", "no_progress", "limb_satu
 """Failure kinds recovery handles (a stuck wheel, a snagged hub, a wheel through a crust:
 back out along the track and plan round the spot); others end the trial. Without recovery
 each of them ends the trial, as in the paper."""
+
+SNAG_KINDS = RECOVERABLE - {"collapse"}
+"""The snags: a hub or wheel stuck (not the crust giving way). Issue 6's recovery must-show
+counts the no-recovery runs that end on one of these."""
 
 
 STALL_GRACE_S = 1.0

@@ -58,6 +58,9 @@ class TrialRow:
     wall_s: float
     sim_s: float
     error: str
+    failure_kind: str = ""
+    """The failure monitor's kind that ended a failed trial (``failure_class`` is its paper
+    class), e.g. "no_progress"; "" when none."""
 
     @property
     def config(self) -> ConfigKey:
@@ -96,6 +99,7 @@ def trial_row(rec: TrialRecord) -> TrialRow:
         failure_class=failure_class(r.get("failure_class")) if failures else "",
         raw_event_classes=tuple(failure_class(e.get("kind")) for e in events),
         wall_s=rec.wall_s, sim_s=_num(r, "sim_s"), error=(error or "").strip(),
+        failure_kind=str(r.get("failure_class") or "") if failures else "",
     )
 
 

@@ -1,4 +1,5 @@
-"""Built-in campaign specs: ``table1`` (the paper's 38 trials) and ``smoke`` (3 short trials).
+"""Built-in campaign specs: ``table1`` (the paper's 38 trials), ``recovery`` (table1's
+site-3 single-goal trials without and with recovery) and ``smoke`` (3 short trials).
 
 ``table1`` has exactly the cells and trial counts of the paper's Table I:
 
@@ -100,6 +101,37 @@ def smoke_spec() -> CampaignSpec:
     )
 
 
+def recovery_spec() -> CampaignSpec:
+    """Issue 6's recovery must-show on campaign-drawn goals: table1's 13 site-3 single-goal
+    trials (same campaign seed and site, so the same seeds, sites and goals), each run
+    without and with recovery. Ground-truth localization, so only recovery differs between
+    the two runs of a pair; the report's "Recovery pairs" section counts the snag-ended
+    no-recovery runs that recovery completes."""
+    return parse_spec(
+        {
+            "name": "recovery",
+            "seed": 2021,
+            "description": "Recovery on and off: table1's site-3 single-goal trials, truth "
+                           "localization.",
+            "defaults": {
+                "size_m": 40.0,
+                "localizer": "truth",
+                "planner": "abitstar",
+                "plan_time_s": 5.0,
+                "max_sim_s": 600.0,
+                "wall_timeout_s": 900.0,
+                "recovery": True,
+            },
+            "sites": [{"name": "site3", "site_id": 3, "leg_m": list(TABLE1_LEG_M)}],
+            "cells": [
+                {"site": "site3", "map": "global", "goals": "single", "modes": 1,
+                 "recovery": [True, False], "trials": 13},
+            ],
+        },
+        "recovery (built-in)",
+    )
+
+
 BUILTIN_SPECS: Mapping[str, Callable[[], CampaignSpec]] = MappingProxyType(
-    {"table1": table1_spec, "smoke": smoke_spec}
+    {"table1": table1_spec, "recovery": recovery_spec, "smoke": smoke_spec}
 )

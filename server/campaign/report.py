@@ -20,6 +20,7 @@ from server.autonomy.errors import InvalidInput
 from server.campaign.aggregate import MIN_DISTANCE_M, TrialRow, cell_stats, trial_row
 from server.campaign.paper_table import FAILURE_CLASSES, PAPER_FAILURE_COUNTS
 from server.campaign.progress import format_duration
+from server.campaign.recovery_pairs import pairs_markdown, pairs_summary, recovery_pairs
 from server.campaign.store import DB_NAME, CampaignStore
 from server.campaign.table1 import (
     TableEntry,
@@ -179,6 +180,10 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
            "Trial k of every cell on a site shares its seed, so ON and OFF rows of one "
            "configuration ran the same seeded sites. Raw failure events are every snag/stuck/"
            "collapse/overheat event, recovered or not.", "", _recovery_markdown(rec), ""]
+    pairs = recovery_pairs(rows)
+    if pairs:
+        md += ["## Recovery pairs: the same seed without and with recovery", "",
+               pairs_markdown(pairs), ""]
     frows = failure_rows(rows)
     md += ["## Failures by class", "", "Disengagements (raw events in brackets).", "",
            _failures_markdown(frows), ""]
@@ -194,6 +199,14 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
         _write_csv(out / "failures.csv", frows),
         _write_csv(out / "trials.csv", [_trial_dict(r) for r in rows]),
     ]
+    if pairs:
+        csvs.append(_write_csv(out / "recovery_pairs.csv", [
+            {"site": p.site, "configuration": p.configuration, "seed": p.seed,
+             "off_status": p.off.status, "off_failure_kind": p.off.failure_kind,
+             "off_distance_m": p.off.distance_m, "on_status": p.on.status,
+             "on_failure_kind": p.on.failure_kind, "on_distance_m": p.on.distance_m,
+             "on_recoveries": p.on.recoveries, "snag_ended_off": p.snag_ended,
+             "saved": p.saved} for p in pairs]))
     files = ReportFiles(markdown=out / "report.md", csvs=csvs, figures=[],
                         missing=missing_entries(entries))
     if figures:
@@ -211,6 +224,7 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
         "campaign": spec.get("name"), "trials": len(rows), "errors": len(errors),
         "columns": [config_label(c) for c in columns_for(rows)], "missing": files.missing,
         "figures": [str(p.relative_to(out)) for p in files.figures], "last_run": last_run,
+        "recovery_pairs": pairs_summary(pairs),
     }
     (out / "report.json").write_text(json.dumps(summary, indent=2))
     return files

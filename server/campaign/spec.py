@@ -230,7 +230,7 @@ def parse_spec(data: object, source: str = "<data>") -> CampaignSpec:
 
 
 def load_spec(path_or_name: str | Path) -> CampaignSpec:
-    """Load a spec file (.yaml/.yml/.json) or a built-in by name ("table1", "smoke")."""
+    """Load a spec file (.yaml/.yml/.json) or a built-in by name ("table1", "recovery", "smoke")."""
     from server.campaign.builtin import BUILTIN_SPECS
 
     key = str(path_or_name)

@@ -16,10 +16,10 @@ import json
 import statistics
 from typing import Any
 
+from server.autonomy.navigator import SNAG_KINDS
 from server.cli.bench import bench_subparsers
 from server.cli.mission_cmd import parse_goal
 
-SNAG_KINDS = ("hub_snag", "overhang_stuck", "no_progress", "limb_saturation")
 SUMMARY_KEYS = ("status", "failure_class", "distance_m", "rot_distance_m",
                 "rmse_wheel_contact_m", "failures", "recoveries", "raw_events",
                 "energy_kj_per_m", "plan_time_s", "time_to_goal_s", "sim_s", "wall_s",

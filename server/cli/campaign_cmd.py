@@ -1,6 +1,6 @@
 """``rover campaign``: run a batch of simulated trials (paper Table I) and report them.
 
-    rover campaign run SPEC|table1|smoke [--trials-scale F] [--workers N]
+    rover campaign run SPEC|table1|recovery|smoke [--trials-scale F] [--workers N]
         [--ray-address A] [--start-method spawn|forkserver] [--retry-errors] [--no-report]
         --out DIR
     rover campaign report DIR [--no-figures]
@@ -22,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("campaign", help="run and report trial campaigns (Table I)")
     sub = p.add_subparsers(dest="campaign_command", required=True)
     r = sub.add_parser("run", help="run a campaign spec (file, 'table1' or 'smoke')")
-    r.add_argument("spec", help="YAML/JSON spec file, or a built-in: table1, smoke")
+    r.add_argument("spec", help="YAML/JSON spec file, or a built-in: table1, recovery, smoke")
     r.add_argument("--out", required=True, help="output folder (results, report)")
     r.add_argument("--trials-scale", type=float, default=1.0,
                    help="scale every cell's trial count (>= 1 trial per cell)")

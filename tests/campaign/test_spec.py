@@ -170,7 +170,7 @@ def test_trial_config_round_trips_and_fingerprint_ignores_wall_timeout() -> None
 
 
 def test_builtins_are_listed() -> None:
-    assert set(BUILTIN_SPECS) == {"table1", "smoke"}
+    assert set(BUILTIN_SPECS) == {"table1", "recovery", "smoke"}
 
 
 def test_the_documented_example_spec_is_valid_and_names_its_single_mode() -> None:
