@@ -106,7 +106,9 @@ def recovery_spec() -> CampaignSpec:
     trials (same campaign seed and site, so the same seeds, sites and goals), each run
     without and with recovery. Ground-truth localization, so only recovery differs between
     the two runs of a pair; the report's "Recovery pairs" section counts the snag-ended
-    no-recovery runs that recovery completes."""
+    no-recovery runs that recovery completes. 1,200 s of sim time (MissionConfig's
+    default), not table1's 600 s: a recovered traverse detours (one drove 84 m for a 12 m
+    leg, in 1,121 s), and 600 s ended it while it was still driving."""
     return parse_spec(
         {
             "name": "recovery",
@@ -118,8 +120,8 @@ def recovery_spec() -> CampaignSpec:
                 "localizer": "truth",
                 "planner": "abitstar",
                 "plan_time_s": 5.0,
-                "max_sim_s": 600.0,
-                "wall_timeout_s": 900.0,
+                "max_sim_s": 1200.0,
+                "wall_timeout_s": 2400.0,
                 "recovery": True,
             },
             "sites": [{"name": "site3", "site_id": 3, "leg_m": list(TABLE1_LEG_M)}],
