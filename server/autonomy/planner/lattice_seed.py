@@ -206,16 +206,12 @@ def _join(graph: TraversabilityGraph, checker: MotionChecker, state: State,
     if how == "direct":
         nodes, costs = _attach(graph, checker, state, config.attach_radius_m, to_graph)
         return nodes, costs, [None] * int(nodes.size)
-    best: dict[int, tuple[float, State]] = {}
+    out: Joins = (np.zeros(0, dtype=np.int64), np.zeros(0), [])
     for via, fan_cost in fan_states(checker, state, config, outward=to_graph,
                                     arrive=how == "arrive"):
         n_via, c_via = _attach(graph, checker, via, config.attach_radius_m, to_graph)
-        for n, c in zip(n_via.tolist(), (c_via + fan_cost).tolist(), strict=True):
-            if n not in best or c < best[n][0]:
-                best[n] = (c, via)
-    keys = sorted(best)
-    return (np.asarray(keys, dtype=np.int64), np.asarray([best[k][0] for k in keys], dtype=float),
-            [best[k][1] for k in keys])
+        out = _merge(out, (n_via, c_via + fan_cost, [via] * int(n_via.size)))
+    return out
 
 
 def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionChecker,
