@@ -19,6 +19,7 @@ from typing import Any
 from server.autonomy.navigator import SNAG_KINDS
 from server.cli.bench import bench_subparsers
 from server.cli.mission_cmd import parse_goal
+from server.sim.mission_types import PLAN_BUDGETS
 
 SUMMARY_KEYS = ("status", "failure_class", "distance_m", "rot_distance_m",
                 "rmse_wheel_contact_m", "failures", "recoveries", "raw_events",
@@ -36,7 +37,7 @@ def _common(p: argparse.ArgumentParser, site: int) -> None:
                    help="with no --goal: all of each seed's suggested goals, or the first only")
     p.add_argument("--localizer", default="slam", choices=("slam", "truth"))
     p.add_argument("--plan-time", type=float, default=5.0)
-    p.add_argument("--plan-budget", default="motions", choices=("motions", "time"),
+    p.add_argument("--plan-budget", default="motions", choices=PLAN_BUDGETS,
                    help="count --plan-time in motion checks (deterministic) or in seconds")
     p.add_argument("--max-sim", type=float, default=900.0)
     p.add_argument("--json", action="store_true", help="(output is always JSON)")

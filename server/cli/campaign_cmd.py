@@ -21,7 +21,7 @@ from typing import Any
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("campaign", help="run and report trial campaigns (Table I)")
     sub = p.add_subparsers(dest="campaign_command", required=True)
-    r = sub.add_parser("run", help="run a campaign spec (file, 'table1' or 'smoke')")
+    r = sub.add_parser("run", help="run a campaign spec (file, 'table1', 'recovery' or 'smoke')")
     r.add_argument("spec", help="YAML/JSON spec file, or a built-in: table1, recovery, smoke")
     r.add_argument("--out", required=True, help="output folder (results, report)")
     r.add_argument("--trials-scale", type=float, default=1.0,

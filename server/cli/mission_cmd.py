@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 from server.autonomy.errors import InvalidInput
-from server.sim.mission_types import MissionConfig
+from server.sim.mission_types import PLAN_BUDGETS, MissionConfig
 
 JSON_KEYS = ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
              "recoveries", "energy_kj_per_m", "wall_s")
@@ -49,7 +49,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--recovery", action=argparse.BooleanOptionalAction, default=True)
     r.add_argument("--planner", default="abitstar")
     r.add_argument("--plan-time", type=float, default=5.0, help="planner budget per plan (s)")
-    r.add_argument("--plan-budget", default="motions", choices=("motions", "time"),
+    r.add_argument("--plan-budget", default="motions", choices=PLAN_BUDGETS,
                    help="count --plan-time in motion checks (200 per s: same seed, same run "
                         "on any machine) or in wall-clock seconds")
     r.add_argument("--max-sim", type=float, default=1200.0, help="sim-time limit (s)")
