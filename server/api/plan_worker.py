@@ -2,23 +2,24 @@
 crash inside OMPL or open3d kills only the worker (it is restarted on the next plan).
 
 The worker keeps the maps it loaded (by folder) so repeated plans on one site are fast.
-This module is imported by the spawned child: it must stay light (stdlib at import time).
+The worker is a :class:`server.childproc.Child`; its errors come back typed. This module is
+imported by the web process and by the spawned child: it must stay light at import time.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import os
-import pickle
 import threading
 from dataclasses import dataclass
-from multiprocessing.connection import Connection
 from typing import Any
 
 from server.api.errors import Unavailable
+from server.autonomy.errors import EuropaNavError
+from server.childproc import Channel, Child, ChildCrashed, ChildTimeout, describe_exit, serve
 
 # Seconds a worker may take beyond the plan's own time budget (map loading, settling).
 PLAN_SLACK_S = 120.0
+# Seconds the worker may take to end once told to stop, before it is killed.
+STOP_GRACE_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -46,41 +47,29 @@ class PlanJob:
     single_mode: str = "active"
 
 
-def _worker_main(conn: Connection) -> None:
-    """Serve PlanJobs until "stop" or EOF; answer ("ok", path dict) or ("error", exc)."""
-    maps: dict[tuple[int, int, float], Any] = {}
-    try:
-        from server.autonomy.planner import Planner
-        from server.autonomy.rover_spec import DEFAULT_SPEC
-        from server.sim.site_map import load_or_build_site_map
+def _serve_plans(channel: Channel) -> None:
+    """Worker body: answer each PlanJob with ``PlannedPath.to_dict()`` until told to stop."""
+    # ompl, open3d and the simulator's map builder load in the worker only, never in the
+    # web process (which imports this module): heavy optional dependencies.
+    from server.autonomy.planner import Planner
+    from server.autonomy.rover_spec import DEFAULT_SPEC
+    from server.sim.site_map import load_or_build_site_map
 
-        while True:
-            try:
-                job = conn.recv()
-            except (EOFError, OSError):
-                break
-            if job == "stop":
-                break
-            try:
-                key = (job.site_id, job.seed, job.size_m)
-                if key not in maps:
-                    maps.clear()  # keep one map in memory
-                    maps[key] = load_or_build_site_map(job.site_id, job.seed, job.size_m)
-                path = Planner(maps[key], DEFAULT_SPEC).plan(
-                    start=job.start, goals=list(job.goals), planner=job.planner,
-                    time_s=job.time_s, modes=job.modes, stop_at_first=job.stop_at_first,
-                    seed=job.plan_seed, single_mode=job.single_mode, lattice_fallback=True,
-                )
-                conn.send(("ok", path.to_dict()))
-            except Exception as exc:
-                try:
-                    pickle.dumps(exc)
-                    conn.send(("error", exc))
-                except Exception:
-                    conn.send(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
-    finally:
-        conn.close()
-        os._exit(0)
+    maps: dict[tuple[int, int, float], Any] = {}
+
+    def plan(job: PlanJob) -> dict[str, Any]:
+        key = (job.site_id, job.seed, job.size_m)
+        if key not in maps:
+            maps.clear()  # keep one map in memory
+            maps[key] = load_or_build_site_map(job.site_id, job.seed, job.size_m)
+        path = Planner(maps[key], DEFAULT_SPEC).plan(
+            start=job.start, goals=list(job.goals), planner=job.planner,
+            time_s=job.time_s, modes=job.modes, stop_at_first=job.stop_at_first,
+            seed=job.plan_seed, single_mode=job.single_mode, lattice_fallback=True,
+        )
+        return path.to_dict()
+
+    serve(channel, plan)
 
 
 class PlanWorker:
@@ -88,64 +77,50 @@ class PlanWorker:
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._proc: Any = None
-        self._conn: Connection | None = None
+        self._child: Child | None = None
 
-    def _ensure(self) -> Connection:
-        if self._proc is not None and self._proc.is_alive() and self._conn is not None:
-            return self._conn
+    def _ensure(self) -> Child:
+        if self._child is not None and self._child.is_alive():
+            return self._child
         self._reset()
-        ctx = mp.get_context("spawn")
-        parent, child = ctx.Pipe(duplex=True)
-        self._proc = ctx.Process(target=_worker_main, args=(child,), name="rover-planner",
-                                 daemon=True)
-        self._proc.start()
-        child.close()
-        self._conn = parent
-        return parent
+        self._child = Child(_serve_plans, name="planner worker", reraise=(EuropaNavError,),
+                            grace_s=STOP_GRACE_S)
+        self._child.start()
+        return self._child
 
     def _reset(self) -> None:
-        if self._conn is not None:
-            self._conn.close()
-        if self._proc is not None:
-            if self._proc.is_alive():
-                self._proc.kill()
-            self._proc.join(5.0)
-        self._proc, self._conn = None, None
+        if self._child is not None:
+            self._child.kill()
+            self._child.close()
+        self._child = None
 
     def plan(self, job: PlanJob) -> dict[str, Any]:
         """Plan in the worker (blocking; call off the event loop). Returns PlannedPath.to_dict().
 
         Raises:
             EuropaNavError: whatever the planner raised (bad goal, cannot settle, ...).
+            ChildFailed: any other exception of the planner (its traceback is logged).
             Unavailable: the worker crashed or timed out (it is restarted next time).
         """
+        limit_s = job.time_s + PLAN_SLACK_S
         with self._lock:
-            conn = self._ensure()
+            child = self._ensure()
             try:
-                conn.send(job)
-                if not conn.poll(job.time_s + PLAN_SLACK_S):
-                    self._reset()
-                    raise Unavailable(
-                        f"the planner worker gave no answer within {job.time_s + PLAN_SLACK_S:.0f}"
-                        " s and was restarted; retry, perhaps with a smaller plan_time_s")
-                kind, payload = conn.recv()
-            except (EOFError, OSError, BrokenPipeError) as exc:
-                code = self._proc.exitcode if self._proc is not None else None
+                return dict(child.call(job, limit_s))
+            except ChildTimeout as exc:
                 self._reset()
                 raise Unavailable(
-                    f"the planner worker died (exit code {code}); it restarts on the next "
-                    "request: retry") from exc
-        if kind == "ok":
-            return dict(payload)
-        raise payload
+                    f"the planner worker gave no answer within {limit_s:.0f} s and was "
+                    "restarted; retry, perhaps with a smaller plan_time_s") from exc
+            except ChildCrashed as exc:
+                self._reset()
+                raise Unavailable(
+                    f"the planner worker died ({describe_exit(exc.exitcode)}); it restarts on "
+                    "the next request: retry") from exc
 
     def close(self) -> None:
+        """Stop the worker (killed if it does not end within its grace)."""
         with self._lock:
-            if self._conn is not None and self._proc is not None and self._proc.is_alive():
-                try:
-                    self._conn.send("stop")
-                    self._proc.join(5.0)
-                except (BrokenPipeError, OSError):
-                    pass
+            if self._child is not None and self._child.is_alive():
+                self._child.stop()
             self._reset()

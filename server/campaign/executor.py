@@ -1,11 +1,12 @@
 """Run one trial in a fresh child process and turn whatever happens into a TrialRecord.
 
-Each trial gets its own process (multiprocessing 'spawn' by default, or 'forkserver'; never
-'fork': pybullet and ompl hold threads and GL/C++ state that a fork copies badly). The child
-redirects its stdout/stderr to a log file, runs the trial function, sends the JSON-checked
-result back through a pipe and leaves with ``os._exit(0)``, skipping the interpreter exit where
-ompl/open3d/pybullet can crash. A child that raises, dies (segfault, OOM kill) or passes its
-wall-clock limit becomes an "error" record; nothing here raises for a bad trial.
+Each trial gets its own process (a :class:`server.childproc.Child`: multiprocessing 'spawn' by
+default, or 'forkserver'; never 'fork': pybullet and ompl hold threads and GL/C++ state that a
+fork copies badly). The child redirects its stdout/stderr to a log file, runs the trial
+function, sends the JSON-checked result back and leaves with ``os._exit(0)``, skipping the
+interpreter exit where ompl/open3d/pybullet can crash. A child that raises (``"Type: message"``,
+the traceback in the log), dies (segfault, OOM kill) or passes its wall-clock limit becomes an
+"error" record; nothing here raises for a bad trial.
 
 Both backends use this: the local pool calls it from its worker threads, Ray calls it inside
 a Ray task, so a trial's result does not depend on the backend.
@@ -14,52 +15,52 @@ a Ray task, so a trial's result does not depend on the backend.
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import os
-import sys
 import tempfile
 import threading
 import time
 import traceback
 from collections.abc import Callable
-from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
 from server.autonomy.errors import InvalidInput
 from server.campaign.trials import TrialConfig, TrialRecord
+from server.childproc import (
+    START_METHODS,
+    Channel,
+    Child,
+    ChildCrashed,
+    ChildError,
+    Result,
+    describe_exit,
+)
 
 TrialFn = Callable[[TrialConfig], dict[str, Any]]
-START_METHODS = ("spawn", "forkserver")
 LOG_TAIL_CHARS = 4000
 _POLL_S = 0.5
+_END_GRACE_S = 10.0  # seconds a trial process may take to exit after it answered
 THREAD_ENV_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 """Thread-count variables set in each trial process (see ``threads``)."""
 
 
-def _child_main(conn: Connection, trial_fn: TrialFn, trial: TrialConfig, log_path: str,
-                threads: int) -> None:
-    """Child process body: run the trial, send ("ok", result) or ("error", text), _exit(0)."""
+def _trial_child(channel: Channel, trial_fn: TrialFn, trial: TrialConfig, log_path: str,
+                 threads: int) -> dict[str, Any]:
+    """Child process body: log to ``log_path``, run the trial, return its JSON-checked result."""
+    for var in THREAD_ENV_VARS:  # before the trial imports open3d / small_gicp / ompl
+        os.environ[var] = str(threads)
+    fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
     try:
-        for var in THREAD_ENV_VARS:  # before the trial imports open3d / small_gicp / ompl
-            os.environ[var] = str(threads)
-        fd = os.open(log_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        os.dup2(fd, 1)
-        os.dup2(fd, 2)
-        os.close(fd)
-        try:
-            result = trial_fn(trial)
-            if not isinstance(result, dict):
-                raise TypeError(f"trial function returned {type(result).__name__}, not a dict")
-            payload: tuple[str, Any] = ("ok", json.loads(json.dumps(result)))
-        except BaseException:  # noqa: BLE001 - every failure of a trial is data
-            payload = ("error", traceback.format_exc())
-        conn.send(payload)
-        conn.close()
-    finally:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(0)
+        result = trial_fn(trial)
+        if not isinstance(result, dict):
+            raise TypeError(f"trial function returned {type(result).__name__}, not a dict")
+        return dict(json.loads(json.dumps(result)))
+    except BaseException:
+        traceback.print_exc()  # into the trial's log, whose tail the record keeps
+        raise
 
 
 def _tail(path: Path) -> str:
@@ -71,12 +72,6 @@ def _tail(path: Path) -> str:
             return f.read().decode("utf-8", errors="replace")
     except OSError:
         return ""
-
-
-def _stop(proc: Any) -> None:
-    if proc.is_alive():
-        proc.kill()
-    proc.join(timeout=10.0)
 
 
 def execute_trial(
@@ -105,19 +100,15 @@ def execute_trial(
         raise InvalidInput(f"start method must be one of {START_METHODS}, got {start_method!r}")
     if threads < 1:
         raise InvalidInput(f"threads per trial must be >= 1, got {threads}")
-    ctx = mp.get_context(start_method)
     with tempfile.TemporaryDirectory(prefix="europa-trial-") as tmp:
         log_path = Path(tmp) / "trial.log"
-        recv_conn, send_conn = ctx.Pipe(duplex=False)
-        proc = ctx.Process(  # type: ignore[attr-defined]
-            target=_child_main,
-            args=(send_conn, trial_fn, trial, str(log_path), threads),
-            name=f"trial-{trial.trial_id}",
-        )
+        child = Child(_trial_child, (trial_fn, trial, str(log_path), threads),
+                      name=f"trial {trial.trial_id}", start_method=start_method,
+                      start_timeout_s=trial.wall_timeout_s,  # its imports count as its run
+                      grace_s=_END_GRACE_S, daemon=False)  # a trial may start children
         t0 = time.monotonic()
-        proc.start()
-        send_conn.close()
-        payload: tuple[str, Any] | None = None
+        child.start()
+        body: dict[str, Any] | None = None
         reason = ""
         try:
             deadline = t0 + trial.wall_timeout_s
@@ -129,28 +120,25 @@ def execute_trial(
                 if remaining <= 0.0:
                     reason = f"timed out after the wall-clock limit of {trial.wall_timeout_s:g} s"
                     break
-                ready = wait([recv_conn, proc.sentinel], timeout=min(remaining, _POLL_S))
-                if recv_conn in ready or (ready and recv_conn.poll()):
-                    try:
-                        payload = recv_conn.recv()
-                    except EOFError:
-                        payload = None
+                try:
+                    msg = child.recv(min(remaining, _POLL_S))
+                except ChildCrashed as exc:
+                    reason = ("the trial process died without a result "
+                              f"({describe_exit(exc.exitcode)})")
+                    break
+                except ChildError as exc:  # the trial raised (its traceback is in the log)
+                    reason = str(exc)
+                    break
+                if isinstance(msg, Result):
+                    body = msg.payload
                     break
             wall_s = time.monotonic() - t0
         finally:
-            if payload is not None:
-                proc.join(timeout=10.0)
-            _stop(proc)
-            recv_conn.close()
+            if body is not None:
+                child.join()
+            child.kill()
+            child.close()
         log_tail = _tail(log_path)
-    if payload is None:
-        if not reason:
-            code = proc.exitcode
-            reason = f"the trial process died without a result (exit code {code})"
-            if code is not None and code < 0:
-                reason += f", killed by signal {-code}"
+    if body is None:
         return TrialRecord(trial, "error", None, reason, log_tail, wall_s, backend)
-    kind, body = payload
-    if kind == "ok":
-        return TrialRecord(trial, "done", body, None, log_tail, wall_s, backend)
-    return TrialRecord(trial, "error", None, str(body), log_tail, wall_s, backend)
+    return TrialRecord(trial, "done", body, None, log_tail, wall_s, backend)

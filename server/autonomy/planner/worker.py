@@ -2,39 +2,32 @@
 
 ompl 1.7.0's Python bindings can crash at interpreter exit after planning with
 Python-defined samplers and objectives ("double free" / segfault in destructors). The
-child therefore ends with ``os._exit`` once its answer is sent, and the parent treats a
-child that died without answering as a ``PlanningFailed`` with the exit code.
+child (a :class:`server.childproc.Child`) therefore ends with ``os._exit`` once its answer is
+sent, and the parent treats a child that died without answering as a ``PlanningFailed`` with
+the exit code.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from server.autonomy import errors
-from server.autonomy.errors import PlanningFailed
+from server.autonomy.errors import EuropaNavError, PlanningFailed
 from server.autonomy.path import PlannedPath
+from server.autonomy.planner.planner import Planner
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
+from server.autonomy.terrain_map import TerrainMap
+from server.childproc import Channel, ChildCrashed, ChildFailed, ChildTimeout, run_in_child
+
+SETUP_SLACK_S = 120.0
+"""Seconds the worker may take beyond the planning time (start, map loading, settling)."""
 
 
-def _child(conn: Any, map_source: Any, spec: RoverSpec, kwargs: dict[str, Any]) -> None:
-    try:
-        from server.autonomy.planner.planner import Planner
-        from server.autonomy.terrain_map import TerrainMap
-
-        tmap = TerrainMap.load(map_source) if isinstance(map_source, str | Path) else map_source
-        path = Planner(tmap, spec).plan(**kwargs)
-        conn.send(("ok", path.to_dict()))
-    except errors.EuropaNavError as exc:
-        conn.send(("error", type(exc).__name__, str(exc)))
-    except Exception as exc:  # report anything else as a planning failure, with its type
-        conn.send(("error", "PlanningFailed", f"{type(exc).__name__}: {exc}"))
-    finally:
-        conn.close()
-        os._exit(0)
+def _plan_child(channel: Channel, map_source: Any, spec: RoverSpec,
+                kwargs: dict[str, Any]) -> dict[str, Any]:
+    tmap = TerrainMap.load(map_source) if isinstance(map_source, str | Path) else map_source
+    return Planner(tmap, spec).plan(**kwargs).to_dict()
 
 
 def plan_in_subprocess(
@@ -59,37 +52,22 @@ def plan_in_subprocess(
 
     Raises:
         The engine error the child raised (OutsideMap, GoalNotTraversable, InvalidInput,
-        ...), or PlanningFailed if the child crashed or timed out.
+        ...), or PlanningFailed if the child crashed, timed out or raised anything else.
     """
     if timeout_s is None:
-        timeout_s = float(plan_kwargs.get("time_s", 5.0)) * max(1, len(goals)) + 120.0
-    ctx: Any = mp.get_context(start_method)
-    parent, child = ctx.Pipe(duplex=False)
+        timeout_s = float(plan_kwargs.get("time_s", 5.0)) * max(1, len(goals)) + SETUP_SLACK_S
     kwargs = dict(plan_kwargs, start=tuple(start), goals=[tuple(g) for g in goals])
     src = str(map_source) if isinstance(map_source, str | Path) else map_source
-    proc = ctx.Process(target=_child, args=(child, src, spec, kwargs), daemon=True)
-    proc.start()
-    child.close()
     try:
-        if not parent.poll(timeout_s):
-            proc.kill()
-            raise PlanningFailed(f"planner worker gave no answer within {timeout_s:.0f} s; "
-                                 "try a shorter time_s or a smaller map")
-        try:
-            msg = parent.recv()
-        except EOFError:
-            msg = None
-    finally:
-        proc.join(timeout=10.0)
-        if proc.is_alive():
-            proc.kill()
-        parent.close()
-    if msg is None:
-        raise PlanningFailed(f"planner worker died (exit code {proc.exitcode}) before answering; "
-                             "the map or OMPL crashed, see the worker's stderr")
-    if msg[0] == "ok":
-        return PlannedPath.from_dict(msg[1])
-    exc_type = getattr(errors, msg[1], PlanningFailed)
-    if not (isinstance(exc_type, type) and issubclass(exc_type, errors.EuropaNavError)):
-        exc_type = PlanningFailed
-    raise exc_type(msg[2])
+        payload = run_in_child(_plan_child, src, spec, kwargs, name="planner worker",
+                               timeout_s=timeout_s, reraise=(EuropaNavError,),
+                               start_method=start_method)
+    except ChildTimeout as exc:
+        raise PlanningFailed(f"planner worker gave no answer within {timeout_s:.0f} s; "
+                             "try a shorter time_s or a smaller map") from exc
+    except ChildCrashed as exc:
+        raise PlanningFailed(f"{exc}: the map or OMPL crashed, see the worker's "
+                             "stderr") from exc
+    except ChildFailed as exc:  # anything else is a planning failure, with its type
+        raise PlanningFailed(str(exc)) from exc
+    return PlannedPath.from_dict(payload)

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
-from server.autonomy.errors import OutsideMap
+from server.autonomy.errors import OutsideMap, PlanningFailed
 from server.autonomy.planner import plan_in_subprocess
 from server.autonomy.terrain_map import TerrainMap
 
@@ -18,3 +19,15 @@ def test_worker_plans_from_a_saved_map_and_reraises_typed_errors(mild_map: Terra
     assert path.status == "exact" and len(path.poses) >= 2
     with pytest.raises(OutsideMap):
         plan_in_subprocess(d, (-5.0, 5.0, 0.0), [(5.0, 5.5)], time_s=0.5)
+
+
+class _ExitOnUnpickle:
+    """A map source whose unpickling ends the child at once, like a C++ crash in the map."""
+
+    def __reduce__(self) -> object:
+        return (os._exit, (3,))
+
+
+def test_a_worker_that_dies_is_a_planning_failure_with_its_exit_code() -> None:
+    with pytest.raises(PlanningFailed, match=r"exit code 3\)"):
+        plan_in_subprocess(_ExitOnUnpickle(), (2.0, 5.0, 0.0), [(5.0, 5.5)], time_s=0.5)
