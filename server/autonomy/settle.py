@@ -29,6 +29,7 @@ import numpy as np
 from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.sdf_lookup import OCCUPIED_STATE, SdfLookup
+from server.autonomy.settle_kernel import KernelTables, build_tables, settle_batch
 from server.autonomy.settle_types import (
     MODE_ACTIVE,
     MODE_PASSIVE,
@@ -108,6 +109,14 @@ class Settler:
         self._u2 = float((u * u).sum())
         self._v2 = float((v * v).sum())
         self.settles = 0
+        self._tables: KernelTables | None = None
+
+    @property
+    def tables(self) -> KernelTables:
+        """This map's grids and numbers for the compiled settle (built on first use)."""
+        if self._tables is None:
+            self._tables = build_tables(self)
+        return self._tables
 
     # -- step 1: wheels -------------------------------------------------------------
     def _trace_wheels(self, wx: np.ndarray, wy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -148,13 +157,31 @@ class Settler:
 
     # -- steps 2-4 --------------------------------------------------------------------
     def settle(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> SettleResult:
-        """Settle N poses (x, y in G in m, yaw about gravity in rad)."""
-        x = np.atleast_1d(np.asarray(x, dtype=float))
-        y = np.atleast_1d(np.asarray(y, dtype=float))
-        yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
-        x, y, yaw = np.broadcast_arrays(x, y, yaw)
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(yaw))):
-            raise InvalidInput("settle: x, y and yaw must be finite numbers")
+        """Settle N poses (x, y in G in m, yaw about gravity in rad), compiled (``settle_kernel``).
+
+        The same procedure and numbers as ``settle_reference`` (equal to rounding), pose by
+        pose in compiled loops: fast for small batches too.
+        """
+        x, y, yaw = _poses(x, y, yaw)
+        n = x.shape[0]
+        self.settles += n
+        reason = np.empty(n, dtype=np.int8)
+        world = np.zeros((n, 4, 4))
+        centres = np.empty((n, 4, 3))
+        h_min, h_max, spread = np.empty(n), np.empty(n), np.empty(n)
+        mode = np.empty(n, dtype=np.int8)
+        settle_batch(*self.tables.args(), np.ascontiguousarray(x), np.ascontiguousarray(y),
+                     np.ascontiguousarray(yaw), reason, world, centres, h_min, h_max, mode, spread)
+        contacts = centres - np.array([0.0, 0.0, self.spec.wheel_radius_m])
+        return SettleResult(
+            ok=reason == SettleReason.OK, reason=reason, world_from_rover=world, contacts_world=contacts,
+            body_z_min_m=h_min, body_z_max_m=h_max, mode=mode, contact_spread_m=spread,
+            wheel_centres_world=centres,
+        )
+
+    def settle_reference(self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> SettleResult:
+        """Settle N poses with numpy over the batch: the reference ``settle`` is checked against."""
+        x, y, yaw = _poses(x, y, yaw)
         n = x.shape[0]
         self.settles += n
         spec, lk = self.spec, self.lookup
@@ -299,6 +326,19 @@ class Settler:
             done |= stop
         h_max[blocked] = h
         return h_max
+
+
+def _poses(x: Any, y: Any, yaw: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N,) float arrays of x, y, yaw, broadcast; InvalidInput unless all finite."""
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    y = np.atleast_1d(np.asarray(y, dtype=float))
+    yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
+    x, y, yaw = np.broadcast_arrays(x, y, yaw)
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(yaw))):
+        raise InvalidInput("settle: x, y and yaw must be finite numbers")
+    if x.ndim != 1:
+        raise InvalidInput(f"settle: x, y and yaw must be scalars or 1-D arrays, got shape {x.shape}")
+    return x, y, yaw
 
 
 def settle(terrain_map: Any, spec: RoverSpec, x: Any, y: Any, yaw: Any) -> SettleResult:

@@ -4,7 +4,8 @@
   traversability graph of settled poses and valid motions) from the seed, each planned by
   every planner for --time seconds under the same checkers (--workers N: N processes).
 - settle: batched settling throughput (poses/s) on a site map, median of --repeat runs,
-  for one big batch and for motion-sized batches.
+  for one big batch and for motion-sized batches (100 and 20 poses); ``--reference`` times
+  the numpy reference settle instead of the compiled one.
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     s.add_argument("--size", type=float, default=40.0)
     s.add_argument("--poses", type=int, default=20000, help="poses per big batch")
     s.add_argument("--repeat", type=int, default=3)
+    s.add_argument("--reference", action="store_true",
+                   help="time Settler.settle_reference (numpy, the reference) instead of settle")
     s.add_argument("--json", action="store_true", help="(output is always JSON)")
     s.set_defaults(func=_settle)
 
@@ -124,23 +127,30 @@ def _settle(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     (x0, y0), (x1, y1) = (settler.lookup.bounds_min[:2] + 1.0), (settler.lookup.bounds_max[:2] - 1.0)
     n = int(args.poses)
-    big, small = [], []
+    run = settler.settle_reference if args.reference else settler.settle
+    run(np.zeros(1), np.zeros(1), np.zeros(1))  # compile (or load) the kernel first
+    big, small, tiny = [], [], []
     ok_frac = 0.0
     for _ in range(args.repeat):
         x, y, a = rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), rng.uniform(-np.pi, np.pi, n)
         t = time.perf_counter()
-        res = settler.settle(x, y, a)
+        res = run(x, y, a)
         big.append(n / (time.perf_counter() - t))
         ok_frac = float(res.ok.mean())
         t = time.perf_counter()
         for k in range(0, 2000, 100):
-            settler.settle(x[k:k + 100], y[k:k + 100], a[k:k + 100])
+            run(x[k:k + 100], y[k:k + 100], a[k:k + 100])
         small.append(2000 / (time.perf_counter() - t))
+        t = time.perf_counter()
+        for k in range(0, 2000, 20):  # one 1 m motion at 5 cm steps
+            run(x[k:k + 20], y[k:k + 20], a[k:k + 20])
+        tiny.append(2000 / (time.perf_counter() - t))
     print(json.dumps({
-        "bench": "settle", "site": args.site, "seed": args.seed, "size_m": args.size,
+        "bench": "settle", "settle": "reference" if args.reference else "compiled", "site": args.site, "seed": args.seed, "size_m": args.size,
         "poses_per_batch": n, "repeat": args.repeat, "settler_setup_s": setup_s,
         "poses_per_s_batched": statistics.median(big),
         "poses_per_s_batches_of_100": statistics.median(small),
+        "poses_per_s_batches_of_20": statistics.median(tiny),
         "ok_fraction": ok_frac, "runs_poses_per_s": big,
     }, indent=2))
     return 0

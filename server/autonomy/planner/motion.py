@@ -20,15 +20,21 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.hazards import OverhangConfig, overhang_steps
 from server.autonomy.mode_policy import ModePolicy
+from server.autonomy.planner import motion_kernel as mk
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE, SettleReason, SettleResult
-from server.autonomy.wheel_climb import steep_climbs, step_limits_m
+from server.autonomy.wheel_climb import MAX_LAG, steep_climbs, step_limits_m
+
+_POLICY_CODE = {ModePolicy.BOTH: mk.POLICY_BOTH, ModePolicy.PASSIVE_ONLY: mk.POLICY_PASSIVE,
+                ModePolicy.ACTIVE_ONLY: mk.POLICY_ACTIVE}
 
 
 @dataclass(frozen=True)
@@ -103,6 +109,38 @@ class MotionChecker:
         self._cache: OrderedDict[tuple[float, ...], tuple[bool, float]] = OrderedDict()
         self._full: OrderedDict[tuple[float, ...], MotionCheck] = OrderedDict()
         self.motions_checked = 0
+        self._params = self._kernel_params()
+
+    def _kernel_params(self) -> np.ndarray:
+        """The motion kernel's parameter vector (``motion_kernel.M_*``)."""
+        m = np.zeros(mk.M_COUNT)
+        cfg, spec, oh = self.config, self.spec, self.overhang
+        m[mk.M_LIN], m[mk.M_ANG] = cfg.linear_resolution_m, cfg.angular_resolution_rad
+        m[mk.M_CONFORM] = spec.conformable_feature_m
+        m[mk.M_MAX_RUN] = 2.0 * spec.wheel_diameter_m
+        m[mk.M_STEEP_RISE] = math.tan(math.radians(spec.face_slope_deg)) * self.steep_run_m
+        m[mk.M_STEEP_RUN] = self.steep_run_m
+        m[mk.M_STEP_PASSIVE], m[mk.M_STEP_ACTIVE] = spec.step_climb_passive_m, spec.step_climb_active_m
+        m[mk.M_ACTIVE_W] = spec.active_suspension_cost_weight
+        m[mk.M_POLICY] = _POLICY_CODE[self.policy]
+        m[mk.M_OH_MIN_RISE], m[mk.M_OH_PROBES] = oh.min_rise_m, oh.probes
+        m[mk.M_OH_MARGIN], m[mk.M_OH_DOWN_COS] = oh.free_margin_m, oh.down_cos
+        m[mk.M_MAX_LAG] = MAX_LAG
+        return m
+
+    def verdict(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> tuple[bool, float, str]:
+        """(valid, cost, failure) of a motion by the compiled kernel (``motion_kernel``), not cached.
+
+        The rules and numbers of ``check_reference``, cheapest test first with early exits;
+        no poses are kept (``check`` returns them)."""
+        self.motions_checked += 1
+        ok, cost, code, pose, settled = mk.motion_verdict(*self.settler.tables.args(), self._params,
+                                                 float(s0[0]), float(s0[1]), float(s0[2]),
+                                                 float(s1[0]), float(s1[1]), float(s1[2]))
+        self.settler.settles += int(settled)
+        if ok:
+            return True, float(cost), ""
+        return False, math.inf, _failure_text(int(code), int(pose))
 
     def weights(self, mode: np.ndarray) -> np.ndarray:
         """Cost weight per mode code."""
@@ -142,13 +180,23 @@ class MotionChecker:
         return hit
 
     def check(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> MotionCheck:
-        """Settle every pose of the motion and decide validity and cost (not cached)."""
+        """Settle every pose of the motion (compiled settle) and decide validity and cost (not
+        cached); the settled poses are kept for assembling paths."""
+        return self._check(s0, s1, self.settler.settle)
+
+    def check_reference(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> MotionCheck:
+        """The reference check (numpy settle, ``Settler.settle_reference``): what ``verdict``
+        and ``check`` are tested against."""
+        return self._check(s0, s1, self.settler.settle_reference)
+
+    def _check(self, s0: tuple[float, float, float], s1: tuple[float, float, float],
+               settle: Callable[[np.ndarray, np.ndarray, np.ndarray], SettleResult]) -> MotionCheck:
         self.motions_checked += 1
         poses = self.discretise(s0, s1)
         parts: list[SettleResult] = []
         batch = self.config.batch_poses
         for k in range(0, poses.x.size, batch):
-            part = self.settler.settle(poses.x[k:k + batch], poses.y[k:k + batch], poses.yaw[k:k + batch])
+            part = settle(poses.x[k:k + batch], poses.y[k:k + batch], poses.yaw[k:k + batch])
             part.mode = self.policy.driven(part.mode)
             parts.append(part)
             if not self.policy.allowed(part.ok, part.mode).all():
@@ -175,57 +223,27 @@ class MotionChecker:
                                "a wheel would climb a face taller than the step it can climb")
         return MotionCheck(True, self.cost_of(poses, res), poses, res)
 
-    def check_batch(self, starts: np.ndarray, ends: np.ndarray, chunk_poses: int = 20_000) -> np.ndarray:
-        """Validity of M motions at once, by the same rules as ``check`` (not cached).
-
-        The poses of all motions are settled in large batches (fast, vectorised), then each
-        motion is judged exactly as ``check`` judges it: every pose settles, the mode is
-        allowed, no wheel rises more than ``conformable_feature_m`` between two of its poses
-        and no straight step drives a wheel under an overhang. Counts M motions checked.
+    def check_batch(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """Validity of M motions at once, by the rules of ``check`` (compiled ``verdict``,
+        not cached). Counts M motions checked.
 
         Args:
             starts: (M, 3) motion starts (x, y, yaw) in G (m, m, rad).
             ends: (M, 3) motion ends.
-            chunk_poses: Poses settled per batch.
 
         Returns:
             (M,) bool validity.
         """
-        starts = np.asarray(starts, dtype=float).reshape(-1, 3)
-        ends = np.asarray(ends, dtype=float).reshape(-1, 3)
+        starts = np.ascontiguousarray(np.asarray(starts, dtype=float).reshape(-1, 3))
+        ends = np.ascontiguousarray(np.asarray(ends, dtype=float).reshape(-1, 3))
+        if starts.shape != ends.shape:
+            raise InvalidInput(f"check_batch: {starts.shape[0]} starts but {ends.shape[0]} ends")
         m = starts.shape[0]
         self.motions_checked += m
-        parts = [self.discretise(tuple(a), tuple(b)) for a, b in zip(starts.tolist(), ends.tolist(), strict=True)]
-        if m == 0:
-            return np.zeros(0, dtype=bool)
-        sizes = np.array([p.x.size for p in parts])
-        owner = np.repeat(np.arange(m), sizes)
-        x, y, yaw, kind = (np.concatenate([getattr(p, f) for p in parts]) for f in ("x", "y", "yaw", "kind"))
-        ok = np.empty(x.size, dtype=bool)
-        mode = np.empty(x.size, dtype=np.int8)
-        contacts = np.empty((x.size, 4, 3))
-        for k in range(0, x.size, chunk_poses):
-            res = self.settler.settle(x[k:k + chunk_poses], y[k:k + chunk_poses], yaw[k:k + chunk_poses])
-            ok[k:k + chunk_poses] = self.policy.allowed(res.ok, res.mode)
-            mode[k:k + chunk_poses] = self.policy.driven(res.mode)
-            contacts[k:k + chunk_poses] = res.contacts_world
-        bad = ~ok
-        valid = np.bincount(owner, weights=bad, minlength=m) == 0
-        same = owner[1:] == owner[:-1]  # step k-1 -> k inside one motion
-        with np.errstate(invalid="ignore"):
-            rise = np.nan_to_num(np.diff(contacts[..., 2], axis=0).max(axis=1), nan=0.0)
-        too_high = same & (rise > self.spec.conformable_feature_m)
-        valid &= np.bincount(owner[1:][too_high], minlength=m) == 0
-        climbs = self._faces(contacts, self._step_limits(mode), same=owner)
-        valid &= np.bincount(owner[climbs], minlength=m) == 0
-        straight = np.flatnonzero(kind == 1)
-        s_owner = owner[straight]
-        live = valid[s_owner]
-        straight, s_owner = straight[live], s_owner[live]
-        if straight.size >= 2:
-            flags = overhang_steps(self.settler.lookup, contacts[straight], self.spec.wheel_radius_m, self.overhang)
-            inner = np.r_[False, s_owner[1:] == s_owner[:-1]]  # a motion's first straight pose has no step
-            valid &= np.bincount(s_owner[flags & inner], minlength=m) == 0
+        valid = np.zeros(m, dtype=np.bool_)
+        cost, code = np.empty(m), np.empty(m, dtype=np.int64)
+        self.settler.settles += int(mk.motion_verdicts(*self.settler.tables.args(), self._params, starts,
+                                                       ends, valid, cost, code))
         return valid
 
     @property
@@ -266,8 +284,8 @@ class MotionChecker:
         if hit is not None:
             self._cache.move_to_end(key)
             return hit
-        chk = self.check(s0, s1)
-        out = (chk.valid, chk.cost)
+        valid, cost, _ = self.verdict(s0, s1)
+        out = (valid, cost)
         self._cache[key] = out
         if len(self._cache) > self.config.cache_size:
             self._cache.popitem(last=False)
@@ -276,3 +294,10 @@ class MotionChecker:
 
 def _reason(res: SettleResult, i: int) -> str:
     return SettleReason(int(res.reason[i])).label
+
+
+def _failure_text(code: int, pose: int) -> str:
+    """The failure message of a kernel code, worded as ``check`` words it."""
+    if code in mk.FAILURE_TEXT:
+        return mk.FAILURE_TEXT[code]
+    return f"pose {pose}: {SettleReason(code).label}"

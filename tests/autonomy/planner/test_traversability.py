@@ -89,7 +89,7 @@ def test_batched_motion_checks_agree_with_single_checks(bumpy_map: TerrainMap) -
     b = np.c_[a[:, 0] + step * np.cos(ang), a[:, 1] + step * np.sin(ang), rng.uniform(-np.pi, np.pi, m)]
     for modes in (1, 2):
         checker = MotionChecker(planner.settler, modes, planner.motion_config)
-        batched = checker.check_batch(a, b, chunk_poses=700)
+        batched = checker.check_batch(a, b)
         single = np.array([checker.check(tuple(u), tuple(v)).valid for u, v in zip(a, b, strict=True)])
         np.testing.assert_array_equal(batched, single)
         assert 0 < single.sum() < m
