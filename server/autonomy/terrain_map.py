@@ -12,7 +12,6 @@ queries/s here, against ~4 M/s for ``scipy.ndimage.map_coordinates(order=1)``).
 
 from __future__ import annotations
 
-import json
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -22,9 +21,12 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput, MapBuildError
+from server.autonomy.mapping.dem_map import heightfield_fields
+from server.autonomy.mapping.map_files import load_map_fields, save_map
 from server.autonomy.mapping.surface_normals import NormalEstimator
+from server.autonomy.mapping.voxels import FREE, OCCUPIED, UNOBSERVED
 
-UNOBSERVED, FREE, OCCUPIED = 0, 1, 2
+__all__ = ["FREE", "OCCUPIED", "UNOBSERVED", "Elevation", "TerrainMap"]
 
 _CHUNK = 65536
 _THREADED_MIN = 262144
@@ -244,16 +246,16 @@ class TerrainMap:
     # ----------------------------------------------------------------- files
     def save(self, directory: str | Path) -> Path:
         """Write ``map.npz``, ``metadata.json`` and ``surface.ply`` into ``directory``."""
-        from server.autonomy.mapping.map_files import save_map
-
         return save_map(self, Path(directory))
 
     @classmethod
     def load(cls, directory: str | Path) -> TerrainMap:
         """Read a map written by :meth:`save`; raises MapBuildError if it is missing/corrupt."""
-        from server.autonomy.mapping.map_files import load_map
-
-        return load_map(Path(directory))
+        try:
+            return cls(**load_map_fields(Path(directory)))
+        except InvalidInput as exc:
+            raise MapBuildError(f"the map in {directory} is inconsistent ({exc}); "
+                                "rebuild the map") from exc
 
     def counts(self) -> dict[str, int]:
         """Voxel counts per state."""
@@ -277,25 +279,4 @@ class TerrainMap:
         mesh (open3d); farther ones come from the voxel EDT, shifted per column by the band
         edge's offset (exact for planes, within half a voxel elsewhere).
         """
-        from server.autonomy.mapping.dem_map import heightfield_map
-
-        return heightfield_map(heights, resolution_m, origin_xy, truncation_m)
-
-
-def check_writable(directory: Path) -> None:
-    """Create ``directory`` or raise MapBuildError saying why it cannot be written."""
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        probe = directory / ".write_probe"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as exc:
-        raise MapBuildError(
-            f"cannot write the map folder {directory}: {exc.strerror or exc}; "
-            "choose another --out folder or fix its permissions"
-        ) from exc
-
-
-def metadata_json(meta: dict[str, Any]) -> str:
-    """JSON text of a metadata dict (numpy scalars converted)."""
-    return json.dumps(meta, indent=2, default=lambda o: o.item() if hasattr(o, "item") else str(o))
+        return cls(**heightfield_fields(heights, resolution_m, origin_xy, truncation_m))

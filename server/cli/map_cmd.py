@@ -67,7 +67,7 @@ def _run_build(args: argparse.Namespace) -> int:
 
 
 def _build_site(args: argparse.Namespace) -> dict[str, Any]:
-    from server.autonomy.terrain_map import check_writable
+    from server.autonomy.mapping.map_files import check_writable
     from server.sim.site_map import (
         build_site_map,
         load_or_build_site_map,
@@ -114,7 +114,7 @@ def _build_cloud(args: argparse.Namespace) -> dict[str, Any]:
         load_cloud_origins,
         load_point_cloud,
     )
-    from server.autonomy.terrain_map import check_writable
+    from server.autonomy.mapping.map_files import check_writable
     from server.sim.site_map import site_map_summary
 
     out = args.out if args.out is not None else Path("maps") / "user" / args.cloud.stem

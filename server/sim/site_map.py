@@ -19,8 +19,9 @@ import numpy as np
 
 from server.autonomy.errors import InvalidInput, MapBuildError
 from server.autonomy.mapping.integrator import IntegratorParams, VoxelIntegrator, grid_for_points
+from server.autonomy.mapping.map_files import check_writable
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
-from server.autonomy.terrain_map import TerrainMap, check_writable
+from server.autonomy.terrain_map import TerrainMap
 from server.sim.raycast import MeshRaycaster
 from server.sim.site import Site
 from server.sim.survey import DEFAULT_STATION_SPACING_M, simulate_survey

@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
-import open3d as o3d
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.mapping.esdf import signed_distance
 from server.autonomy.mapping.grid import GridSpec
-
-if TYPE_CHECKING:
-    from server.autonomy.terrain_map import TerrainMap
+from server.autonomy.mapping.voxels import FREE, OCCUPIED, MapFields
 
 # Voxels closer than this many voxels to the surface get exact mesh distances.
 EXACT_BAND_VOXELS = 4
@@ -66,14 +61,14 @@ def _carry_band_offset(
     np.clip(sdf, -trunc, trunc, out=sdf)
 
 
-def heightfield_map(
+def heightfield_fields(
     heights: np.ndarray,
     resolution_m: float,
     origin_xy: tuple[float, float] = (0.0, 0.0),
     truncation_m: float = 1.0,
-) -> TerrainMap:
-    """See :meth:`TerrainMap.from_heightfield`."""
-    from server.autonomy.terrain_map import FREE, OCCUPIED, TerrainMap
+) -> MapFields:
+    """The TerrainMap keyword arguments of :meth:`TerrainMap.from_heightfield` (see there)."""
+    import open3d as o3d  # heavy (about 3 s): loaded when a DEM map is first built
 
     h = np.asarray(heights, dtype=np.float64)
     if h.ndim != 2 or min(h.shape) < 2:
@@ -113,7 +108,7 @@ def heightfield_map(
     gx, gy = np.gradient(h, resolution_m)
     normals = np.stack([-gx, -gy, np.ones_like(h)], axis=2).reshape(-1, 3)
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return TerrainMap(
+    return MapFields(
         resolution_m=float(resolution_m),
         origin=np.asarray(grid.origin),
         sdf=sdf,

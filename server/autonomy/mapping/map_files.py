@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import open3d as o3d
 
 from server.autonomy.errors import MapBuildError
+from server.autonomy.mapping.voxels import MapFields
 
 if TYPE_CHECKING:
     from server.autonomy.terrain_map import TerrainMap
@@ -22,7 +22,7 @@ SURFACE_FILE = "surface.ply"
 
 def save_map(tmap: TerrainMap, directory: Path) -> Path:
     """Write the map into ``directory`` (created); raises MapBuildError if not writable."""
-    from server.autonomy.terrain_map import check_writable, metadata_json
+    import open3d as o3d  # heavy (about 3 s): loaded when a map is first written
 
     check_writable(directory)
     try:
@@ -50,10 +50,8 @@ def save_map(tmap: TerrainMap, directory: Path) -> Path:
     return directory
 
 
-def load_map(directory: Path) -> TerrainMap:
-    """Read a map folder written by :func:`save_map`."""
-    from server.autonomy.terrain_map import TerrainMap
-
+def load_map_fields(directory: Path) -> MapFields:
+    """Read a map folder written by :func:`save_map`: the TerrainMap's keyword arguments."""
     path = directory / MAP_FILE
     if not path.is_file():
         raise MapBuildError(f"no map at {directory} (missing {MAP_FILE}); build it first")
@@ -61,7 +59,7 @@ def load_map(directory: Path) -> TerrainMap:
         with np.load(path) as z:
             meta_path = directory / META_FILE
             meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
-            return TerrainMap(
+            return MapFields(
                 resolution_m=float(z["resolution_m"]),
                 origin=z["origin"],
                 sdf=z["sdf"],
@@ -73,3 +71,22 @@ def load_map(directory: Path) -> TerrainMap:
             )
     except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
         raise MapBuildError(f"map file {path} is unreadable ({exc}); rebuild the map") from exc
+
+
+def check_writable(directory: Path) -> None:
+    """Create ``directory`` or raise MapBuildError saying why it cannot be written."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        probe = directory / ".write_probe"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise MapBuildError(
+            f"cannot write the map folder {directory}: {exc.strerror or exc}; "
+            "choose another --out folder or fix its permissions"
+        ) from exc
+
+
+def metadata_json(meta: dict[str, Any]) -> str:
+    """JSON text of a metadata dict (numpy scalars converted)."""
+    return json.dumps(meta, indent=2, default=lambda o: o.item() if hasattr(o, "item") else str(o))
