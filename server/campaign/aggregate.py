@@ -11,9 +11,13 @@ Definitions (paper IV and Table I, checked against its printed numbers):
   the pooled rate (all failures / all distance) is reported beside it.
 
 A "failure" is a disengagement: a failure event that recovery did not clear (MissionResult
-metrics["failures"]). Raw failure events (recovered or not) are counted separately. Trials
-whose record is an error (crash, timeout, or run_mission status "error") are left out of
-the table and listed apart.
+metrics["failures"]). Raw failure events (recovered or not) are counted separately.
+
+Errored trials (a crash, a wall-clock timeout, or run_mission status "error") stay in every
+table: they count as trials, as errors (the "error" class), and each as one failure event
+and one disengagement (a trial that did not run to its end needed the operator), with no
+distance (the child process that drove it is gone). Leaving them out would flatter every
+rate and every completion count.
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from server.campaign.paper_table import FAILURE_CLASSES, ConfigKey, failure_class
+from server.campaign.paper_table import ERROR_CLASS, FAILURE_CLASSES, ConfigKey, failure_class
 from server.campaign.trials import TrialRecord
 
 MIN_DISTANCE_M = 0.5
@@ -61,6 +65,9 @@ class TrialRow:
     failure_kind: str = ""
     """The failure monitor's kind that ended a failed trial (``failure_class`` is its paper
     class), e.g. "no_progress"; "" when none."""
+    interventions: int | None = None
+    """Simulated operator interventions (recovery OFF with the paper's semantics: the
+    rover set down past each failure and driven on); None in results from before them."""
 
     @property
     def config(self) -> ConfigKey:
@@ -68,8 +75,13 @@ class TrialRow:
 
     @property
     def counted(self) -> bool:
-        """True if the trial enters Table I (it ran to completed / failed / cancelled)."""
+        """True if the trial ran to completed / failed / cancelled (its metrics exist);
+        False for an error, which the tables count as an error (see the module docstring)."""
         return self.state == "done" and self.status != "error"
+
+    @property
+    def errored(self) -> bool:
+        return not self.counted
 
 
 def _num(d: dict[str, Any], key: str) -> float:
@@ -100,6 +112,7 @@ def trial_row(rec: TrialRecord) -> TrialRow:
         raw_event_classes=tuple(failure_class(e.get("kind")) for e in events),
         wall_s=rec.wall_s, sim_s=_num(r, "sim_s"), error=(error or "").strip(),
         failure_kind=str(r.get("failure_class") or "") if failures else "",
+        interventions=None if r.get("interventions") is None else int(r["interventions"]),
     )
 
 
@@ -110,7 +123,11 @@ def _mean(values: Iterable[float]) -> float:
 
 @dataclass
 class CellStats:
-    """Table I numbers of a group of trials (a cell, a site or everything)."""
+    """Table I numbers of a group of trials (a cell, a site or everything).
+
+    ``trials`` counts every trial, errors included; ``failures`` and ``raw_events`` count
+    each error as one (module docstring); ``distance_m`` sums the trials that ran.
+    """
 
     trials: int = 0
     completed: int = 0
@@ -139,17 +156,19 @@ class CellStats:
 
 
 def cell_stats(rows: Sequence[TrialRow]) -> CellStats:
-    """Sum and average the counted trials of ``rows`` (errors only counted as errors)."""
+    """Sum and average ``rows``: every trial counts, an error as one failure (see above)."""
     s = CellStats(failure_classes=dict.fromkeys(FAILURE_CLASSES, 0),
                   raw_event_classes=dict.fromkeys(FAILURE_CLASSES, 0))
     counted = [r for r in rows if r.counted]
     s.errors = len(rows) - len(counted)
-    s.trials = len(counted)
+    s.trials = len(rows)
     s.completed = sum(r.status == "completed" for r in counted)
     s.distance_m = sum(r.distance_m for r in counted if math.isfinite(r.distance_m))
     s.rot_distance_m = sum(r.rot_distance_m for r in counted if math.isfinite(r.rot_distance_m))
-    s.failures = sum(r.failures for r in counted)
-    s.raw_events = sum(r.raw_events for r in counted)
+    s.failures = sum(r.failures for r in counted) + s.errors
+    s.raw_events = sum(r.raw_events for r in counted) + s.errors
+    s.failure_classes[ERROR_CLASS] += s.errors
+    s.raw_event_classes[ERROR_CLASS] += s.errors
     s.recoveries = sum(r.recoveries for r in counted)
     s.energy_kj_per_m = _mean(r.energy_kj_per_m for r in counted
                               if r.distance_m >= MIN_DISTANCE_M)

@@ -1,7 +1,9 @@
-"""Built-in campaign specs: ``table1`` (the paper's 38 trials), ``recovery`` (table1's
-site-3 single-goal trials without and with recovery) and ``smoke`` (3 short trials).
+"""Built-in campaign specs: ``table1`` (the paper's 38 trials, recovery OFF and ON),
+``recovery`` (table1's site-3 single-goal trials without and with recovery) and ``smoke``
+(3 short trials, on tuning seeds: CI is not an evaluation).
 
-``table1`` has exactly the cells and trial counts of the paper's Table I:
+``table1`` has exactly the cells and trial counts of the paper's Table I, each cell run with
+recovery OFF (the paper's system had none) and ON (ours), on the same evaluation seeds:
 
 ========  =================  =================  =================  ================
 site      global single 1m   global single 2m   global multi 1m    local single 1m
@@ -12,7 +14,8 @@ site      global single 1m   global single 2m   global multi 1m    local single 
 ========  =================  =================  =================  ================
 
 The paper gave the planner 45-120 s per plan on the robot; here each plan gets
-``plan_time_s`` (s) so the 38 trials fit the 45 min budget on two cores.
+``plan_time_s`` (s); 38 trials took 36-55 min on two cores, so the 76 of OFF and ON take
+about twice that.
 
 Goals: the paper's 38 trials drove 435.3 m, 11.5 m per trial, and its longest (a site-3
 multiple-goal trial) 31.0 m. The sites' suggested legs are 10-25 m, and two of them made
@@ -33,12 +36,25 @@ TABLE1_LEG_M = (6.0, 12.0)
 
 
 def table1_spec() -> CampaignSpec:
-    """The paper's Table I campaign: 3 sites, 38 trials, recovery on (our system)."""
+    """The paper's Table I campaign: 3 sites, 38 trials, each run with recovery OFF (the
+    paper's system) and ON (ours): 76 trials on evaluation seeds."""
+    cells: list[dict[str, object]] = [
+        {"site": "site1", "map": "global", "goals": "single", "modes": 1, "trials": 2},
+        {"site": "site1", "map": "global", "goals": "single", "modes": 2, "trials": 2},
+        {"site": "site1", "map": "local", "goals": "single", "modes": 1, "trials": 2},
+        {"site": "site2", "map": "global", "goals": "single", "modes": 1, "trials": 9},
+        {"site": "site2", "map": "global", "goals": "single", "modes": 2, "trials": 3},
+        {"site": "site3", "map": "global", "goals": "single", "modes": 1, "trials": 13},
+        {"site": "site3", "map": "global", "goals": "multi", "modes": 1, "trials": 7,
+         "max_sim_s": 900.0, "wall_timeout_s": 1200.0},
+    ]
     return parse_spec(
         {
             "name": "table1",
             "seed": 2021,
-            "description": "Paper Table I: 38 trials over 3 sites (global/local, 1/2 modes).",
+            "seeds": "evaluation",
+            "description": "Paper Table I: 38 trials over 3 sites (global/local, 1/2 modes), "
+                           "each with recovery OFF and ON.",
             "defaults": {
                 "size_m": 40.0,
                 "localizer": "slam",
@@ -53,16 +69,7 @@ def table1_spec() -> CampaignSpec:
                 {"name": "site2", "site_id": 2, "leg_m": list(TABLE1_LEG_M)},
                 {"name": "site3", "site_id": 3, "leg_m": list(TABLE1_LEG_M)},
             ],
-            "cells": [
-                {"site": "site1", "map": "global", "goals": "single", "modes": 1, "trials": 2},
-                {"site": "site1", "map": "global", "goals": "single", "modes": 2, "trials": 2},
-                {"site": "site1", "map": "local", "goals": "single", "modes": 1, "trials": 2},
-                {"site": "site2", "map": "global", "goals": "single", "modes": 1, "trials": 9},
-                {"site": "site2", "map": "global", "goals": "single", "modes": 2, "trials": 3},
-                {"site": "site3", "map": "global", "goals": "single", "modes": 1, "trials": 13},
-                {"site": "site3", "map": "global", "goals": "multi", "modes": 1, "trials": 7,
-                 "max_sim_s": 900.0, "wall_timeout_s": 1200.0},
-            ],
+            "cells": [{**c, "recovery": [False, True]} for c in cells],
         },
         "table1 (built-in)",
     )
@@ -74,6 +81,7 @@ def smoke_spec() -> CampaignSpec:
         {
             "name": "smoke",
             "seed": 1,
+            "seeds": "tuning",
             "description": "CI smoke: 3 short single-goal trials on a 16 m benign site.",
             "defaults": {
                 "size_m": 16.0,
@@ -113,6 +121,7 @@ def recovery_spec() -> CampaignSpec:
         {
             "name": "recovery",
             "seed": 2021,
+            "seeds": "evaluation",
             "description": "Recovery on and off: table1's site-3 single-goal trials, truth "
                            "localization.",
             "defaults": {

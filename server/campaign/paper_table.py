@@ -22,9 +22,11 @@ PAPER_COLUMNS: tuple[ConfigKey, ...] = (
 )
 """Table I's four configuration columns, in the paper's order."""
 
+ERROR_CLASS = "error"
+"""Our class for a trial that errored (crash, wall-clock timeout): the paper has none."""
 FAILURE_CLASSES: tuple[str, ...] = ("hub snag", "overhang/vertical", "collapse", "overheating",
-                                    "other")
-"""The paper's failure classes (V), in the order reported."""
+                                    "other", ERROR_CLASS)
+"""The paper's failure classes (V), in the order reported, then ours for errored trials."""
 
 _KIND_TO_CLASS = {
     "hub_snag": "hub snag",
@@ -33,8 +35,8 @@ _KIND_TO_CLASS = {
     "overheating": "overheating",
 }
 
-Metric = Literal["trials", "distance_m", "rot_distance_m", "failures", "rate_per_10m",
-                 "energy_kj_per_m"]
+Metric = Literal["trials", "completed", "errors", "distance_m", "rot_distance_m", "failures",
+                 "rate_per_10m", "energy_kj_per_m"]
 
 
 @dataclass(frozen=True)
@@ -49,7 +51,9 @@ class PaperCell:
     energy_kj_per_m: float | None
 
     def get(self, metric: Metric) -> float | None:
-        value = getattr(self, metric)
+        """The paper's value of ``metric``; None where it prints '-' or reports nothing
+        (completions and errors are ours only)."""
+        value = getattr(self, metric, None)
         return None if value is None else float(value)
 
 
@@ -80,6 +84,7 @@ PAPER_FAILURE_COUNTS: dict[str, int] = {
     "collapse": 1,
     "overheating": 2,
     "other": 0,
+    ERROR_CLASS: 0,
 }
 """Paper V: the classes of the 24 failures (all sites)."""
 

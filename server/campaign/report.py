@@ -18,7 +18,15 @@ from typing import Any
 
 from server.autonomy.errors import InvalidInput
 from server.campaign.aggregate import MIN_DISTANCE_M, TrialRow, cell_stats, trial_row
-from server.campaign.paper_table import FAILURE_CLASSES, PAPER_FAILURE_COUNTS
+from server.campaign.paper_table import (
+    FAILURE_CLASSES,
+    PAPER_CELLS,
+    PAPER_FAILURE_COUNTS,
+    PAPER_SITE_TOTALS,
+    PAPER_TOTAL,
+    ConfigKey,
+    PaperCell,
+)
 from server.campaign.progress import format_duration
 from server.campaign.recovery_pairs import pairs_markdown, pairs_summary, recovery_pairs
 from server.campaign.store import DB_NAME, CampaignStore
@@ -51,14 +59,42 @@ def _rate(v: float) -> str:
     return "-" if not math.isfinite(v) else f"{v:.2f}"
 
 
+def _paper_for(site_id: int | None, cfg: ConfigKey | None) -> PaperCell | None:
+    """The paper's cell (site, configuration), site total (cfg None) or total (both None)."""
+    if site_id is None:
+        return PAPER_TOTAL
+    if cfg is None:
+        return PAPER_SITE_TOTALS.get(site_id)
+    return PAPER_CELLS.get((site_id, cfg))
+
+
+def _per_10m(count: float, distance_m: float) -> float:
+    return 10.0 * count / distance_m if distance_m >= MIN_DISTANCE_M else math.nan
+
+
 def recovery_rows(rows: Sequence[TrialRow]) -> list[dict[str, Any]]:
-    """Per (site, configuration) and overall: disengagement rate with and without recovery."""
-    groups = sorted({(r.site_name, r.config) for r in rows})
+    """Side by side per (site, configuration), per site and overall: disengagements with
+    recovery OFF and ON, raw failure events, recoveries, and the paper's value.
+
+    Rates are pooled (count / distance x 10, fail / 10 m), the paper's too (its failures
+    over its distance: its per-cell rates, not its printed averages of rates). Errors
+    count as one disengagement and one raw event each (``aggregate``).
+    """
+    groups: list[tuple[str, int | None, ConfigKey | None]] = []
+    for sid, site in sorted({(r.site_id, r.site_name) for r in rows}):
+        groups += [(site, sid, c) for c in sorted({r.config for r in rows
+                                                    if r.site_name == site})]
+        groups.append((site, sid, None))
+    groups.append(("all", None, None))
     out = []
-    for site, cfg in [*groups, ("all", None)]:
-        sel = [r for r in rows if site == "all" or (r.site_name == site and r.config == cfg)]
+    for site, site_id, cfg in groups:
+        sel = [r for r in rows if site == "all" or (r.site_name == site
+                                                    and (cfg is None or r.config == cfg))]
         on = cell_stats([r for r in sel if r.recovery])
         off = cell_stats([r for r in sel if not r.recovery])
+        paper = _paper_for(site_id, cfg)
+        p_fail = None if paper is None or paper.failures is None else paper.failures
+        p_dist = None if paper is None else paper.distance_m
         out.append({
             "site": site, "configuration": "all" if cfg is None else config_label(cfg),
             "trials_on": on.trials, "trials_off": off.trials,
@@ -68,24 +104,59 @@ def recovery_rows(rows: Sequence[TrialRow]) -> list[dict[str, Any]]:
             "recoveries_on": on.recoveries, "completed_on": on.completed,
             "completed_off": off.completed, "distance_on_m": on.distance_m,
             "distance_off_m": off.distance_m,
+            "errors_on": on.errors, "errors_off": off.errors,
+            "disengagements_on": on.failures, "disengagements_off": off.failures,
+            "raw_events_on": on.raw_events, "raw_events_off": off.raw_events,
+            "raw_events_per_10m_off": off.raw_rate_per_10m if off.trials else math.nan,
+            "recoveries_off": off.recoveries,
+            "paper_trials": None if paper is None else paper.trials,
+            "paper_failures": p_fail, "paper_distance_m": p_dist,
+            "paper_rate_per_10m": math.nan if p_fail is None or not p_dist
+            else _per_10m(p_fail, p_dist),
         })
     return out
 
 
+def _off_semantics(rows: Sequence[TrialRow]) -> str:
+    """One sentence: how the recovery-OFF trials treated a failure."""
+    off = [r for r in rows if not r.recovery and r.counted]
+    if not off:
+        return "No trial ran with recovery OFF."
+    old = sum(r.interventions is None for r in off)
+    if old == len(off):
+        return ("**Recovery OFF ended each trial at its first failure** (no operator "
+                "intervention simulated): at most one disengagement per trial, where the "
+                "paper's field trials went on after the operator cleared each failure.")
+    n = sum(r.interventions or 0 for r in off)
+    note = f" {old} OFF trials predate the simulated interventions." if old else ""
+    return (f"Recovery OFF simulated the field team's interventions ({n} in all): at each "
+            "failure the rover was set down past it on its path and the trial went on "
+            f"toward its goal, as the paper's trials did.{note}")
+
+
+def _count_rate(n: int, rate: float, trials: int) -> str:
+    return "not run" if not trials else f"{n} ({_rate(rate)})"
+
+
 def _recovery_markdown(rec: list[dict[str, Any]]) -> str:
     lines = [
-        "| Site | Configuration | Trials on / off | Disengagements /10 m, recovery ON "
-        "| Disengagements /10 m, recovery OFF | Raw failure events /10 m (ON) "
-        "| Recoveries (ON) | Completed on / off |",
-        "|---|---|---|---|---|---|---|---|",
+        "| Site | Configuration | Trials OFF / ON (errors) | Disengagements OFF (/10 m) "
+        "| Disengagements ON (/10 m) | Raw failure events OFF / ON (/10 m) | Recoveries ON "
+        "| Completed OFF / ON | Paper: failures (/10 m) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rec:
-        on = _rate(r["rate_on_per_10m"]) if r["trials_on"] else "not run"
-        off = _rate(r["rate_off_per_10m"]) if r["trials_off"] else "not run"
-        raw = _rate(r["raw_events_per_10m_on"]) if r["trials_on"] else "-"
+        off = _count_rate(r["disengagements_off"], r["rate_off_per_10m"], r["trials_off"])
+        on = _count_rate(r["disengagements_on"], r["rate_on_per_10m"], r["trials_on"])
+        raw_off = _count_rate(r["raw_events_off"], r["raw_events_per_10m_off"], r["trials_off"])
+        raw_on = _count_rate(r["raw_events_on"], r["raw_events_per_10m_on"], r["trials_on"])
+        paper = "-" if r["paper_failures"] is None else \
+            f"{r['paper_failures']} ({_rate(r['paper_rate_per_10m'])})"
+        recov = str(r["recoveries_on"]) if r["trials_on"] else "-"
         lines.append(
-            f"| {r['site']} | {r['configuration']} | {r['trials_on']} / {r['trials_off']} | {on} "
-            f"| {off} | {raw} | {r['recoveries_on']} | {r['completed_on']} / {r['completed_off']} |"
+            f"| {r['site']} | {r['configuration']} | {r['trials_off']} ({r['errors_off']}) / "
+            f"{r['trials_on']} ({r['errors_on']}) | {off} | {on} | {raw_off} / {raw_on} "
+            f"| {recov} | {r['completed_off']} / {r['completed_on']} | {paper} |"
         )
     return "\n".join(lines)
 
@@ -162,8 +233,8 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
     entries: list[TableEntry] = []
     md = [f"# Campaign report: {spec.get('name', out.name)}", "",
           spec.get("description", ""), "",
-          f"Trials stored: {len(rows)} ({sum(r.counted for r in rows)} in the tables, "
-          f"{sum(not r.counted for r in rows)} errors). Last run: {last_run.get('ran', '?')} trials "
+          f"Trials stored: {len(rows)} (all in the tables; {sum(not r.counted for r in rows)} "
+          f"errors, each counted as a trial that failed). Last run: {last_run.get('ran', '?')} trials "
           f"on {last_run.get('backend', '?')} in {last_run.get('wall', '?')} wall time; "
           f"sum of trial wall times {format_duration(sum(r.wall_s for r in rows))}.", "",
           "Cells read 'ours (paper)'. Failures are disengagements (failure events recovery did "
@@ -176,10 +247,15 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
         entries.extend(e)
         md += [f"## Table I, recovery {'ON' if recovery else 'OFF'}", "", table1_markdown(e), ""]
     rec = recovery_rows(rows)
-    md += ["## Recovery's effect on the disengagement rate", "",
-           "Trial k of every cell on a site shares its seed, so ON and OFF rows of one "
-           "configuration ran the same seeded sites. Raw failure events are every snag/stuck/"
-           "collapse/overheat event, recovered or not.", "", _recovery_markdown(rec), ""]
+    md += ["## Disengagements with recovery OFF and ON, beside the paper", "",
+           "Trial k of every cell on a site shares its seed, so OFF and ON rows of one "
+           "configuration ran the same seeded sites. A disengagement is a failure the "
+           "operator had to clear (with recovery OFF every failure event is one); raw "
+           "failure events are every snag/stuck/collapse/overheat event, recovered or not. "
+           "An errored trial (crash, wall-clock timeout) counts as one of each. Rates are "
+           "pooled: count / distance x 10; the paper's from its failures and distance "
+           "(its system had no recovery: compare it with OFF).", "",
+           _off_semantics(rows), "", _recovery_markdown(rec), ""]
     pairs = recovery_pairs(rows)
     if pairs:
         md += ["## Recovery pairs: the same seed without and with recovery", "",
@@ -190,7 +266,7 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
     md += ["## Trials", "", _trials_markdown(rows), ""]
     errors = [r for r in rows if not r.counted]
     if errors:
-        md += ["## Errors (left out of the tables)", ""]
+        md += ["## Errors (in every table: each a trial, an error and one failure)", ""]
         md += [f"- {r.trial_id}: {(r.error.splitlines() or ['?'])[-1][:300]}" for r in errors]
         md.append("")
     csvs = [

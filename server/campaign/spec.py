@@ -9,6 +9,7 @@ Example (YAML)::
 
     name: my-campaign
     seed: 7
+    seeds: evaluation
     defaults: {localizer: slam, plan_time_s: 5, max_sim_s: 600, wall_timeout_s: 900}
     sites:
       - {name: s1, site_id: 1, size_m: 30}
@@ -30,6 +31,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from server.autonomy.errors import InvalidCampaignSpec
+from server.autonomy.seeds import SeedKind
 
 MapKind = Literal["global", "local"]
 GoalCount = Literal["single", "multi"]
@@ -147,10 +149,17 @@ class CellSpec(_Strict):
 
 
 class CampaignSpec(_Strict):
-    """A whole campaign: sites, cells and the campaign seed every trial seed derives from."""
+    """A whole campaign: sites, cells and the seed stream every trial seed derives from.
+
+    ``seed`` numbers the campaign's seed stream and ``seeds`` picks the protocol's kind
+    (``server.autonomy.seeds``): "evaluation" (the default; a campaign reports numbers) or
+    "tuning" (a campaign to develop against). Trial seeds follow the protocol's written
+    rule (``server.campaign.trials.trial_seed``); none is picked by hand.
+    """
 
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     seed: int = Field(0, ge=0, lt=2**32)
+    seeds: SeedKind = "evaluation"
     description: str = ""
     defaults: TrialDefaults = Field(default_factory=lambda: TrialDefaults.model_validate({}))
     sites: list[SiteSpec] = Field(min_length=1)

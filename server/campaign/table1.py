@@ -1,8 +1,10 @@
 """Table I of a campaign, ours beside the paper's, as long-format rows and Markdown.
 
-One table per recovery setting present. Rows per site: trials, distance, rotational
-distance, failures, disengagement rate, average energy efficiency; columns: the paper's four
-configurations (then any other configuration the campaign ran), and the Total / Avg. column.
+One table per recovery setting present. Rows per site: trials (errored ones included),
+completed, errors, distance, rotational distance, failures (an error counts as one),
+disengagement rate, average energy efficiency; columns: the paper's four configurations
+(then any other configuration the campaign ran), and the Total / Avg. column. The paper
+reports no completions or errors ('-').
 """
 
 from __future__ import annotations
@@ -30,9 +32,11 @@ from server.campaign.paper_table import (
 
 METRICS: tuple[tuple[Metric, str, int], ...] = (
     ("trials", "Num. Trials", 0),
+    ("completed", "Completed (true pose at the goal)", 0),
+    ("errors", "Num. Errors (crash, timeout)", 0),
     ("distance_m", "Dist. [m]", 1),
     ("rot_distance_m", "Rot. Dist. [m]", 2),
-    ("failures", "Num. Failures", 0),
+    ("failures", "Num. Failures (errors included)", 0),
     ("rate_per_10m", "Disengagement Rate [fail/10m]", 2),
     ("energy_kj_per_m", "Avg. Eng. Eff. [kJ/m]", 1),
 )
@@ -69,6 +73,8 @@ def _value(s: CellStats, metric: Metric) -> float | None:
     if s.trials == 0:
         return None
     value = {
+        "completed": float(s.completed),
+        "errors": float(s.errors),
         "distance_m": s.distance_m,
         "rot_distance_m": s.rot_distance_m,
         "failures": float(s.failures),
@@ -111,13 +117,16 @@ def table1_entries(rows: Sequence[TrialRow], recovery: bool) -> list[TableEntry]
     everything = cell_stats(rows)
     overall = {
         "trials": float(everything.trials),
+        "completed": float(everything.completed),
+        "errors": float(everything.errors),
         "distance_m": everything.distance_m,
         "failures": float(everything.failures),
         "rate_per_10m": weighted_average_rate(all_cells),
         "pooled_rate_per_10m": everything.rate_per_10m,
     }
     paper_all: dict[str, float | None] = {
-        "trials": float(PAPER_TOTAL.trials), "distance_m": PAPER_TOTAL.distance_m,
+        "trials": float(PAPER_TOTAL.trials), "completed": None, "errors": None,
+        "distance_m": PAPER_TOTAL.distance_m,
         "failures": float(PAPER_TOTAL.failures or 0), "rate_per_10m": PAPER_TOTAL.rate_per_10m,
         "pooled_rate_per_10m": 10.0 * (PAPER_TOTAL.failures or 0) / (PAPER_TOTAL.distance_m or 1.0),
     }
@@ -157,8 +166,10 @@ def table1_markdown(entries: Sequence[TableEntry]) -> str:
             cells = [_pair(index[(site, c, metric)], digits[metric]) for c in cols]
             lines.append(f"| {site} | {labels[metric]} | " + " | ".join(cells) + " |")
     totals = [e for e in entries if e.site == "all"]
-    names = {"trials": ("Total Number of Trials", 0), "distance_m": ("Total Translational Distance [m]", 1),
-             "failures": ("Total Number of Failures", 0),
+    names = {"trials": ("Total Number of Trials (errors included)", 0),
+             "completed": ("Completed", 0), "errors": ("Errors (crash, wall-clock timeout)", 0),
+             "distance_m": ("Total Translational Distance [m]", 1),
+             "failures": ("Total Number of Failures (an error counts as one)", 0),
              "rate_per_10m": ("Disengagement Rate [fail/10m] (trial-weighted, as the paper)", 2),
              "pooled_rate_per_10m": ("Disengagement Rate [fail/10m] (all failures / all distance)", 2)}
     lines.append("")

@@ -1,7 +1,8 @@
 """Expanding a campaign spec into trials, each with its own deterministic seed.
 
-A trial's seed is derived from (campaign seed, site name, replicate index k) through
-``numpy.random.SeedSequence``. Trial k of every cell on one site therefore shares its seed
+A trial's seed follows the seed protocol (``server.autonomy.seeds``): seed k of the stream
+``campaign/<campaign seed>/<site name>`` of the spec's kind (evaluation by default, tuning
+on request), where k is the replicate index. Trial k of every cell on one site therefore shares its seed
 (common random numbers): the global- and local-map cells, one- and two-mode cells and the
 recovery on/off cells see the same seeded site and noise, so their differences come from the
 configuration, not from the draw. Adding or scaling cells never changes an existing trial's seed.
@@ -11,13 +12,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import zlib
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import numpy as np
-
 from server.autonomy.errors import InvalidCampaignSpec
+from server.autonomy.seeds import SeedKind, protocol_seed
 from server.campaign.spec import CampaignSpec, CellSpec, GoalCount, MapKind
 
 
@@ -83,12 +82,18 @@ class TrialConfig:
         return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def trial_seed(campaign_seed: int, site_name: str, replicate: int) -> int:
-    """Mission seed for trial ``replicate`` on ``site_name`` (uint32, deterministic)."""
+def seed_stream(campaign_seed: int, site_name: str) -> str:
+    """The protocol stream of a campaign's trials on one site: ``campaign/<seed>/<site>``."""
+    return f"campaign/{int(campaign_seed)}/{site_name}"
+
+
+def trial_seed(campaign_seed: int, site_name: str, replicate: int,
+               kind: SeedKind = "evaluation") -> int:
+    """Mission seed for trial ``replicate`` on ``site_name`` (uint32, deterministic):
+    seed ``replicate`` of ``seed_stream(campaign_seed, site_name)`` of ``kind``."""
     if replicate < 0:
         raise InvalidCampaignSpec(f"replicate index must be >= 0, got {replicate}")
-    seq = np.random.SeedSequence([int(campaign_seed), zlib.crc32(site_name.encode()), replicate])
-    return int(seq.generate_state(1, dtype=np.uint32)[0])
+    return protocol_seed(kind, seed_stream(campaign_seed, site_name), replicate)
 
 
 def cell_key(cell: CellSpec, recovery: bool) -> str:
@@ -130,7 +135,7 @@ def expand_trials(spec: CampaignSpec) -> list[TrialConfig]:
                         trial_id=f"{key}/{k}",
                         cell=key,
                         replicate=k,
-                        seed=trial_seed(spec.seed, site.name, k),
+                        seed=trial_seed(spec.seed, site.name, k, spec.seeds),
                         site_name=site.name,
                         site_id=site.site_id,
                         size_m=site.size_m if site.size_m is not None else d.size_m,

@@ -67,7 +67,7 @@ def test_an_errored_trial_makes_no_pair() -> None:
 
 def test_the_recovery_campaign_pairs_table1s_site3_trials() -> None:
     table1 = [t for t in expand_trials(load_spec("table1"))
-              if t.site_name == "site3" and t.goal_count == "single"]
+              if t.site_name == "site3" and t.goal_count == "single" and t.recovery]
     rec = expand_trials(load_spec("recovery"))
     assert sorted(t.seed for t in rec if t.recovery) == sorted(t.seed for t in table1)
     assert sorted(t.seed for t in rec if not t.recovery) == sorted(t.seed for t in table1)

@@ -58,12 +58,15 @@ def test_table1_numbers_are_the_trials_sums_and_means(campaign) -> None:
     out, files, records = campaign
     ok = [r for r in records if r.state == "done" and r.trial.site_name == "s3"
           and r.trial.cell == "s3.global.single.m1.norec"]
-    assert len(ok) == 2  # replicate 1 raised: left out
+    assert len(ok) == 2  # replicate 1 raised: it stays in the table as an error
     rows = _table(out)
     e = lambda m: _entry(rows, "False", "s3", "global single 1-mode", m)  # noqa: E731
     dist = sum(r.result["distance_m"] for r in ok)
-    fails = sum(r.result["failures"] for r in ok)
-    assert float(e("trials")["ours"]) == 2
+    fails = sum(r.result["failures"] for r in ok) + 1  # the error counts as one failure
+    assert float(e("trials")["ours"]) == 3
+    assert float(e("errors")["ours"]) == 1
+    assert float(e("completed")["ours"]) == sum(r.result["status"] == "completed" for r in ok)
+    assert e("completed")["paper"] == "" and e("errors")["paper"] == ""
     assert float(e("distance_m")["ours"]) == pytest.approx(dist)
     assert float(e("rot_distance_m")["ours"]) == pytest.approx(sum(r.result["rot_distance_m"] for r in ok))
     assert float(e("failures")["ours"]) == fails
@@ -83,13 +86,29 @@ def test_markdown_has_both_recovery_tables_side_by_side_rates_and_errors(campaig
     md = files.markdown.read_text()
     assert "## Table I, recovery ON" in md and "## Table I, recovery OFF" in md
     assert "| s1 | Dist. [m] |" in md and "(33.5)" in md and "(0.64)" in md
-    assert "Disengagements /10 m, recovery ON | Disengagements /10 m, recovery OFF" in md
+    assert "| Disengagements OFF (/10 m) | Disengagements ON (/10 m) | Raw failure events" in md
+    assert "Recovery OFF ended each trial at its first failure" in md
     with (out / "recovery.csv").open() as f:
         rec = {(r["site"], r["configuration"]): r for r in csv.DictReader(f)}
     both = rec[("s3", "global single 1-mode")]
-    assert (both["trials_on"], both["trials_off"]) == ("2", "2")
+    # replicate 1 of each raised: it stays, as a trial, an error and a disengagement
+    assert (both["trials_on"], both["trials_off"]) == ("3", "3")
+    assert (both["errors_on"], both["errors_off"]) == ("1", "1")
+    off = [r for r in records if r.trial.cell == "s3.global.single.m1.norec"]
+    assert int(both["disengagements_off"]) == 1 + sum(
+        r.result["failures"] for r in off if r.state == "done")
+    assert int(both["raw_events_on"]) >= int(both["disengagements_on"]) >= 1
     assert math.isfinite(float(both["rate_on_per_10m"]))
     assert math.isfinite(float(both["rate_off_per_10m"]))
+    # the paper's value beside ours: site 3 global single 1-mode, 7 failures over 131.4 m
+    assert (both["paper_failures"], float(both["paper_rate_per_10m"])) == (
+        "7", pytest.approx(10 * 7 / 131.4))
+    assert "| 7 (0.53) |" in md
+    site = rec[("s3", "all")]  # the site's total against the paper's site total
+    assert site["paper_failures"] == "14" and int(site["trials_on"]) == 4
+    total = rec[("all", "all")]
+    assert total["paper_failures"] == "24" and int(total["errors_on"]) + int(
+        total["errors_off"]) == sum(r.state == "error" for r in records)
     errors = [r for r in records if r.state == "error"]
     assert errors and all(f"- {r.trial.trial_id}: RuntimeError" in md for r in errors)
     assert (out / "fig4_sites.png").stat().st_size > 10_000
@@ -105,7 +124,10 @@ def test_failures_are_broken_down_by_the_paper_classes(campaign) -> None:
     assert int(snag["disengagements"]) == failed_off
     assert snag["paper_all_sites"] == "12"
     assert {r["class"] for r in frows} == {"hub snag", "overhang/vertical", "collapse",
-                                           "overheating", "other"}
+                                           "overheating", "other", "error"}
+    (err,) = [r for r in frows if (r["recovery"], r["site"], r["class"]) == ("False", "all", "error")]
+    assert int(err["disengagements"]) == sum(r.state == "error" for r in records
+                                             if not r.trial.recovery) > 0
 
 
 def test_failure_kinds_map_to_the_paper_classes() -> None:
@@ -160,3 +182,19 @@ def test_the_trials_table_shows_no_energy_per_metre_for_a_trial_that_never_drove
     moved = _trials_markdown(list(_rows_with_distance(2.0))).splitlines()[-1].split("|")
     assert still[9].strip() == "-"  # not 25,000 kJ/m
     assert moved[9].strip() == "2.5"
+
+
+def test_a_wall_clock_timeout_stays_in_the_table_as_an_error_and_a_failure() -> None:
+    from server.campaign.aggregate import cell_stats, trial_row
+    from server.campaign.trials import TrialRecord, expand_trials
+
+    t = expand_trials(SPEC)[0]
+    done = next(_rows_with_distance(4.0))
+    timed_out = trial_row(TrialRecord(t, "error", None, "trial passed its wall-clock limit "
+                                      "of 900 s: killed", "", 900.0, "pool"))
+    s = cell_stats([done, timed_out])
+    assert (s.trials, s.errors, s.completed) == (2, 1, 0)
+    assert s.failures == 2 and s.raw_events == 1  # the timeout is one of each
+    assert s.distance_m == pytest.approx(4.0)
+    assert s.rate_per_10m == pytest.approx(10.0 * 2 / 4.0)
+    assert s.failure_classes["error"] == 1 and s.failure_classes["hub snag"] == 1

@@ -40,7 +40,7 @@ def test_smoke_campaign_runs_real_missions_and_fills_table1(tmp_path, capsys) ->
     md = (out_dir / "report.md").read_text()
     assert "## Table I, recovery ON" in md and "## Table I, recovery OFF" in md
     assert "| site1 | Num. Trials | 1 (2) | 1 (2) |" in md
-    assert "Disengagements /10 m, recovery OFF" in md
+    assert "| Disengagements OFF (/10 m) | Disengagements ON (/10 m) |" in md
     assert (out_dir / "fig4_sites.png").is_file()
     assert (out_dir / "fig5" / "site1" / "path.png").is_file()
     # resume: nothing left to run

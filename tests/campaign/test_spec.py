@@ -10,9 +10,10 @@ from dataclasses import replace
 import pytest
 
 from server.autonomy.errors import InvalidCampaignSpec
+from server.autonomy.seeds import protocol_seed, seed_kind
 from server.campaign.builtin import BUILTIN_SPECS
 from server.campaign.spec import load_spec, parse_spec
-from server.campaign.trials import TrialConfig, expand_trials, trial_seed
+from server.campaign.trials import TrialConfig, expand_trials, seed_stream, trial_seed
 
 
 def _minimal(**over: object) -> dict[str, object]:
@@ -28,19 +29,25 @@ def _minimal(**over: object) -> dict[str, object]:
 def test_table1_matches_the_paper_cells() -> None:
     spec = load_spec("table1")
     trials = expand_trials(spec)
-    assert len(trials) == 38
-    cells = Counter((t.site_id, t.map_kind, t.goal_count, t.modes) for t in trials)
-    assert cells == {
-        (1, "global", "single", 1): 2,
-        (1, "global", "single", 2): 2,
-        (1, "local", "single", 1): 2,
-        (2, "global", "single", 1): 9,
-        (2, "global", "single", 2): 3,
-        (3, "global", "single", 1): 13,
-        (3, "global", "multi", 1): 7,
-    }
-    assert Counter(t.site_id for t in trials) == {1: 6, 2: 12, 3: 20}
-    assert all(t.recovery for t in trials)
+    assert len(trials) == 76  # the paper's 38, each with recovery OFF and ON
+    for recovery in (False, True):
+        sel = [t for t in trials if t.recovery == recovery]
+        cells = Counter((t.site_id, t.map_kind, t.goal_count, t.modes) for t in sel)
+        assert cells == {
+            (1, "global", "single", 1): 2,
+            (1, "global", "single", 2): 2,
+            (1, "local", "single", 1): 2,
+            (2, "global", "single", 1): 9,
+            (2, "global", "single", 2): 3,
+            (3, "global", "single", 1): 13,
+            (3, "global", "multi", 1): 7,
+        }
+        assert Counter(t.site_id for t in sel) == {1: 6, 2: 12, 3: 20}
+    # OFF and ON of a cell ran the same seeds, all evaluation seeds
+    key = lambda t: (t.site_id, t.map_kind, t.goal_count, t.modes, t.replicate)  # noqa: E731
+    on = {key(t): t.seed for t in trials if t.recovery}
+    assert on == {key(t): t.seed for t in trials if not t.recovery}
+    assert all(seed_kind(t.seed) == "evaluation" for t in trials)
     assert {t.leg_m for t in trials} == {(6.0, 12.0)}
 
 
@@ -120,22 +127,18 @@ def test_seeds_are_deterministic_shared_across_cells_and_stable_under_scaling() 
     assert trial_seed(spec.seed, "site1", 0) != trial_seed(spec.seed, "site2", 0)
     assert trial_seed(spec.seed, "site1", 0) != trial_seed(spec.seed + 1, "site1", 0)
     big = {t.trial_id: t.seed for t in expand_trials(spec.scaled(2.0))}
-    assert len(big) == 76
+    assert len(big) == 152
     assert all(big[t.trial_id] == t.seed for t in a)
 
 
 def test_scaling_keeps_one_trial_per_cell_and_rejects_bad_factors() -> None:
     spec = load_spec("table1")
     small = expand_trials(spec.scaled(0.1))
-    assert Counter(t.cell for t in small) == {
-        "site1.global.single.m1.rec": 1,
-        "site1.global.single.m2.rec": 1,
-        "site1.local.single.m1.rec": 1,
-        "site2.global.single.m1.rec": 1,
-        "site2.global.single.m2.rec": 1,
-        "site3.global.single.m1.rec": 1,
-        "site3.global.multi.m1.rec": 1,
-    }
+    cells = ["site1.global.single.m1", "site1.global.single.m2", "site1.local.single.m1",
+             "site2.global.single.m1", "site2.global.single.m2", "site3.global.single.m1",
+             "site3.global.multi.m1"]
+    assert Counter(t.cell for t in small) == {f"{c}.{r}": 1 for c in cells
+                                              for r in ("rec", "norec")}
     with pytest.raises(InvalidCampaignSpec, match="trials-scale"):
         spec.scaled(0.0)
 
@@ -225,3 +228,21 @@ def test_fingerprint_without_legs_is_unchanged_by_the_leg_field() -> None:
     d.pop("leg_m")
     d.pop("wall_timeout_s")
     assert t.fingerprint() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def test_trial_seeds_follow_the_seed_protocol() -> None:
+    spec = load_spec("table1")
+    t = expand_trials(spec)[0]
+    assert t.seed == protocol_seed("evaluation", seed_stream(2021, t.site_name), t.replicate)
+    assert seed_stream(2021, "site2") == "campaign/2021/site2"
+    tuning = parse_spec(_minimal(seeds="tuning"))
+    evaluation = parse_spec(_minimal())
+    assert evaluation.seeds == "evaluation"  # a campaign reports: evaluation by default
+    tune = [t.seed for t in expand_trials(tuning)]
+    ev = [t.seed for t in expand_trials(evaluation)]
+    assert {seed_kind(s) for s in tune} == {"tuning"} and {seed_kind(s) for s in ev} == {
+        "evaluation"}
+    assert not set(tune) & set(ev)
+    assert {seed_kind(t.seed) for t in expand_trials(load_spec("smoke"))} == {"tuning"}
+    with pytest.raises(InvalidCampaignSpec, match="seeds"):
+        parse_spec(_minimal(seeds="handpicked"))
