@@ -44,7 +44,8 @@ class CampaignJobs:
         if not self.settings.campaigns_enabled:
             raise Conflict("campaigns are disabled on this server; start it with "
                            "ROVER_CAMPAIGNS_ENABLED=true, or run `rover campaign run`")
-        from server.campaign.spec import load_spec, parse_spec
+        from server.campaign.spec import parse_spec
+        from server.campaign.spec_loader import load_spec
         from server.campaign.trials import expand_trials
 
         parsed = load_spec(spec) if isinstance(spec, str) else parse_spec(spec, "request body")

@@ -14,6 +14,7 @@ from typing import Any
 
 from server.api.errors import Unavailable
 from server.autonomy.errors import EuropaNavError
+from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.childproc import Channel, Child, ChildCrashed, ChildTimeout, describe_exit, serve
 
 # Seconds a worker may take beyond the plan's own time budget (map loading, settling).
@@ -52,7 +53,6 @@ def _serve_plans(channel: Channel) -> None:
     # ompl, open3d and the simulator's map builder load in the worker only, never in the
     # web process (which imports this module): heavy optional dependencies.
     from server.autonomy.planner import Planner
-    from server.autonomy.rover_spec import DEFAULT_SPEC
     from server.sim.site_map import load_or_build_site_map
 
     maps: dict[tuple[int, int, float], Any] = {}

@@ -21,10 +21,10 @@ def save_plan_figure(
     goals: Sequence[Sequence[float]] = (),
 ) -> Path:
     """Write a PNG: elevation (m) as an image, the path's segments coloured by mode."""
-    import matplotlib
+    import matplotlib  # heavy: loaded only when a plan figure is drawn
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # after use("Agg"): no display needed
 
     elev = terrain_map.elevation(resolution_m=max(terrain_map.resolution_m, 0.1))
     h = elev.heights

@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+import server
 from server.autonomy.errors import InvalidInput
 from server.campaign.executor import START_METHODS, TrialFn, execute_trial
 from server.campaign.trials import TrialConfig, TrialRecord
@@ -22,7 +23,7 @@ from server.campaign.trials import TrialConfig, TrialRecord
 
 def _import_ray() -> Any:
     try:
-        import ray
+        import ray  # heavy and optional (the "ray" extra): only when a cluster is given
     except ImportError:
         raise InvalidInput(
             "--ray-address needs Ray: pip install 'europa-nav[ray]' (or run without it to use "
@@ -32,8 +33,6 @@ def _import_ray() -> Any:
 
 
 def _project_root() -> str:
-    import server
-
     return str(Path(server.__file__).resolve().parent.parent)
 
 

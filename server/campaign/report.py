@@ -286,6 +286,7 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
     files = ReportFiles(markdown=out / "report.md", csvs=csvs, figures=[],
                         missing=missing_entries(entries))
     if figures:
+        # matplotlib (and the site generator's open3d) load only when figures are drawn
         from server.campaign.report_figures import write_figures
 
         files.figures, files.figure_notes = write_figures(records, out)

@@ -18,6 +18,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from server.autonomy.path import PlannedPath  # noqa: E402
+from server.campaign.mission_figures import plot_mission  # noqa: E402
 from server.campaign.trials import TrialRecord  # noqa: E402
 
 
@@ -46,7 +48,7 @@ def _figure(rec: TrialRecord) -> dict[str, Any] | None:
 
 
 def _fig4(records: Sequence[TrialRecord], out: Path) -> Path:
-    from server.sim.sites import generate_site
+    from server.sim.sites import generate_site  # open3d and trimesh: only for figure 4
 
     sites = sorted({r.trial.site_name for r in records})
     fig, axes = plt.subplots(1, len(sites), figsize=(5.2 * len(sites), 4.8), squeeze=False)
@@ -95,9 +97,6 @@ def _pick_fig5(recs: Sequence[TrialRecord]) -> TrialRecord | None:
 
 
 def _fig5(records: Sequence[TrialRecord], out: Path) -> tuple[list[Path], list[str]]:
-    from server.autonomy.path import PlannedPath
-    from server.campaign.mission_figures import plot_mission
-
     paths: list[Path] = []
     notes: list[str] = []
     for name in sorted({r.trial.site_name for r in records}):

@@ -16,7 +16,9 @@ from pathlib import Path
 from typing import Protocol, TextIO
 
 from server.campaign.executor import TrialFn
+from server.campaign.pool_backend import PoolBackend
 from server.campaign.progress import ProgressBar, format_duration
+from server.campaign.ray_backend import RayBackend
 from server.campaign.spec import CampaignSpec
 from server.campaign.store import CampaignStore
 from server.campaign.trials import TrialConfig, TrialRecord, expand_trials
@@ -56,11 +58,7 @@ def make_backend(
 ) -> Backend:
     """The local pool, or Ray when ``ray_address`` is given (Ray imported lazily)."""
     if ray_address:
-        from server.campaign.ray_backend import RayBackend
-
         return RayBackend(ray_address, start_method=start_method, max_in_flight=None)
-    from server.campaign.pool_backend import PoolBackend
-
     return PoolBackend(workers=workers, start_method=start_method)
 
 

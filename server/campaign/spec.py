@@ -22,12 +22,9 @@ Lengths are metres, times seconds (``max_sim_s`` simulated, ``wall_timeout_s`` w
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 from typing import Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from server.autonomy.errors import InvalidCampaignSpec
@@ -236,23 +233,3 @@ def parse_spec(data: object, source: str = "<data>") -> CampaignSpec:
         return CampaignSpec.model_validate(data)
     except ValidationError as exc:
         raise InvalidCampaignSpec(_format_validation(exc, source)) from None
-
-
-def load_spec(path_or_name: str | Path) -> CampaignSpec:
-    """Load a spec file (.yaml/.yml/.json) or a built-in by name ("table1", "recovery", "smoke")."""
-    from server.campaign.builtin import BUILTIN_SPECS
-
-    key = str(path_or_name)
-    if key in BUILTIN_SPECS:
-        return BUILTIN_SPECS[key]()
-    path = Path(key)
-    if not path.is_file():
-        raise InvalidCampaignSpec(
-            f"campaign spec {key!r} is neither a file nor a built-in ({sorted(BUILTIN_SPECS)})"
-        )
-    text = path.read_text()
-    try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as exc:
-        raise InvalidCampaignSpec(f"campaign spec {path} does not parse: {exc}") from None
-    return parse_spec(data, str(path))

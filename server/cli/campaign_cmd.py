@@ -42,7 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from server.campaign.mission_trial import run_trial
     from server.campaign.runner import make_backend, run_campaign
-    from server.campaign.spec import load_spec
+    from server.campaign.spec_loader import load_spec
 
     spec = load_spec(args.spec)
     if args.trials_scale != 1.0:

@@ -7,7 +7,8 @@ from typing import Any
 
 from server.campaign.aggregate import trial_row
 from server.campaign.recovery_pairs import pairs_markdown, pairs_summary, recovery_pairs
-from server.campaign.spec import load_spec, parse_spec
+from server.campaign.spec import parse_spec
+from server.campaign.spec_loader import load_spec
 from server.campaign.trials import TrialRecord, expand_trials
 
 SPEC = parse_spec({

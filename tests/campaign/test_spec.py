@@ -12,7 +12,8 @@ import pytest
 from server.autonomy.errors import InvalidCampaignSpec
 from server.autonomy.seeds import protocol_seed, seed_kind
 from server.campaign.builtin import BUILTIN_SPECS
-from server.campaign.spec import load_spec, parse_spec
+from server.campaign.spec import parse_spec
+from server.campaign.spec_loader import load_spec
 from server.campaign.trials import TrialConfig, expand_trials, seed_stream, trial_seed
 
 
