@@ -19,6 +19,7 @@ import argparse
 import collections
 import cProfile
 import json
+import os
 import pstats
 import sys
 import time
@@ -29,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def main() -> int:
+def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--site", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
@@ -64,20 +65,20 @@ def main() -> int:
             break
     if start is None or goal is None:
         print("no settleable start/goal pair found", file=sys.stderr)
-        return 1
+        os._exit(1)
 
     asked: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
-    orig = MotionChecker.check
+    orig = MotionChecker.verdict
 
     def recording(self: MotionChecker, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> object:
         asked.append((tuple(s0), tuple(s1)))
         return orig(self, s0, s1)
 
-    MotionChecker.check = recording  # type: ignore[method-assign]
+    MotionChecker.verdict = recording  # type: ignore[method-assign]
     t0 = time.perf_counter()
     path = planner.plan(start, [goal], time_s=args.time, seed=args.seed)
     wall = time.perf_counter() - t0
-    MotionChecker.check = orig  # type: ignore[method-assign]
+    MotionChecker.verdict = orig  # type: ignore[method-assign]
 
     lengths = np.array([np.hypot(b[0] - a[0], b[1] - a[1]) for a, b in asked])
     checker = MotionChecker(planner.settler, 2, planner.motion_config)
@@ -87,8 +88,12 @@ def main() -> int:
     if prof is not None:
         prof.enable()
     for a, b in asked:
-        chk = checker.check_reference(a, b) if args.reference else checker.check(a, b)
-        reasons["valid" if chk.valid else chk.failure.split(":")[-1].strip()] += 1
+        if args.reference:
+            chk = checker.check_reference(a, b)
+            valid, failure = chk.valid, chk.failure
+        else:
+            valid, _, failure = checker.verdict(a, b)
+        reasons["valid" if valid else failure.split(":")[-1].strip()] += 1
     if prof is not None:
         prof.disable()
     replay = time.perf_counter() - t0
@@ -101,11 +106,12 @@ def main() -> int:
         "replay_motions_per_s": len(asked) / replay if replay > 0 else None,
         "replay_outcomes": dict(reasons.most_common()),
     }
-    print(json.dumps(out, indent=2))
+    print(json.dumps(out, indent=2), flush=True)
     if prof is not None:
         pstats.Stats(prof, stream=sys.stderr).sort_stats("cumulative").print_stats(args.top)
-    return 0
+    sys.stderr.flush()
+    os._exit(0)  # OMPL can crash at interpreter exit
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main()

@@ -2,8 +2,9 @@
 
 A start or goal outside the map raises ``OutsideMap``. One that cannot settle raises
 ``GoalNotTraversable`` naming the reason and the nearest settleable point within
-``search_radius_m`` (1 m) if there is one. A goal without a yaw gets the settleable yaw
-closest to the direction of arrival.
+``search_radius_m`` (1 m) if there is one, else the nearest point where the rover stands in
+the map's stand layer (``stand_layer``), on ground connected to the start when one is given.
+A goal without a yaw gets the settleable yaw closest to the direction of arrival.
 """
 
 from __future__ import annotations
@@ -82,8 +83,12 @@ def settle_endpoint(
     y: float,
     yaw: float | None,
     heading_hint: float,
+    start_xy: tuple[float, float] | None = None,
 ) -> float:
     """Check an endpoint and return its yaw (the given one, or the best settleable one).
+
+    ``start_xy``: where the rover starts; the hint for a goal that cannot settle then names
+    standable ground connected to it.
 
     Raises:
         OutsideMap: (x, y) is outside the map.
@@ -104,9 +109,33 @@ def settle_endpoint(
     why = _why(validity, xs, ys, cands)
     near = nearest_settleable(validity, x, y)
     at = "at that yaw" if yaw is not None else "at any yaw"
-    hint = (
-        f"; the nearest settleable pose within 1 m is ({near[0]:.2f}, {near[1]:.2f}, yaw {near[2]:.2f})"
-        if near is not None
-        else "; no pose within 1 m settles either, pick another place"
-    )
+    if near is not None and (start_xy is None or _connected(validity, near[:2], start_xy)):
+        hint = f"; the nearest settleable pose within 1 m is ({near[0]:.2f}, {near[1]:.2f}, yaw {near[2]:.2f})"
+    elif near is not None:
+        hint = (f"; the nearest settleable pose within 1 m, ({near[0]:.2f}, {near[1]:.2f}), is on ground "
+                f"not connected to the start" + _layer_hint(validity, x, y, start_xy))
+    else:
+        hint = "; no pose within 1 m settles either" + _layer_hint(validity, x, y, start_xy)
     raise GoalNotTraversable(f"{label} ({x:.2f}, {y:.2f}) cannot be settled {at}: {why}{hint}")
+
+
+def _connected(validity: StateValidity, a: tuple[float, float], b: tuple[float, float]) -> bool:
+    from server.autonomy.planner.stand_layer import stand_layer_for
+
+    return stand_layer_for(validity.settler).connected(a, b, validity.policy)
+
+
+def _layer_hint(validity: StateValidity, x: float, y: float, start_xy: tuple[float, float] | None) -> str:
+    """Where the stand layer says the rover stands nearest to (x, y) (connected to the start)."""
+    from server.autonomy.planner.stand_layer import stand_layer_for
+
+    layer = stand_layer_for(validity.settler)
+    near = layer.nearest_standable(x, y, validity.policy, connected_to=start_xy)
+    if near is None:
+        where = " connected to the start" if start_xy is not None else ""
+        return f"; the map has no standable ground{where}, pick another place"
+    pose = nearest_settleable(validity, near[0], near[1], search_radius_m=layer.cell_m)
+    px, py = (pose[0], pose[1]) if pose is not None else near
+    what = "reachable ground connected to the start" if start_xy is not None else "standable ground"
+    return (f"; the nearest {what} is at ({px:.2f}, {py:.2f}), "
+            f"{float(np.hypot(px - x, py - y)):.1f} m away")

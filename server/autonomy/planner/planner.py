@@ -24,6 +24,7 @@ from server.autonomy.planner.lattice_seed import LatticeGraphs, lattice_seed
 from server.autonomy.planner.motion import MotionChecker, MotionConfig
 from server.autonomy.planner.ompl_problem import PLANNER_CLASSES, build_leg_problem
 from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
+from server.autonomy.planner.stand_layer import stand_layer_for
 from server.autonomy.planner.warm_start import chain_cost, seed_states
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.settle import SettleConfig, Settler
@@ -57,6 +58,8 @@ class Planner:
         informed_sampling: After each better solution of a leg, draw samples directly from
             its informed set (``SurfaceSampler.restrict_to_informed``); False samples the
             whole surface throughout (OMPL then rejects the samples that cannot help).
+        use_stand_layer: Sample only near ground where the rover stands at some heading (the
+            map's ``stand_layer``, built once per map or loaded from its cache folder).
     """
 
     def __init__(
@@ -68,9 +71,11 @@ class Planner:
         waypoint_spacing_m: float = 0.25,
         active_sample_keep: float = 1.0,
         informed_sampling: bool = True,
+        use_stand_layer: bool = True,
     ) -> None:
         self.active_sample_keep = float(active_sample_keep)
         self.informed_sampling = bool(informed_sampling)
+        self.use_stand_layer = bool(use_stand_layer)
         self.map = terrain_map
         self.spec = spec
         self.settler = Settler(terrain_map, spec, settle_config)
@@ -150,9 +155,12 @@ class Planner:
         ou.RNG.setSeed(int(seed) + 1)
         validity = StateValidity(self.settler, modes, single_mode=single_mode)
         checker = MotionChecker(self.settler, modes, self.motion_config, single_mode=single_mode)
+        layer = stand_layer_for(self.settler) if self.use_stand_layer else None
+        policy = validity.policy
         sampler = SurfaceSampler(self.map, validity, np.random.default_rng(seed),
                                  perturb_m=self.settler.lookup.resolution_m, bounds_xy=self.bounds_xy,
-                                 active_keep=self.active_sample_keep)
+                                 active_keep=self.active_sample_keep,
+                                 keep_xy=None if layer is None else lambda x, y: layer.near_standable(x, y, policy))
         settles0 = self.settler.settles
         sx, sy, syaw = (float(v) for v in start)
         syaw = float(wrap_angle(syaw))  # OMPL's SO(2) holds [-pi, pi): a start at yaw +pi fails at once
@@ -162,7 +170,8 @@ class Planner:
             px, py, _ = endpoints[-1]
             hint = float(np.arctan2(gy - py, gx - px))
             gyaw = float(wrap_angle(float(g[2]))) if len(g) == 3 else None
-            endpoints.append((gx, gy, settle_endpoint(validity, f"goal {i + 1}", gx, gy, gyaw, hint)))
+            endpoints.append((gx, gy, settle_endpoint(validity, f"goal {i + 1}", gx, gy, gyaw, hint,
+                                                      start_xy=(sx, sy))))
 
         legs: list[LegOutcome] = []
         for i in range(len(goals)):

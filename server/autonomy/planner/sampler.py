@@ -10,6 +10,7 @@ verdict goes into the validity cache so the planner's validity check is free for
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -79,6 +80,10 @@ class SurfaceSampler:
             ``1 / active_suspension_cost_weight`` makes the sample density inversely
             proportional to the cost per metre, so the costlier mode does not crowd the
             batches of an informed planner. Active poses stay reachable (never 0).
+        keep_xy: Optional filter of the surface points, (x, y) arrays -> bool array: only the
+            points it keeps are sampled (the planner passes its stand layer's
+            ``near_standable``: no samples where the rover stands at no heading). Every
+            sample is still settled, so a filter never makes a state valid.
     """
 
     def __init__(
@@ -90,6 +95,7 @@ class SurfaceSampler:
         bounds_xy: tuple[tuple[float, float], tuple[float, float]],
         batch: int = 256,
         active_keep: float = 1.0,
+        keep_xy: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
     ) -> None:
         if not 0.0 < active_keep <= 1.0:
             raise InvalidInput(f"active_keep must be in (0, 1], got {active_keep}")
@@ -105,6 +111,10 @@ class SurfaceSampler:
             & (pts[:, 1] >= self.ymin) & (pts[:, 1] <= self.ymax)
         ) if len(pts) else np.zeros(0, dtype=bool)
         self.points_xy = pts[inside, :2] if len(pts) else np.zeros((0, 2))
+        if keep_xy is not None and len(self.points_xy):
+            kept = self.points_xy[np.asarray(keep_xy(self.points_xy[:, 0], self.points_xy[:, 1]), dtype=bool)]
+            if len(kept):
+                self.points_xy = kept
         self._queue: list[tuple[float, float, float]] = []
         self._informed: np.ndarray | None = None  # indices of points_xy in the informed set
         self.states_sampled = 0
