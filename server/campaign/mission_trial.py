@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from server.campaign.provenance import provenance
 from server.campaign.trials import TrialConfig
 
 TRACE_SAMPLES = 800
@@ -102,4 +103,5 @@ def run_trial(trial: TrialConfig) -> dict[str, Any]:
     result = run_mission(mission_config(trial))
     out = result.to_dict()
     out["figure"] = figure_payload(result)
+    out["provenance"] = provenance("campaign trial")
     return out

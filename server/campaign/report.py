@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.seeds import seeds_kind
 from server.campaign.aggregate import MIN_DISTANCE_M, TrialRow, cell_stats, trial_row
 from server.campaign.paper_table import (
     FAILURE_CLASSES,
@@ -28,6 +29,7 @@ from server.campaign.paper_table import (
     PaperCell,
 )
 from server.campaign.progress import format_duration
+from server.campaign.provenance import UNKNOWN
 from server.campaign.recovery_pairs import pairs_markdown, pairs_summary, recovery_pairs
 from server.campaign.store import DB_NAME, CampaignStore
 from server.campaign.table1 import (
@@ -38,6 +40,7 @@ from server.campaign.table1 import (
     table1_entries,
     table1_markdown,
 )
+from server.campaign.trials import TrialRecord
 
 
 @dataclass
@@ -132,6 +135,38 @@ def _off_semantics(rows: Sequence[TrialRow]) -> str:
     return (f"Recovery OFF simulated the field team's interventions ({n} in all): at each "
             "failure the rover was set down past it on its path and the trial went on "
             f"toward its goal, as the paper's trials did.{note}")
+
+
+def campaign_headline(rows: Sequence[TrialRow], rec: list[dict[str, Any]]) -> dict[str, Any]:
+    """The campaign's numbers for the status page (the overall side-by-side row)."""
+    total = next(r for r in rec if r["site"] == "all")
+    out: dict[str, Any] = {"trials": len(rows), "errors": sum(not r.counted for r in rows)}
+    for side in ("off", "on"):
+        if total[f"trials_{side}"]:
+            out[f"completed_{side}"] = f"{total[f'completed_{side}']} of {total[f'trials_{side}']}"
+            out[f"distance_{side}_m"] = round(total[f"distance_{side}_m"], 1)
+            out[f"disengagements_per_10m_{side}"] = round(total[f"rate_{side}_per_10m"], 3)
+            out[f"raw_events_per_10m_{side}"] = round(total[f"raw_events_per_10m_{side}"], 3)
+    out["paper_failures_per_10m"] = round(total["paper_rate_per_10m"], 3)
+    return out
+
+
+def campaign_provenance(records: Sequence[TrialRecord],
+                        last_run: dict[str, Any]) -> dict[str, Any]:
+    """The commits and dates the campaign's trials ran at (from each trial's provenance;
+    an errored trial, which has none, counts with the last run's)."""
+    last = last_run.get("provenance") or {}
+    provs = [(r.result or {}).get("provenance") or last for r in records]
+    commits: dict[str, int] = {}
+    for p in provs:
+        c = str(p.get("commit") or UNKNOWN)
+        commits[c] = commits.get(c, 0) + 1
+    dates = sorted(str(p["date_utc"]) for p in provs if p.get("date_utc"))
+    return {"commits": sorted(commits), "trials_per_commit": commits,
+            "dirty": any(bool(p.get("dirty")) for p in provs),
+            "date_utc": dates[-1] if dates else "", "first_date_utc": dates[0] if dates else "",
+            "command": last.get("command"), "machine": last.get("machine"),
+            "cpus": last.get("cpus"), "load_1_5_15": last.get("load_1_5_15")}
 
 
 def _count_rate(n: int, rate: float, trials: int) -> str:
@@ -299,6 +334,9 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
     files.markdown.write_text("\n".join(md) + "\n")
     summary = {
         "campaign": spec.get("name"), "trials": len(rows), "errors": len(errors),
+        "headline": campaign_headline(rows, rec),
+        "seeds_kind": seeds_kind([r.seed for r in rows]),
+        "provenance": campaign_provenance(records, last_run),
         "columns": [config_label(c) for c in columns_for(rows)], "missing": files.missing,
         "figures": [str(p.relative_to(out)) for p in files.figures], "last_run": last_run,
         "recovery_pairs": pairs_summary(pairs),

@@ -18,6 +18,7 @@ from typing import Protocol, TextIO
 from server.campaign.executor import TrialFn
 from server.campaign.pool_backend import PoolBackend
 from server.campaign.progress import ProgressBar, format_duration
+from server.campaign.provenance import provenance
 from server.campaign.ray_backend import RayBackend
 from server.campaign.spec import CampaignSpec
 from server.campaign.store import CampaignStore
@@ -96,6 +97,7 @@ def run_campaign(
     retry_errors: bool = False,
     progress: bool = True,
     stream: TextIO | None = None,
+    command: str | None = None,
 ) -> RunSummary:
     """Run every trial of ``spec`` not yet stored in ``out_dir``.
 
@@ -106,6 +108,7 @@ def run_campaign(
         backend: PoolBackend (default, 2 workers) or RayBackend.
         retry_errors: Also rerun trials stored as errors (finished results are always kept).
         progress: Draw the progress bar on ``stream`` (stderr by default).
+        command: The command line, stored with the run's provenance (commit, date, load).
 
     Returns:
         A RunSummary. Raises CampaignStoreMismatch if out_dir holds a different campaign.
@@ -148,6 +151,7 @@ def run_campaign(
                     "errors": summary.errors,
                     "wall_s": summary.wall_s,
                     "wall": format_duration(summary.wall_s),
+                    "provenance": provenance(command),
                 },
             )
     return summary

@@ -16,7 +16,10 @@ import json
 import statistics
 from typing import Any
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.navigator import SNAG_KINDS
+from server.autonomy.seeds import protocol_seeds, seeds_kind
+from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 from server.cli.mission_cmd import parse_goal
 from server.sim.mission_types import PLAN_BUDGETS
@@ -53,7 +56,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_speed)
     p = group.add_parser("mission-recovery", help="same seeds with and without recovery")
     _common(p, 3)
-    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3],
+                   help="seeds to run (hand-picked: tuning seeds); see --eval-seeds")
+    p.add_argument("--eval-seeds", type=int, default=None, metavar="N",
+                   help="run evaluation seeds 0..N-1 of the stream 'bench mission-recovery/"
+                        "site<S>' (server/autonomy/seeds.py) instead of --seeds")
     p.set_defaults(func=_recovery)
     p = group.add_parser("mission-local", help="global-map vs local-only mission, same goals")
     _common(p, 1)
@@ -97,13 +104,31 @@ def _speed(args: argparse.Namespace) -> int:
         "realtime_factor_median": statistics.median(rtf) if rtf else None,
         "realtime_factor_runs": rtf,
         "realtime_factor_cpu_runs": [r["realtime_factor_cpu"] for r in runs],
-        "runs": runs}, indent=2, default=str))
+        "runs": runs, **_stamp(args, [args.seed])}, indent=2, default=str))
     return 0
 
 
+def recovery_seeds(args: argparse.Namespace) -> list[int]:
+    """The seeds of ``bench mission-recovery``: ``--eval-seeds N`` evaluation seeds of its
+    stream, else ``--seeds`` as given."""
+    if args.eval_seeds is None:
+        return list(args.seeds)
+    if args.eval_seeds < 1:
+        raise InvalidInput(f"--eval-seeds must be >= 1, got {args.eval_seeds}")
+    return protocol_seeds("evaluation", f"bench mission-recovery/site{args.site}",
+                          args.eval_seeds)
+
+
+def _stamp(args: argparse.Namespace, seeds: list[int]) -> dict[str, Any]:
+    """The keys every evaluation benchmark adds: its seeds' kind and its provenance."""
+    return {"seeds_kind": seeds_kind(seeds),
+            "provenance": provenance(getattr(args, "command_line", None))}
+
+
 def _recovery(args: argparse.Namespace) -> int:
-    pairs = []
-    for seed in args.seeds:
+    pairs: list[dict[str, Any]] = []
+    seeds = recovery_seeds(args)
+    for seed in seeds:
         off = _run(args, seed=seed, recovery=False)
         on = _run(args, seed=seed, recovery=True)
         pairs.append({"seed": seed, "no_recovery": off, "recovery": on})
@@ -111,10 +136,10 @@ def _recovery(args: argparse.Namespace) -> int:
              and p["no_recovery"]["failure_class"] in SNAG_KINDS]
     saved = [p for p in ended if p["recovery"]["status"] == "completed"]
     print(json.dumps({
-        "bench": "mission-recovery", "site": args.site, "seeds": args.seeds,
+        "bench": "mission-recovery", "site": args.site, "seeds": seeds,
         "snag_ended_without_recovery": len(ended), "completed_with_recovery": len(saved),
         "fraction_saved": len(saved) / len(ended) if ended else None,
-        "pairs": pairs}, indent=2, default=str))
+        "pairs": pairs, **_stamp(args, seeds)}, indent=2, default=str))
     return 0
 
 
@@ -128,5 +153,6 @@ def _local(args: argparse.Namespace) -> int:
         "global": g, "local": loc,
         "rot_distance_ratio_local_over_global":
             (loc["rot_distance_m"] / g["rot_distance_m"]) if g["rot_distance_m"] else None,
+        **_stamp(args, [args.seed]),
     }, indent=2, default=str))
     return 0

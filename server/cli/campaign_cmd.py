@@ -55,7 +55,8 @@ def _run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _terminate)
     try:
         summary = run_campaign(spec, args.out, run_trial, backend,
-                               retry_errors=args.retry_errors, progress=not args.no_progress)
+                               retry_errors=args.retry_errors, progress=not args.no_progress,
+                               command=args.command_line)
     except KeyboardInterrupt:
         print(f"rover: campaign interrupted; finished trials are kept in {args.out}: run the "
               "same command again to resume", file=sys.stderr)

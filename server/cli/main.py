@@ -28,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.bench_api_cmd",
     "server.cli.bench_slam_cmd",
     "server.cli.campaign_cmd",
+    "server.cli.report_cmd",
     "server.cli.plan_cmd",
     "server.cli.bench_planner_cmd",
     "server.cli.map_cmd",
@@ -49,6 +50,8 @@ def run(argv: Sequence[str] | None = None) -> int:
     """Parse and run one command; returns its exit code (used by tests)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    # The command as typed, for the provenance stamped into stored results.
+    args.command_line = "rover " + " ".join(sys.argv[1:] if argv is None else argv)
     from server.autonomy.errors import EuropaNavError
 
     try:

@@ -114,6 +114,22 @@ def test_markdown_has_both_recovery_tables_side_by_side_rates_and_errors(campaig
     assert (out / "fig4_sites.png").stat().st_size > 10_000
 
 
+def test_report_json_names_its_commit_seeds_and_headline(campaign) -> None:
+    import json
+
+    from server.campaign.provenance import code_commit
+
+    out, _, records = campaign
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["seeds_kind"] == "evaluation"
+    assert rep["provenance"]["commits"] == [code_commit()[0]]
+    assert sum(rep["provenance"]["trials_per_commit"].values()) == len(records)
+    h = rep["headline"]
+    assert h["trials"] == len(records) and h["errors"] == sum(r.state == "error" for r in records)
+    assert h["completed_off"].endswith(f"of {sum(not r.trial.recovery for r in records)}")
+    assert h["paper_failures_per_10m"] == pytest.approx(10 * 24 / 435.3, abs=1e-3)
+
+
 def test_failures_are_broken_down_by_the_paper_classes(campaign) -> None:
     out, _, records = campaign
     with (out / "failures.csv").open() as f:
