@@ -13,6 +13,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from server.campaign.provenance import code_commit
+from server.campaign.status import write_status
+
 DEFAULT_RESULTS = "docs/results"
 DEFAULT_OUT = "docs/status.md"
 
@@ -30,9 +33,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _status(args: argparse.Namespace) -> int:
-    from server.campaign.provenance import code_commit
-    from server.campaign.status import write_status
-
     head = code_commit()[0]
     out, entries = write_status(args.results, args.out, head=head)
     print(json.dumps({
