@@ -30,6 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--queries", type=int, default=20, help="queries per site (default 20)")
     p.add_argument("--seed", type=int, default=0, help="site, query and planner seed")
     p.add_argument("--time", type=float, default=10.0, help="planning time per query (s)")
+    p.add_argument("--min-dist", type=float, default=15.0, help="shortest start-goal distance (m)")
+    p.add_argument("--max-dist", type=float, default=25.0, help="longest start-goal distance (m)")
     p.add_argument("--size", type=float, default=40.0, help="site size (m)")
     p.add_argument("--planners", default=",".join(PLANNER_NAMES), help="comma-separated names")
     p.add_argument("--modes", type=int, default=2, choices=(1, 2))
@@ -80,7 +82,8 @@ def _planner(args: argparse.Namespace) -> int:
             queries += [Query(key, tuple(q["start"]), tuple(q["goal"])) for q in stored["queries"][key]]
             continue
         planners[key] = Planner(tmap)
-        queries += pick_queries(planners[key], key, args.queries, seed=args.seed * 1000 + sid, modes=args.modes)
+        queries += pick_queries(planners[key], key, args.queries, seed=args.seed * 1000 + sid, modes=args.modes,
+                                min_dist_m=args.min_dist, max_dist_m=args.max_dist)
     pick_s = time.perf_counter() - t0
     if qfile is not None and stored is None:
         by_site: dict[str, list[dict[str, Any]]] = {}
@@ -105,6 +108,7 @@ def _planner(args: argparse.Namespace) -> int:
     result: dict[str, Any] = {
         "bench": "planner", "sites": sites, "queries_per_site": args.queries, "seed": args.seed,
         "time_s": args.time, "size_m": args.size, "modes": args.modes, "workers": args.workers,
+        "min_dist_m": args.min_dist, "max_dist_m": args.max_dist,
         "query_pick_s": pick_s, "planners": summary, "wall_s": time.perf_counter() - t0,
     }
     if args.rows:

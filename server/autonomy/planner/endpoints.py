@@ -14,6 +14,7 @@ import numpy as np
 from server.autonomy.errors import GoalNotTraversable, OutsideMap
 from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.planner.sampler import StateValidity
+from server.autonomy.planner.stand_layer import stand_layer_for
 from server.autonomy.settle_types import MODE_ACTIVE, SettleReason
 from server.autonomy.transforms import wrap_angle
 
@@ -120,15 +121,11 @@ def settle_endpoint(
 
 
 def _connected(validity: StateValidity, a: tuple[float, float], b: tuple[float, float]) -> bool:
-    from server.autonomy.planner.stand_layer import stand_layer_for
-
     return stand_layer_for(validity.settler).connected(a, b, validity.policy)
 
 
 def _layer_hint(validity: StateValidity, x: float, y: float, start_xy: tuple[float, float] | None) -> str:
     """Where the stand layer says the rover stands nearest to (x, y) (connected to the start)."""
-    from server.autonomy.planner.stand_layer import stand_layer_for
-
     layer = stand_layer_for(validity.settler)
     near = layer.nearest_standable(x, y, validity.policy, connected_to=start_xy)
     if near is None:
