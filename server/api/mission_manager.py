@@ -23,7 +23,7 @@ from server.api.settings import Settings
 from server.api.site_maps import SiteMaps
 from server.api.store import Store, json_safe
 from server.autonomy.errors import InvalidInput
-from server.sim.mission_types import MissionConfig
+from server.mission.config import MissionConfig
 
 log = logging.getLogger(__name__)
 TRACK_KEEP = 5000  # live track points kept in memory for the console

@@ -35,8 +35,8 @@ def _report(result: Any) -> dict[str, Any]:
 def _mission_child(channel: Channel, config: dict[str, Any]) -> dict[str, Any]:
     """Body of the mission process: run the mission, stream telemetry, return the report."""
     # pybullet, ompl and open3d load in the mission process only, never in the web process.
-    from server.sim.mission import run_mission
-    from server.sim.mission_types import MissionConfig, MissionControl
+    from server.mission import MissionConfig, MissionControl, run_mission
+    from server.sim.mission_world import open_sim_world
 
     control = MissionControl()
 
@@ -56,7 +56,7 @@ def _mission_child(channel: Channel, config: dict[str, Any]) -> dict[str, Any]:
         cfg.out_dir = Path(config["out_dir"])
     if config.get("goals") is not None:
         cfg.goals = [(float(g[0]), float(g[1])) for g in config["goals"]]
-    result = run_mission(cfg, control, on_telemetry=lambda t: channel.emit(json_safe(t.to_dict())))
+    result = run_mission(cfg, open_sim_world, control, on_telemetry=lambda t: channel.emit(json_safe(t.to_dict())))
     return _report(result)
 
 

@@ -126,7 +126,7 @@ class MissionCreate(_Strict):
 
 
 class TelemetryModel(BaseModel):
-    """The latest telemetry of a running mission (see server.sim.mission_types.Telemetry)."""
+    """The latest telemetry of a running mission (see server.mission.messages.Telemetry)."""
 
     model_config = ConfigDict(extra="allow")
 

@@ -130,6 +130,12 @@ class Navigator:
                                    replace(rp.thermal_hold, enabled=False))
         self._cool_from = ""  # the phase a thermal hold interrupted
 
+    def fail(self, kind: str, message: str) -> None:
+        """End the mission as failed with ``kind`` (e.g. a supervisor's "timeout"); the
+        caller then calls stop_rover. No effect once the mission has ended."""
+        if self.status is None:
+            self._fail(kind, message)
+
     # ----------------------------------------------------------------- helpers
     def _fail(self, kind: str, message: str) -> None:
         self.status, self.failure_class, self.message = "failed", kind, message

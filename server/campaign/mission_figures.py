@@ -2,7 +2,7 @@
 
 Top: planned vs executed ground track of R in G. Bottom: planned vs executed wheel-4
 contact height against distance driven. Inputs are the arrays a MissionResult carries in
-``trace`` (see server/sim/mission.py) and its plans.
+``trace`` (see server/mission/loop.py) and its plans.
 """
 
 from __future__ import annotations

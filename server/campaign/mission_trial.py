@@ -61,7 +61,7 @@ def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
 
 def mission_config(trial: TrialConfig) -> Any:
     """The MissionConfig of a trial (imports the simulator)."""
-    from server.sim.mission import MissionConfig
+    from server.mission import MissionConfig
 
     return MissionConfig(
         site_id=trial.site_id, seed=trial.seed, size_m=trial.size_m, goals=resolve_goals(trial),
@@ -98,9 +98,10 @@ def figure_payload(result: Any) -> dict[str, Any]:
 
 def run_trial(trial: TrialConfig) -> dict[str, Any]:
     """Run one trial with the real simulator; the runner's default trial function."""
-    from server.sim.mission import run_mission
+    from server.mission import run_mission
+    from server.sim.mission_world import open_sim_world
 
-    result = run_mission(mission_config(trial))
+    result = run_mission(mission_config(trial), open_sim_world)
     out = result.to_dict()
     out["figure"] = figure_payload(result)
     out["provenance"] = provenance("campaign trial")

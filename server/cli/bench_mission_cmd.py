@@ -22,7 +22,7 @@ from server.autonomy.seeds import protocol_seeds, seeds_kind
 from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 from server.cli.mission_cmd import parse_goal
-from server.sim.mission_types import PLAN_BUDGETS
+from server.mission.config import PLAN_BUDGETS
 
 SUMMARY_KEYS = ("status", "failure_class", "distance_m", "rot_distance_m",
                 "rmse_wheel_contact_m", "failures", "recoveries", "raw_events",
@@ -72,8 +72,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace, **over: Any) -> dict[str, Any]:
-    from server.sim.mission import run_mission
-    from server.sim.mission_types import MissionConfig
+    from server.mission import MissionConfig, run_mission
+    from server.sim.mission_world import open_sim_world
 
     goals = None if not args.goal else [parse_goal(g) for g in args.goal]
     if goals is None and getattr(args, "goal_count", "all") == "first":
@@ -87,7 +87,7 @@ def _run(args: argparse.Namespace, **over: Any) -> dict[str, Any]:
                           "localizer": args.localizer, "plan_time_s": args.plan_time,
                           "plan_budget": args.plan_budget, "max_sim_s": args.max_sim}
     kw.update(over)
-    res = run_mission(MissionConfig(**kw)).to_dict()
+    res = run_mission(MissionConfig(**kw), open_sim_world).to_dict()
     out = {k: res.get(k) for k in SUMMARY_KEYS}
     out["seed"], out["map_kind"], out["recovery"] = kw.get("seed", 0), \
         kw.get("map_kind", "global"), kw.get("recovery", True)

@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 from server.autonomy.errors import InvalidInput
-from server.sim.mission_types import PLAN_BUDGETS, MissionConfig
+from server.mission.config import PLAN_BUDGETS, MissionConfig
 
 JSON_KEYS = ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
              "recoveries", "energy_kj_per_m", "wall_s")
@@ -68,11 +68,12 @@ def config_from_args(args: argparse.Namespace) -> MissionConfig:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from server.sim.mission import run_mission
+    from server.mission import run_mission
+    from server.sim.mission_world import open_sim_world
 
     cfg = config_from_args(args)
     cfg.validate()
-    result = run_mission(cfg)
+    result = run_mission(cfg, open_sim_world)
     if cfg.out_dir is not None:
         from server.campaign.mission_figures import plot_mission
 

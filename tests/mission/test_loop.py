@@ -9,8 +9,9 @@ import threading
 
 import pytest
 
-from server.sim.mission import MissionConfig, MissionControl, run_mission
-from server.sim.run_log import read_run_log
+from server.mission import MissionConfig, MissionControl, run_mission
+from server.mission.run_log import read_run_log
+from server.sim.mission_world import open_sim_world
 
 SITE, SEED, SIZE = 1, 0, 12.0
 
@@ -32,7 +33,7 @@ def mission(tmp_path_factory: pytest.TempPathFactory):
     cfg = MissionConfig(site_id=SITE, seed=SEED, size_m=SIZE, goals=[_goal_ahead(2.0)],
                         localizer="truth", plan_time_s=2.0, max_sim_s=120.0, out_dir=out)
     tele = []
-    return cfg, run_mission(cfg, on_telemetry=tele.append), tele
+    return cfg, run_mission(cfg, open_sim_world, on_telemetry=tele.append), tele
 
 
 def test_short_mission_completes_with_metrics(mission) -> None:
@@ -77,7 +78,7 @@ def test_cancel_from_another_thread_stops_the_rover(tmp_path) -> None:
 
     cfg = MissionConfig(site_id=SITE, seed=SEED, size_m=SIZE, goals=[_goal_ahead(2.0)],
                         localizer="truth", plan_time_s=2.0, max_sim_s=120.0)
-    res = run_mission(cfg, control, on_telemetry=on_tele)
+    res = run_mission(cfg, open_sim_world, control, on_telemetry=on_tele)
     assert res.status == "cancelled" and res.metrics["failures"] == 0
     assert res.metrics["distance_m"] < 1.5
 
@@ -85,8 +86,7 @@ def test_cancel_from_another_thread_stops_the_rover(tmp_path) -> None:
 def test_the_plan_function_budgets_motion_checks_not_seconds() -> None:
     from server.autonomy.rover_spec import DEFAULT_SPEC
     from server.autonomy.terrain_map import TerrainMap
-    from server.sim.mission import make_plan_fn
-    from server.sim.mission_types import MOTIONS_PER_PLAN_S
+    from server.mission import MOTIONS_PER_PLAN_S, make_plan_fn
     from tests.autonomy.planner.maps import RES, bumpy_heights
 
     tmap = TerrainMap.from_heightfield(bumpy_heights(10.0, seed=4, count=25, smooth=True), RES)

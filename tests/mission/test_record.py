@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from server.autonomy.rover_io import GroundTruth
 from server.autonomy.transforms import Pose
-from server.sim.mission_record import MissionRecord
+from server.mission.record import MissionRecord
 
 
 @settings(max_examples=25, deadline=None)

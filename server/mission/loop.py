@@ -1,12 +1,13 @@
-"""Run one mission in the simulator: site, map, rover, localizer, navigator, metrics, log.
+"""The mission loop: world, localizer, navigator, metrics and log of one mission.
 
-``run_mission(config)`` generates the site, loads (or builds and caches) its global map,
-puts a SimRover at the site's start, and runs the engine's Navigator with a Localizer
-(SLAM or truth), the Planner (in process), the MobilityController and the FailureMonitor
-until the last goal, a disengagement, a cancel or the sim-time limit. Truth is used only
-to score the run. The types live in ``server.sim.mission_types`` and are re-exported.
-Same config (seed) -> same run: the planner's budget is counted in motion checks
-(``MissionConfig.plan_budget``), not in seconds, so a loaded machine plans the same paths.
+``run_mission(config, open_world)`` asks the world factory for the rover, its start and
+the prior map (the simulator's is ``server.sim.mission_world.open_sim_world``), and runs
+the engine's Navigator with a Localizer (SLAM or truth), the plan function
+(:func:`server.mission.plan_fn.make_plan_fn`), the MobilityController and the
+FailureMonitor until the last goal, a disengagement, a cancel or the sim-time limit. Truth
+is used only to score the run. Same config (seed) -> same run: the planner's budget is
+counted in motion checks (``MissionConfig.plan_budget``), not in seconds, so a loaded
+machine plans the same paths.
 """
 
 from __future__ import annotations
@@ -14,116 +15,28 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from server.autonomy.navigator import Navigator, NavigatorParams, NavTick
 from server.autonomy.path import PlannedPath
-from server.autonomy.recovery import KeepOut, RecoveryParams, apply_keep_outs
+from server.autonomy.recovery import RecoveryParams
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.transforms import Pose
-from server.sim.mission_record import MissionRecord
-from server.sim.mission_types import (
-    METRIC_KEYS,
-    MOTIONS_PER_PLAN_S,
-    PLAN_TIME_CAP_FACTOR,
-    MissionConfig,
-    MissionControl,
-    MissionResult,
-    MissionStatus,
-    Telemetry,
-)
-from server.sim.run_log import RunLog
-
-__all__ = [
-    "METRIC_KEYS",
-    "MissionConfig",
-    "MissionControl",
-    "MissionResult",
-    "MissionStatus",
-    "Telemetry",
-    "make_plan_fn",
-    "run_mission",
-]
+from server.mission.config import MissionConfig
+from server.mission.control import MissionControl
+from server.mission.messages import MissionResult, Telemetry
+from server.mission.plan_fn import make_plan_fn
+from server.mission.record import MissionRecord
+from server.mission.run_log import RunLog
+from server.mission.world import MissionWorld, WorldFactory, WorldRequest
 
 TELEMETRY_PERIOD_S = 0.5
 """Sim-time period of telemetry callbacks and MCAP telemetry/pose messages (s)."""
-LOCAL_PLAN_TIME_S = 1.5
-"""Planner budget per sub-goal on a local-only map (s); ABIT* finds 15-25 m global-map
-paths in a median 0.1 s, and local sub-goals lie within 6 m."""
 SCAN_LOG_PERIOD_S = 1.0
 """Sim-time period of the (downsampled) LiDAR scans written to the MCAP log (s)."""
-
-
-def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPath]:
-    """The Navigator's plan function: the OMPL Planner on the map plus keep-out pillars.
-
-    A Planner (its settle lookup) is reused while the map object and keep-outs are the same.
-    When the rover's own pose does not settle on the map (e.g. a wheel over a patch the
-    survey missed, or a local map whose blind disk the stance ground did not cover), the
-    plan starts from the nearest settleable pose within 1 m (3 m on a local-only map)
-    instead (the tracker drives there first); a goal that does not settle still fails.
-    """
-    from server.autonomy.errors import GoalNotTraversable
-    from server.autonomy.planner import Planner
-    from server.autonomy.planner.endpoints import nearest_settleable
-    from server.autonomy.planner.sampler import StateValidity
-
-    cache: dict[str, Any] = {"key": None, "planner": None, "n": 0}
-
-    def plan(tmap: Any, start: tuple[float, float, float], goal: tuple[float, float],
-             keep_outs: Sequence[KeepOut]) -> PlannedPath:
-        key = (id(tmap), tuple(keep_outs))
-        if cache["key"] != key:
-            cache["planner"] = Planner(apply_keep_outs(tmap, keep_outs), spec)
-            cache["key"] = key
-        cache["n"] += 1
-        planner = cache["planner"]
-
-        # A local-only sub-goal lies within a few metres and may be unreachable on the
-        # partial map; allow_partial then spends the whole budget (no exact solution ends
-        # it early), for each of up to four candidates, at every replan. Cap it.
-        budget_s = cfg.plan_time_s if cfg.map_kind == "global" else \
-            min(cfg.plan_time_s, LOCAL_PLAN_TIME_S)
-        # A budget in motion checks: the same seed plans the same paths on a loaded machine
-        # (a first plan past a 5 s wall-clock budget used to go to the lattice fallback).
-        by_motions = cfg.plan_budget == "motions"
-        max_motions = max(1, round(budget_s * MOTIONS_PER_PLAN_S)) if by_motions else None
-        time_s = budget_s * PLAN_TIME_CAP_FACTOR if by_motions else budget_s
-
-        def run(s: tuple[float, float, float]) -> PlannedPath:
-            return planner.plan(
-                s, [goal], planner=cfg.planner, time_s=time_s, modes=cfg.modes,
-                single_mode=cfg.single_mode,
-                stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
-                allow_partial=cfg.map_kind == "local", lattice_fallback=cfg.map_kind == "global",
-                max_motions=max_motions)
-
-        near_key = (key, tuple(start))
-        if cache.get("near_key") == near_key:  # same start on the same map: known to fail
-            near = cache["near"]
-            if near is None:
-                raise cache["start_error"]
-            return run(near)
-        try:
-            return run(start)
-        except GoalNotTraversable as exc:
-            if not str(exc).startswith("start"):
-                raise
-            # Local-only maps are sparse near the rover, so search farther than on the survey
-            # map. The navigator tries several sub-goals from one start: search once per start.
-            radius = 3.0 if cfg.map_kind == "local" else 1.0
-            near = nearest_settleable(StateValidity(planner.settler, cfg.modes,
-                                                    single_mode=cfg.single_mode), start[0],
-                                      start[1], search_radius_m=radius)
-            cache.update(near_key=near_key, near=near, start_error=exc)
-            if near is None:
-                raise
-            return run(near)
-
-    return plan
 
 
 def _event_dict(ev: Any) -> dict[str, Any]:
@@ -151,48 +64,47 @@ def _telemetry(tick: NavTick, truth_pose: Pose, speed: float, rec: MissionRecord
         new_plan=new_plan)
 
 
-def run_mission(config: MissionConfig, control: MissionControl | None = None,
+def run_mission(config: MissionConfig, open_world: WorldFactory,
+                control: MissionControl | None = None,
                 on_telemetry: Callable[[Telemetry], None] | None = None,
                 spec: RoverSpec = DEFAULT_SPEC) -> MissionResult:
-    """Run one mission to its end (see module docstring); never leaves the rover moving."""
+    """Run one mission to its end (see module docstring); never leaves the rover moving.
+
+    Args:
+        config: The mission (validated here; InvalidInput names a bad field).
+        open_world: Opens the rover's world (the simulator's ``open_sim_world``).
+        control: Cancel / pause / resume handle polled every tick (None: a private one).
+        on_telemetry: Called with each Telemetry (~2 Hz of sim time), on the loop's thread.
+        spec: The rover's numbers.
+    """
     from server.autonomy.energy import EnergyMeter
     from server.autonomy.failure_monitor import FailureMonitor
     from server.autonomy.mobility import MobilityController
-    from server.sim.sim_rover import SimRover
-    from server.sim.sites import generate_site
 
     config.validate()
     wall0 = time.perf_counter()
     control = control or MissionControl()
-    site = generate_site(config.site_id, config.seed, config.size_m)
-    if site.mission is None and config.goals is None:
-        from server.autonomy.errors import InvalidInput
-        raise InvalidInput(f"site {config.site_id} has no suggested mission: pass goals")
-    goals = list(config.goals) if config.goals is not None else \
-        [tuple(g) for g in site.mission.goals]  # type: ignore[union-attr]
-    start = site.mission.start if site.mission is not None else \
-        (config.size_m / 2, config.size_m / 2, 0.0)
-    global_map = None
-    if config.map_kind == "global" or config.localizer == "slam":
-        from server.sim.site_map import load_or_build_site_map
-        global_map = load_or_build_site_map(config.site_id, config.seed, config.size_m)
-    need_lidar = config.localizer == "slam" or config.map_kind == "local" or \
-        config.out_dir is not None
-    rover = SimRover(site, spec, start=start, seed=config.seed, lidar=need_lidar)
+    world = open_world(WorldRequest(
+        site_id=config.site_id, seed=config.seed, size_m=config.size_m,
+        lidar=config.localizer == "slam" or config.map_kind == "local" or
+        config.out_dir is not None,
+        global_map=config.map_kind == "global" or config.localizer == "slam"), spec)
     log: RunLog | None = None
     try:
-        truth0 = rover.truth().world_from_rover
+        goals = _goals(config, world)
+        global_map = world.global_map
+        truth0 = world.truth().world_from_rover
         localizer: Any
         if config.localizer == "truth":
             from server.autonomy.localization import TruthLocalizer
-            localizer = TruthLocalizer(rover.truth)
+            localizer = TruthLocalizer(world.truth)
         else:
             from server.autonomy.localization import SlamLocalizer
             localizer = SlamLocalizer(spec, global_map if config.map_kind == "global" else None,
                                       truth0, seed=config.seed)
         params = NavigatorParams(map_kind=config.map_kind,
                                  recovery=RecoveryParams(enabled=config.recovery))
-        nav = Navigator(spec, rover, localizer, make_plan_fn(spec, config),
+        nav = Navigator(spec, world.rover, localizer, make_plan_fn(spec, config),
                         MobilityController(spec), goals,
                         global_map=global_map if config.map_kind == "global" else None,
                         failure_monitor=FailureMonitor(spec), params=params)
@@ -201,18 +113,17 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
         if config.out_dir is not None:
             log = RunLog(config.out_dir / "run.mcap", seed=config.seed)
         loop0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
-        status = _loop(config, control, on_telemetry, rover, nav, energy, rec, log)
+        status = _loop(config, control, on_telemetry, world, nav, energy, rec, log)
         loop_wall_s = time.perf_counter() - loop0
         loop_cpu_s = time.process_time() - cpu0
         loop_main_cpu_s = time.thread_time() - main0
         nav.stop_rover()
-        # Simulator truth, for scoring only: which fragile patches really broke.
-        truth_collapses = [{"t_s": float(c.t_s), "patch": int(c.patch_index), "x": float(c.x),
-                            "y": float(c.y), "load_n": float(c.load_n)} for c in rover.collapses]
+        # World truth, for scoring only: which fragile patches really broke.
+        truth_summary = world.truth_summary()
     finally:
         if log is not None:
             log.close()
-        rover.close()
+        world.close()
     completed = status == "completed"
     m: dict[str, Any] = dict(rec.metrics(spec, nav.plans, energy.total_j, nav.failures,
                                          nav.recoveries, len(nav.events), nav.plan_wall_s,
@@ -221,7 +132,7 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
               "goals_reached": nav.goal_index, "n_plans": len(nav.plans),
               "keep_outs": [k.to_dict() for k in nav.keep_outs],
               "loop_wall_s": loop_wall_s, "timings_s": dict(nav.timings_s),
-              "truth_collapses": truth_collapses})
+              **truth_summary})
     loop_sim_s = rec.t_s[-1] - rec.t_s[0] if len(rec.t_s) > 1 else 0.0
     m["loop_sim_s"] = loop_sim_s
     m["realtime_factor"] = loop_sim_s / loop_wall_s if loop_wall_s > 0 else None
@@ -246,8 +157,18 @@ def run_mission(config: MissionConfig, control: MissionControl | None = None,
     return result
 
 
+def _goals(config: MissionConfig, world: MissionWorld) -> list[tuple[float, float]]:
+    """The config's goals, or else the world's suggested ones (InvalidInput if neither)."""
+    if config.goals is not None:
+        return list(config.goals)
+    if world.suggested_goals is None:
+        from server.autonomy.errors import InvalidInput
+        raise InvalidInput(f"site {config.site_id} has no suggested mission: pass goals")
+    return list(world.suggested_goals)
+
+
 def _loop(config: MissionConfig, control: MissionControl,
-          on_telemetry: Callable[[Telemetry], None] | None, rover: Any, nav: Navigator,
+          on_telemetry: Callable[[Telemetry], None] | None, world: MissionWorld, nav: Navigator,
           energy: Any, rec: MissionRecord, log: RunLog | None) -> str:
     dt = nav.params.control_dt_s
     next_tele = next_scan = 0.0
@@ -263,7 +184,7 @@ def _loop(config: MissionConfig, control: MissionControl,
                 control.wait_while_paused(0.1)
             continue
         tick = nav.step()
-        truth = rover.truth()
+        truth = world.truth()
         energy.add(tick.frame, dt)
         z4 = rec.add(truth, tick.estimate, tick.phase, nav.plans, tick.nearest_index)
         pose = truth.world_from_rover
@@ -293,5 +214,5 @@ def _loop(config: MissionConfig, control: MissionControl,
             if on_telemetry is not None:
                 on_telemetry(tele)
         if tick.t_s >= config.max_sim_s and nav.status is None:
-            nav._fail("timeout", f"mission exceeded max_sim_s = {config.max_sim_s} s")
+            nav.fail("timeout", f"mission exceeded max_sim_s = {config.max_sim_s} s")
     return nav.status or "cancelled"

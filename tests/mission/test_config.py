@@ -5,7 +5,7 @@ import pytest
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.transforms import Pose
-from server.sim.mission_types import MissionConfig, MissionControl, MissionResult, Telemetry
+from server.mission import MissionConfig, MissionControl, MissionResult, Telemetry
 
 
 def test_config_validation_names_the_bad_field() -> None:

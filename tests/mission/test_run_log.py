@@ -7,7 +7,7 @@ import pytest
 from server.autonomy.errors import InvalidInput
 from server.autonomy.path import Mode, PathPose, PlannedPath
 from server.autonomy.transforms import Pose
-from server.sim.run_log import RunLog, read_run_log
+from server.mission.run_log import RunLog, read_run_log
 
 
 def _write(path, seed: int) -> None:
