@@ -29,6 +29,7 @@ from server.autonomy.navigator_types import (
     NavigatorParams,
     NavTick,
     PlanFn,
+    PlanReason,
 )
 from server.autonomy.path import Mode, PlannedPath
 from server.autonomy.recovery import (
@@ -46,7 +47,7 @@ from server.autonomy.tracker import PathTracker
 from server.autonomy.transforms import Pose, wrap_angle
 
 __all__ = ["RECOVERABLE", "SNAG_KINDS", "STALL_GRACE_S", "FailureMonitorLike", "LocalizerLike",
-           "MobilityLike", "NavTick", "Navigator", "NavigatorParams", "PlanFn"]
+           "MobilityLike", "NavTick", "Navigator", "NavigatorParams", "PlanFn", "PlanReason"]
 
 RECOVERABLE = frozenset({"hub_snag", "overhang_stuck", "no_progress", "limb_saturation",
                          "collapse"})
@@ -74,12 +75,19 @@ def _health(state: Any) -> str:
 
 
 class Navigator:
-    """Drives one mission; see the module docstring. Call step() until ``status``."""
+    """Drives one mission; see the module docstring. Call step() until ``status``.
+
+    With an ``approved_plan`` (one exact path through every goal, on the global map) the
+    Navigator tracks it from the first tick and plans only when that path is left behind:
+    a failure (recovery), a large deviation (off path) or a thermal hold; every plan it
+    makes is reported with its :class:`PlanReason` (``NavTick.plan_reason``).
+    """
 
     def __init__(self, spec: RoverSpec, rover: RoverIO, localizer: LocalizerLike,
                  plan_fn: PlanFn, mobility: MobilityLike, goals: Sequence[tuple[float, float]],
                  global_map: Any = None, failure_monitor: FailureMonitorLike | None = None,
-                 params: NavigatorParams | None = None) -> None:
+                 params: NavigatorParams | None = None,
+                 approved_plan: PlannedPath | None = None) -> None:
         self.params = params or NavigatorParams()
         self.params.validate()
         if not goals:
@@ -129,6 +137,34 @@ class Navigator:
         self.thermal = ThermalHold(spec.thermal.limit_c, rp.thermal_hold if rp.enabled else
                                    replace(rp.thermal_hold, enabled=False))
         self._cool_from = ""  # the phase a thermal hold interrupted
+        self._plan_reason = PlanReason.START  # why the next plan is made
+        self._on_approved = False  # tracking the approved path through every goal
+        self._announce: PlannedPath | None = None  # the approved plan, reported on tick 1
+        if approved_plan is not None:
+            self._start_on(approved_plan)
+
+    def _start_on(self, path: PlannedPath) -> None:
+        """Track the operator's approved path (through every goal) from the first tick."""
+        if self.params.map_kind != "global":
+            raise InvalidInput("an approved plan runs on the global map only: use map_kind "
+                               "'global', or drop the plan to let a local-only mission plan")
+        if path.status != "exact" or not path.poses:
+            raise InvalidInput(f"the approved plan has status {path.status!r} and "
+                               f"{len(path.poses)} poses; only an exact plan can be executed: "
+                               "plan again")
+        end = path.poses[-1].pose
+        gx, gy = self.goals[-1]
+        if math.hypot(end.x - gx, end.y - gy) > self.params.goal_tolerance_m:
+            raise InvalidInput(f"the approved plan ends at ({end.x:.2f}, {end.y:.2f}) m, not at "
+                               f"the last goal ({gx:.2f}, {gy:.2f}) m: plan again")
+        self.plans.append(path)
+        self.plan_wall_s += float(path.plan_time_s)
+        self.tracker.set_path(path)
+        self.phase, self._on_approved, self._announce = "track", True, path
+
+    def _replan(self, reason: PlanReason) -> None:
+        """Leave the tracked path: plan again (for ``reason``) at the next tick."""
+        self.phase, self._plan_reason = "plan", reason
 
     def fail(self, kind: str, message: str) -> None:
         """End the mission as failed with ``kind`` (e.g. a supervisor's "timeout"); the
@@ -252,7 +288,8 @@ class Navigator:
             mode=self._last_cmd[2], mapped_contact_z=self._mapped_contact_z(pose)))
         c3 = time.perf_counter()
         tm["monitor"] += c3 - c2
-        new_plan: PlannedPath | None = None
+        new_plan, self._announce = self._announce, None
+        plan_reason = None if new_plan is None else PlanReason.APPROVED
         vx = wz = 0.0
         mode, window = Mode.PASSIVE, None
         wp = near = 0
@@ -272,7 +309,7 @@ class Navigator:
         elif self.status is None and self.phase == "wait_map" and t >= self._next_map_check_s:
             self._next_map_check_s = t + 1.0  # building the local map costs: poll at 1 Hz
             if self.localizer.local_map() is not None:
-                self.phase = "plan"
+                self._replan(PlanReason.START)
             elif t - self._t0 > p.map_wait_s:
                 self._fail("planning", "no local map after waiting "
                            f"{p.map_wait_s} s: is the LiDAR running?")
@@ -299,6 +336,7 @@ class Navigator:
                     self.recoveries += 1
                     self._pending_event = None
                 self._plan_failures = 0
+                plan_reason, self._on_approved = self._plan_reason, False
                 self.plans.append(new_plan)
                 self.tracker.set_path(new_plan)
                 self._dist_since_plan = 0.0
@@ -311,18 +349,24 @@ class Navigator:
             if self._goal_reached(pose) or cmd.done:
                 if self._goal_reached(pose) or (p.map_kind == "global" and
                                                 self.plans[-1].status == "exact"):
-                    self.goal_index += 1
+                    # The approved path's end is the last goal (checked in _start_on).
+                    self.goal_index = len(self.goals) if self._on_approved and cmd.done \
+                        else self.goal_index + 1
                     if self.goal_index >= len(self.goals):
                         self.status, self.phase = "completed", "done"
                         self.tracker.clear()
-                    else:
-                        self.phase = "plan"
+                        vx = wz = 0.0
+                    elif not self._on_approved:
+                        self._replan(PlanReason.NEXT_GOAL)
+                        vx = wz = 0.0
+                    # else: the approved path goes on through the next goal: keep driving
                 else:
-                    self.phase = "plan"  # reached a sub-goal / end of a partial path
-                vx = wz = 0.0
-            elif (p.map_kind == "local" and self._dist_since_plan >= p.replan_every_m) or \
-                    self._off_path(pose):
-                self.phase = "plan"
+                    self._replan(PlanReason.LOCAL_MAP)  # a sub-goal / end of a partial path
+                    vx = wz = 0.0
+            elif p.map_kind == "local" and self._dist_since_plan >= p.replan_every_m:
+                self._replan(PlanReason.LOCAL_MAP)
+            elif self._off_path(pose):
+                self._replan(PlanReason.OFF_PATH)
         if not lost and self.status is None and self.phase in ("stop", "backing"):
             vx, wz, mode = self._recover_step(pose, t)
         if self.status is not None:
@@ -348,7 +392,7 @@ class Navigator:
         if lost:
             phase = "localizing"
         return NavTick(t, frame, pose, health, phase, self.goal_index, wp, near, mode, vx, wz,
-                       events, new_plan)
+                       events, new_plan, plan_reason)
 
     def _handle_events(self, events: list[Any], pose: Pose, t: float) -> None:
         if not events:
@@ -393,8 +437,10 @@ class Navigator:
                 self._backaway.shift_clock(held)
             elif self._cool_from == "stop":
                 self._recover_t0 += held
-            self.phase = self._cool_from if self._cool_from in ("stop", "backing", "wait_map") \
-                else "plan"
+            if self._cool_from in ("stop", "backing", "wait_map", "plan"):
+                self.phase = self._cool_from  # a pending plan keeps its reason
+            else:
+                self._replan(PlanReason.THERMAL_HOLD)
             self._reset_parts()
 
     def _reset_parts(self) -> None:
@@ -444,7 +490,7 @@ class Navigator:
                 self.keep_outs.append(self._pending_keep_out)  # full size; see _plan
                 self._pending_keep_out = None
             self._reset_parts()
-            self.phase = "plan"
+            self._replan(PlanReason.RECOVERY)
         return vx, wz, Mode.ACTIVE
 
     def stop_rover(self, settle_s: float = 1.0) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any, Protocol
 
 import numpy as np
@@ -26,6 +27,32 @@ PlanFn = Callable[[Any, tuple[float, float, float], tuple[float, float], Sequenc
                   PlannedPath]
 """plan(map, start (x, y, yaw), goal (x, y), keep_outs) -> PlannedPath; may raise
 PlanningFailed / GoalNotTraversable / OutsideMap."""
+
+class PlanReason(StrEnum):
+    """Why the Navigator made a plan (each plan's mission event names one).
+
+    APPROVED: the operator's approved plan, tracked from the start (no planning).
+    START: the first leg of a mission without an approved plan.
+    NEXT_GOAL: a goal was reached; the leg to the next one.
+    OFF_PATH: R strayed ``off_path_replan_m`` from the tracked path (a large deviation).
+    LOCAL_MAP: new map knowledge: the local-only map grew, or a sub-goal was reached.
+    RECOVERY: after a failure: backed off, keep-out marked, plan round it.
+    THERMAL_HOLD: a thermal hold interrupted the tracking.
+    """
+
+    APPROVED = "approved"
+    START = "start"
+    NEXT_GOAL = "next_goal"
+    OFF_PATH = "off_path"
+    LOCAL_MAP = "local_map"
+    RECOVERY = "recovery"
+    THERMAL_HOLD = "thermal_hold"
+
+
+REPLAN_REASONS = frozenset({PlanReason.OFF_PATH, PlanReason.LOCAL_MAP, PlanReason.RECOVERY,
+                            PlanReason.THERMAL_HOLD})
+"""The reasons that make a plan a re-plan (the leg already had a path)."""
+
 
 class LocalizerLike(Protocol):
     def update(self, frame: SensorFrame) -> Any: ...  # LocalizerState
@@ -107,3 +134,4 @@ class NavTick:
     wz_rad_s: float
     events: list[Any]
     new_plan: PlannedPath | None
+    plan_reason: PlanReason | None = None  # why new_plan was made (None: no new plan)
