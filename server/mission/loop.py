@@ -20,6 +20,11 @@ from typing import Any
 
 import numpy as np
 
+from server.autonomy.energy import EnergyMeter
+from server.autonomy.errors import InvalidInput
+from server.autonomy.failure_monitor import FailureMonitor
+from server.autonomy.localization.truth import TruthLocalizer
+from server.autonomy.mobility import MobilityController
 from server.autonomy.navigator import Navigator, NavigatorParams, NavTick
 from server.autonomy.path import PlannedPath
 from server.autonomy.recovery import RecoveryParams
@@ -77,10 +82,6 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         on_telemetry: Called with each Telemetry (~2 Hz of sim time), on the loop's thread.
         spec: The rover's numbers.
     """
-    from server.autonomy.energy import EnergyMeter
-    from server.autonomy.failure_monitor import FailureMonitor
-    from server.autonomy.mobility import MobilityController
-
     config.validate()
     wall0 = time.perf_counter()
     control = control or MissionControl()
@@ -96,10 +97,10 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         truth0 = world.truth().world_from_rover
         localizer: Any
         if config.localizer == "truth":
-            from server.autonomy.localization import TruthLocalizer
             localizer = TruthLocalizer(world.truth)
         else:
-            from server.autonomy.localization import SlamLocalizer
+            # SLAM loads small_gicp and open3d: only a SLAM mission pays for them.
+            from server.autonomy.localization.slam import SlamLocalizer
             localizer = SlamLocalizer(spec, global_map if config.map_kind == "global" else None,
                                       truth0, seed=config.seed)
         params = NavigatorParams(map_kind=config.map_kind,
@@ -162,7 +163,6 @@ def _goals(config: MissionConfig, world: MissionWorld) -> list[tuple[float, floa
     if config.goals is not None:
         return list(config.goals)
     if world.suggested_goals is None:
-        from server.autonomy.errors import InvalidInput
         raise InvalidInput(f"site {config.site_id} has no suggested mission: pass goals")
     return list(world.suggested_goals)
 

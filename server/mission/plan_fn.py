@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from server.autonomy.errors import GoalNotTraversable
 from server.autonomy.path import PlannedPath
 from server.autonomy.recovery import KeepOut, apply_keep_outs
 from server.autonomy.rover_spec import RoverSpec
@@ -30,7 +31,7 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
     plan starts from the nearest settleable pose within 1 m (3 m on a local-only map)
     instead (the tracker drives there first); a goal that does not settle still fails.
     """
-    from server.autonomy.errors import GoalNotTraversable
+    # The planner loads ompl: only a process that plans pays for it.
     from server.autonomy.planner import Planner
     from server.autonomy.planner.endpoints import nearest_settleable
     from server.autonomy.planner.sampler import StateValidity
