@@ -19,6 +19,7 @@ from server.api.campaign_jobs import CampaignJobs
 from server.api.errors import install_error_handlers
 from server.api.mission_manager import MissionManager
 from server.api.routers import campaigns, goals, health, missions, plans, sites
+from server.api.security import RateLimiter, SecurityMiddleware, WebsocketSlots
 from server.api.settings import Settings
 from server.api.site_maps import SiteMaps
 from server.api.store import Store
@@ -29,8 +30,11 @@ API_PREFIX = "/api/v1"
 DESCRIPTION = """REST API of the europa-nav rover server: site maps, SE(3) plans with
 mobility modes, missions on the simulated wheel-on-limb rover, live telemetry (websocket) and
 mission history. Poses are named fields `x, y, z, qw, qx, qy, qz` in the world frame (z up,
-metres). When the server has `ROVER_API_TOKEN`, every mutating call needs
-`Authorization: Bearer <token>`."""
+metres). When the server has a token (`ROVER_API_TOKEN`, or the one `rover serve` generates
+and prints), every mutating call needs `Authorization: Bearer <token>` (or the session cookie
+of the login URL `/?token=<token>`), and the telemetry websockets need `?token=<token>`. A POST
+needs `Content-Type: application/json` (send `{}` for defaults) or an `X-Rover-Client` header.
+Requests must name a loopback host or one of `ROVER_ALLOWED_HOSTS`."""
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -54,11 +58,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.store = store
     app.state.manager = manager
     app.state.campaigns = CampaignJobs(settings, store)
+    app.state.rate_limiter = RateLimiter(settings.rate_limit_per_min)
+    app.state.ws_slots = WebsocketSlots(settings.max_ws_clients)
     install_error_handlers(app)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST", "PUT", "DELETE"],
-                           allow_headers=["Authorization", "Content-Type"])
+                           allow_headers=["Authorization", "Content-Type", "X-Rover-Client"])
+    app.add_middleware(SecurityMiddleware, settings=settings)  # outermost: runs first
     api = APIRouter(prefix=API_PREFIX)
     for module in (health, sites, plans, goals, missions, campaigns):
         api.include_router(module.router)

@@ -6,6 +6,8 @@ contract (bad goal, off-map, cannot settle, ...) and become 422 with the engine'
 
 from __future__ import annotations
 
+import math
+import re
 from typing import Any
 
 from fastapi import FastAPI, Request
@@ -13,6 +15,16 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from server.autonomy.errors import EuropaNavError
+
+_ABS_PATH = re.compile(r"(?<![\w.:/~-])/(?!api/)(?:[^\s'\"/:,;()]+/)+([^\s'\"/:,;()]*)")
+
+
+def redact_paths(text: str) -> str:
+    """``text`` with absolute file paths cut to their last part (``.../name``).
+
+    Responses never show where the server keeps its files. API routes (``/api/...``) stay.
+    """
+    return _ABS_PATH.sub(lambda m: f".../{m.group(1)}", text)
 
 
 class ApiError(Exception):
@@ -41,16 +53,30 @@ class Unauthorized(ApiError):
     status_code = 401
 
 
+class TooManyRequests(ApiError):
+    """A rate limit was hit; ``retry_after_s`` says when to come back."""
+
+    status_code = 429
+
+    def __init__(self, message: str, retry_after_s: float = 60.0) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s
+
+
 def install_error_handlers(app: FastAPI) -> None:
     """Map ApiError and engine errors to ``{"detail": message}`` JSON responses."""
 
     async def _api_error(_: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, ApiError)
         headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, Unauthorized) else None
-        return JSONResponse({"detail": str(exc)}, status_code=exc.status_code, headers=headers)
+        if isinstance(exc, TooManyRequests):
+            headers = {"Retry-After": str(max(1, math.ceil(exc.retry_after_s)))}
+        return JSONResponse({"detail": redact_paths(str(exc))}, status_code=exc.status_code,
+                            headers=headers)
 
     async def _engine_error(_: Request, exc: Exception) -> JSONResponse:
-        return JSONResponse({"detail": f"{type(exc).__name__}: {exc}"}, status_code=422)
+        return JSONResponse({"detail": redact_paths(f"{type(exc).__name__}: {exc}")},
+                            status_code=422)
 
     async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, RequestValidationError)

@@ -104,7 +104,8 @@ class MissionManager:
         self.console_url: str | None = None  # set by ``rover serve`` once the console is up
 
     # ---- readers --------------------------------------------------------------------------
-    def snapshot(self) -> Snapshot:
+    def snapshot(self, with_track: bool = True) -> Snapshot:
+        """A consistent copy; ``with_track=False`` skips copying the track (fast readers)."""
         goals, goals_version = self.goals.snapshot()
         with self._lock:
             return Snapshot(
@@ -112,7 +113,8 @@ class MissionManager:
                 plan_version=self._plan_version,
                 running_id=None if self._running is None else self._running[0],
                 queued_ids=[mid for mid, _ in self._queue], telemetry=self._telemetry,
-                telemetry_seq=self._telemetry_seq, track=list(self._track),
+                telemetry_seq=self._telemetry_seq,
+                track=list(self._track) if with_track else [],
                 last_mission_id=self._last_mission_id,
             )
 

@@ -38,6 +38,15 @@ class Settings(BaseSettings):
         plan_time_min_s, plan_time_max_s: Allowed planner time budget per request (s).
         max_queued_missions: Most missions waiting behind the running one.
         mission_stop_timeout_s: How long a cancelled mission's worker may take to stop (s).
+        generate_token: When no ``api_token`` is set, ``rover serve`` makes one at start and
+            prints the login URLs (as Jupyter does); false leaves a loopback server open.
+        allowed_hosts: Host names accepted besides the loopback ones (DNS-rebinding guard).
+        max_ws_clients: Most telemetry websockets open at once.
+        rate_limit_per_min: Expensive GETs (elevation grid, site generation) per client
+            address and minute.
+        shutdown_grace_s: How long a stop waits for open connections (s).
+        record_flush_s: Longest a telemetry sample, event or track point waits before it is
+            committed to the database (s): a ``kill -9`` loses at most this much.
     """
 
     model_config = SettingsConfigDict(env_prefix="ROVER_", env_file=".env", extra="ignore")
@@ -59,6 +68,12 @@ class Settings(BaseSettings):
     plan_time_max_s: float = Field(default=60.0, gt=0.0, allow_inf_nan=False)
     max_queued_missions: int = Field(default=8, ge=0, le=100)
     mission_stop_timeout_s: float = Field(default=20.0, gt=0.0, allow_inf_nan=False)
+    generate_token: bool = True
+    allowed_hosts: list[str] = Field(default_factory=list)
+    max_ws_clients: int = Field(default=16, ge=1, le=1000)
+    rate_limit_per_min: int = Field(default=60, ge=1, le=100_000)
+    shutdown_grace_s: float = Field(default=5.0, gt=0.0, le=60.0, allow_inf_nan=False)
+    record_flush_s: float = Field(default=1.0, gt=0.0, le=1.0, allow_inf_nan=False)
 
     @field_validator("api_token")
     @classmethod

@@ -10,14 +10,16 @@ Frames: the world frame G, z up; a site spans x, y in [0, size_m] (m).
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
+from server.api.errors import Unavailable, redact_paths
 from server.api.goal_list import Goal
 from server.api.settings import Settings
 from server.autonomy.errors import InvalidInput, OutsideMap
 
 SITE_NAMES: dict[int, str] = {1: "benign", 2: "rough", 3: "ridges"}
+ELEVATION_CACHE_KEEP = 8  # elevation grids kept per map (one per resolution asked)
 
 
 @dataclass
@@ -29,6 +31,7 @@ class SiteEntry:
     settler: Any = None
     state: str = "absent"  # absent | building | ready | failed
     detail: str = ""
+    elevations: dict[float, Any] = field(default_factory=dict)
 
 
 class SiteMaps:
@@ -94,7 +97,7 @@ class SiteMaps:
                                               self.settings.site_size_m)
             except Exception as exc:
                 with self._state_lock:
-                    e.state, e.detail = "failed", f"{type(exc).__name__}: {exc}"
+                    e.state, e.detail = "failed", redact_paths(f"{type(exc).__name__}: {exc}")
                 raise
             with self._state_lock:
                 e.terrain_map, e.state, e.detail = tmap, "ready", ""
@@ -105,6 +108,25 @@ class SiteMaps:
         self.check_site_id(site_id)
         with self._state_lock:
             return self._entries[site_id].terrain_map
+
+    def elevation(self, site_id: int, resolution_m: float) -> Any:
+        """The loaded map's elevation grid at ``resolution_m``, computed once per map.
+
+        Raises:
+            Unavailable: the map is not in memory (reads never build: POST the map first).
+        """
+        tmap = self.loaded_map(site_id)
+        if tmap is None:
+            state, _ = self.state(site_id)
+            raise Unavailable(f"the map of site {site_id} is {state}, not built; build it with "
+                              f"POST /api/v1/sites/{site_id}/map (token) and retry")
+        with self._locks[site_id]:
+            cache = self._entries[site_id].elevations
+            if resolution_m not in cache:
+                if len(cache) >= ELEVATION_CACHE_KEEP:
+                    cache.pop(next(iter(cache)))
+                cache[resolution_m] = tmap.elevation(max(resolution_m, tmap.resolution_m))
+            return cache[resolution_m]
 
     # ---- validation -----------------------------------------------------------------------
     def check_goals(self, site_id: int, goals: list[Goal], what: str = "goal",

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import secrets
 import signal
 import socket
 import statistics
@@ -96,7 +97,7 @@ def _one_run(client: Any, base: str, args: argparse.Namespace) -> dict[str, Any]
         if body["status"] == "running":
             driving += 1
         time.sleep(args.interval_s)
-    client.post(f"{base}/api/v1/missions/{mid}/cancel")
+    client.post(f"{base}/api/v1/missions/{mid}/cancel", json={})
     deadline = time.monotonic() + 60
     while client.get(f"{base}/api/v1/missions/{mid}").json()["status"] in ("running", "queued"):
         if time.monotonic() > deadline:
@@ -113,16 +114,17 @@ def _run(args: argparse.Namespace) -> int:
 
     port = _free_port()
     with tempfile.TemporaryDirectory(prefix="rover-bench-api-") as tmp:
+        token = secrets.token_urlsafe(16)
         env = {**os.environ, "PYTHONPATH": str(ROOT), "ROVER_DB_PATH": f"{tmp}/db.sqlite3",
-               "ROVER_SITE_SIZE_M": str(args.size_m)}
-        env.pop("ROVER_API_TOKEN", None)
+               "ROVER_SITE_SIZE_M": str(args.size_m), "ROVER_API_TOKEN": token}
         proc = subprocess.Popen(
             [sys.executable, "-m", "server.cli.main", "serve", "--port", str(port),
              "--site", str(args.site), "--no-console"],
             cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         base = f"http://127.0.0.1:{port}"
         try:
-            with httpx.Client(timeout=30) as client:
+            with httpx.Client(timeout=30,
+                              headers={"Authorization": f"Bearer {token}"}) as client:
                 _wait_health(client, base, 600)
                 runs = [_one_run(client, base, args) for _ in range(args.runs)]
         finally:

@@ -1,7 +1,8 @@
 """``rover serve``: the REST API and the viser console on one MissionManager.
 
 Binds 127.0.0.1 by default; any other address needs ``ROVER_API_TOKEN`` (the server refuses
-otherwise). The console is started through ``server.console.start_console(manager, spec,
+otherwise). Without a configured token one is generated at start and the login URLs are
+printed (as Jupyter does). The console is started through ``server.console.start_console(manager, spec,
 host, port)`` when that module provides it; without it the API runs alone (logged).
 """
 
@@ -10,8 +11,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import secrets
 import sys
 from typing import Any
+from urllib.parse import quote
 
 log = logging.getLogger("rover.serve")
 
@@ -59,12 +62,28 @@ def start_console(manager: Any, host: str, port: int) -> Any | None:
     return start(manager, DEFAULT_SPEC, host, port)
 
 
-def urls(host: str, port: int, console_port: int | None) -> dict[str, str]:
+def urls(host: str, port: int, console_port: int | None,
+         token: str | None = None) -> dict[str, str]:
+    """The URLs to print; with a token, the login URLs (``?token=``) of the docs and console."""
     shown = "127.0.0.1" if host in ("0.0.0.0", "::") else host
-    out = {"api": f"http://{shown}:{port}/", "docs": f"http://{shown}:{port}/docs"}
+    login = "" if token is None else f"?token={quote(token)}"
+    out = {"api": f"http://{shown}:{port}/", "docs": f"http://{shown}:{port}/docs{login}"}
     if console_port is not None:
-        out["console"] = f"http://{shown}:{console_port}/"
+        out["console"] = f"http://{shown}:{console_port}/{login}"
     return out
+
+
+def ensure_token(settings: Any) -> tuple[Any, bool]:
+    """(settings with a token, whether it was generated): as Jupyter, make one at start.
+
+    Without ``ROVER_API_TOKEN`` a fresh random token is made (unless ROVER_GENERATE_TOKEN is
+    false); it is printed in the login URLs and lives as long as the process.
+    """
+    if settings.token is not None or not settings.generate_token:
+        return settings, False
+    from pydantic import SecretStr
+
+    return settings.model_copy(update={"api_token": SecretStr(secrets.token_urlsafe(24))}), True
 
 
 def serve(args: argparse.Namespace, banner: str = "rover serve") -> int:
@@ -76,7 +95,8 @@ def serve(args: argparse.Namespace, banner: str = "rover serve") -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     settings = settings_from_args(args)
-    check_bind(settings)
+    check_bind(settings)  # a public bind needs a configured token, not a generated one
+    settings, generated = ensure_token(settings)
     app = create_app(settings)
     manager = app.state.manager
     manager.site_maps.check_site_id(settings.site)
@@ -85,14 +105,21 @@ def serve(args: argparse.Namespace, banner: str = "rover serve") -> int:
         manager.site_maps.terrain_map(settings.site)
     console = None if args.no_console else start_console(manager, settings.host,
                                                          settings.console_port)
-    shown = urls(settings.host, settings.port, None if console is None else settings.console_port)
+    console_port = None if console is None else settings.console_port
     if console is not None:
-        manager.console_url = shown["console"]
+        manager.console_url = urls(settings.host, settings.port, console_port)["console"]
     print(f"{banner}: site {settings.site}", flush=True)
-    for name, url in shown.items():
+    if generated:
+        print("  no ROVER_API_TOKEN: generated one for this run; log in with these URLs",
+              flush=True)
+    elif settings.token is None:
+        print("  no token (ROVER_GENERATE_TOKEN=false): anyone on this machine may command",
+              flush=True)
+    for name, url in urls(settings.host, settings.port, console_port, settings.token).items():
         print(f"  {name:8s} {url}", flush=True)
-    server = uvicorn.Server(uvicorn.Config(app, host=settings.host, port=settings.port,
-                                           log_level="info", ws="websockets"))
+    server = uvicorn.Server(uvicorn.Config(
+        app, host=settings.host, port=settings.port, log_level="info", ws="websockets",
+        timeout_graceful_shutdown=max(1, int(settings.shutdown_grace_s))))
     try:
         server.run()
     except KeyboardInterrupt:  # uvicorn re-raises Ctrl-C after its graceful shutdown

@@ -1,5 +1,8 @@
 """The viser operator console: one scene shared by every browser, driven by a MissionManager.
 
+Access goes through :class:`server.console._auth.ConsoleGate` (Host and Origin checks; with a
+token, a read-only view until the browser logs in).
+
 A sync thread polls ``manager.snapshot()`` at 10 Hz and redraws only what changed (goal list,
 plan, telemetry), so what one browser does, every browser sees.
 """
@@ -12,10 +15,11 @@ from collections import deque
 from typing import Any
 
 import numpy as np
-import viser
 
+from server.api.security import WILDCARD_HOSTS, allowed_hosts
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
+from server.console._auth import ConsoleGate, start_gated_server
 from server.console._display_mesh import display_mesh
 from server.console._panel import ControlPanel
 from server.console._picking import GoalPicker
@@ -40,7 +44,11 @@ class Console:
                  port: int = 8080, rate_hz: float = 10.0) -> None:
         self.manager = manager
         self.spec = spec
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        settings = manager.settings
+        hosts = allowed_hosts(settings) | ({host.lower()} if host not in WILDCARD_HOSTS
+                                           else frozenset())
+        self.gate = ConsoleGate(settings.token, hosts, tuple(settings.cors_origins))
+        self.server = start_gated_server(self.gate, host, port)
         self.server.scene.set_up_direction("+z")
         self.layers = SceneLayers(self.server, spec)
         self.panel = ControlPanel(self.server, manager)

@@ -24,7 +24,7 @@ def settings(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Settings:
     for var in ("ROVER_API_TOKEN", "ROVER_HOST", "ROVER_SITE", "ROVER_DB_PATH"):
         monkeypatch.delenv(var, raising=False)
     return Settings(db_path=tmp_path / "rover.sqlite3", site_size_m=SITE_SIZE_M, max_goals=4, plan_time_min_s=0.2,
-                    plan_time_max_s=10.0, _env_file=None)  # type: ignore[call-arg]
+                    plan_time_max_s=10.0, allowed_hosts=["testserver"], _env_file=None)  # type: ignore[call-arg]
 
 
 @pytest.fixture

@@ -84,7 +84,7 @@ def test_unknown_things_are_404(client: TestClient) -> None:
                  "/api/v1/missions/42/events"):
         r = client.get(path)
         assert r.status_code == 404 and "42" in r.json()["detail"], path
-    assert client.post("/api/v1/missions/42/cancel").status_code == 404
+    assert client.post("/api/v1/missions/42/cancel", json={}).status_code == 404
 
 
 def test_cors_closed_by_default(client: TestClient) -> None:

@@ -1,14 +1,17 @@
 """Schemathesis against the app's OpenAPI schema: no generated input gives a 5xx.
 
-Every operation gets positive (schema-valid) and negative (schema-violating) examples.
-Bounded for the test budget: a few examples per operation and mode, a small site, short
-plan times. Missions the fuzzer manages to start run for real (one at a time; others 409).
-(schemathesis' lazy pytest fixture does not work with pytest 9, so the operations are
-iterated here with Hypothesis directly.)
+Every operation gets positive (schema-valid) and negative (schema-violating) examples, on a
+server without a token and on one with a token (calls then carry it, so they get past the
+401 into the routes). Bounded for the test budget: ``ROVER_FUZZ_EXAMPLES`` examples per
+operation and mode (default 3: a few hundred calls in CI; the recorded 1,000+ run in
+docs/benchmarks.md used 12), a small site, short plan times. Missions the fuzzer manages to
+start run for real (one at a time; others 409). (schemathesis' lazy pytest fixture does not
+work with pytest 9, so the operations are iterated here with Hypothesis directly.)
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -20,17 +23,21 @@ from schemathesis.generation import GenerationMode
 from server.api.app import create_app
 from server.api.settings import Settings
 
-MAX_EXAMPLES = 5
+MAX_EXAMPLES = int(os.environ.get("ROVER_FUZZ_EXAMPLES", "3"))
+TOKEN = "fuzz-token-0c3"
 
 
-def test_no_server_errors_on_generated_input(tmp_path: Path,
-                                             monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("token", [None, TOKEN], ids=["open", "token"])
+def test_no_server_errors_on_generated_input(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                             token: str | None) -> None:
     monkeypatch.delenv("ROVER_API_TOKEN", raising=False)
     s = Settings(db_path=tmp_path / "db.sqlite3", site_size_m=12.0,
                  max_goals=2, plan_time_min_s=0.1, plan_time_max_s=0.5, max_queued_missions=1,
-                 mission_stop_timeout_s=10.0, campaigns_enabled=False,
+                 mission_stop_timeout_s=10.0, campaigns_enabled=False, api_token=token,
+                 allowed_hosts=["testserver", "localhost"], rate_limit_per_min=100_000,
                  _env_file=None)  # type: ignore[call-arg]
     app = create_app(s)
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
     schema = schemathesis.openapi.from_asgi("/openapi.json", app)
     failures: list[str] = []
     n_calls = 0
@@ -44,7 +51,7 @@ def test_no_server_errors_on_generated_input(tmp_path: Path,
                           suppress_health_check=list(HealthCheck), database=None)
                 def check(case: schemathesis.Case) -> None:
                     nonlocal n_calls
-                    response = case.call()
+                    response = case.call(headers=headers)
                     n_calls += 1
                     if response.status_code >= 500:
                         failures.append(f"{case.method} {case.formatted_path} "
@@ -58,5 +65,7 @@ def test_no_server_errors_on_generated_input(tmp_path: Path,
                     assert mode == GenerationMode.NEGATIVE, op.label
     finally:
         app.state.manager.close()
-    assert n_calls >= 40, f"only {n_calls} generated calls"
+    print(f"fuzz ({'token' if token else 'open'}): {n_calls} generated calls, "
+          f"{len(failures)} 5xx")
+    assert n_calls >= 20 * MAX_EXAMPLES, f"only {n_calls} generated calls"
     assert not failures, "\n".join(failures[:10])

@@ -81,12 +81,12 @@ def test_cancel_mid_drive_409_and_queue(client: TestClient) -> None:
     assert queued.status_code == 201 and queued.json()["status"] == "queued"
     qid = queued.json()["id"]
     assert client.get("/api/v1/health").json()["queued_missions"] == 1
-    assert client.post(f"/api/v1/missions/{qid}/cancel").json()["status"] == "cancelled"
-    r = client.post(f"/api/v1/missions/{mid}/cancel")
+    assert client.post(f"/api/v1/missions/{qid}/cancel", json={}).json()["status"] == "cancelled"
+    r = client.post(f"/api/v1/missions/{mid}/cancel", json={})
     assert r.status_code == 202
     done = wait_status(client, mid, {"cancelled", "completed", "failed", "error"}, 60)
     assert done["status"] == "cancelled", done
     assert 0.1 < done["metrics"]["distance_m"] < 5.0
-    assert client.post(f"/api/v1/missions/{mid}/cancel").status_code == 409
+    assert client.post(f"/api/v1/missions/{mid}/cancel", json={}).status_code == 409
     assert client.get("/api/v1/health").json()["rover"] == "idle"
     assert client.get(f"/api/v1/missions/{qid}").json()["started_s"] is None

@@ -23,6 +23,7 @@ from server.api.settings import Settings
 from tests.api.conftest import SITE_SIZE_M
 
 ROOT = Path(__file__).resolve().parents[2]
+TOKEN = "restart-token"
 
 
 def _free_port() -> int:
@@ -49,15 +50,14 @@ def test_history_survives_a_killed_server(tmp_path: Path, monkeypatch: pytest.Mo
     db = tmp_path / "rover.sqlite3"
     port = _free_port()
     env = {**os.environ, "PYTHONPATH": str(ROOT), "ROVER_DB_PATH": str(db),
-           "ROVER_SITE_SIZE_M": str(SITE_SIZE_M)}
-    env.pop("ROVER_API_TOKEN", None)
+           "ROVER_SITE_SIZE_M": str(SITE_SIZE_M), "ROVER_API_TOKEN": TOKEN}
     proc = subprocess.Popen([sys.executable, "-m", "server.cli.main", "serve", "--port",
                              str(port), "--no-console"], cwd=tmp_path, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}/api/v1"
     opts = {"localizer": "truth", "plan_time_s": 1.0}
     try:
-        with httpx.Client(timeout=30) as c:
+        with httpx.Client(timeout=30, headers={"Authorization": f"Bearer {TOKEN}"}) as c:
             _wait(c, f"{base}/health", lambda h: h.get("status") == "ok", 240)
             site = c.get(f"{base}/sites/1/mission").json()
             s = site["start"]
@@ -76,7 +76,8 @@ def test_history_survives_a_killed_server(tmp_path: Path, monkeypatch: pytest.Mo
         proc.wait(30)
 
     monkeypatch.delenv("ROVER_API_TOKEN", raising=False)
-    settings = Settings(db_path=db, site_size_m=SITE_SIZE_M, _env_file=None)  # type: ignore[call-arg]
+    settings = Settings(db_path=db, site_size_m=SITE_SIZE_M, allowed_hosts=["testserver"],
+                        _env_file=None)  # type: ignore[call-arg]
     with TestClient(create_app(settings)) as client:
         rows = {m["id"]: m for m in client.get("/api/v1/missions").json()}
         assert rows[done_id]["status"] == "completed"

@@ -1,4 +1,5 @@
-"""The console in real headless Chromium: click the terrain, see the goal, press Plan.
+"""The console in real headless Chromium: a viewer without the token sees but cannot
+command; the operator (login URL) clicks the terrain, sees the goal, presses Plan.
 
 Runs the real server (``rover serve``: API + console) on loopback ports, and drives Debian's
 Chromium through Playwright (no browser download). The screenshot is kept as an artifact in
@@ -20,6 +21,7 @@ import pytest
 from tests.console.conftest import free_port
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+TOKEN = "browser-token-5d1"
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 ARGS = [
     "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -41,12 +43,17 @@ def _wait(pred, timeout_s: float, what: str):  # type: ignore[no-untyped-def]
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
 
+def _canvas_box(page):  # type: ignore[no-untyped-def]
+    boxes = [b for c in page.locator("canvas").all() if (b := c.bounding_box())]
+    assert boxes, "the console shows no canvas"
+    return max(boxes, key=lambda b: b["width"] * b["height"])  # the 3-D view
+
+
 @pytest.fixture
 def served(tmp_path: Path):  # type: ignore[no-untyped-def]
     api_port, console_port = free_port(), free_port()
     env = {**os.environ, "ROVER_SITE_SIZE_M": "16", "ROVER_DB_PATH": str(tmp_path / "db.sqlite3"),
-           "ROVER_API_TOKEN": "", "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
-    env.pop("ROVER_API_TOKEN")
+           "ROVER_API_TOKEN": TOKEN, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     proc = subprocess.Popen(
         [sys.executable, "-m", "server.cli.main", "serve", "--port", str(api_port),
          "--console-port", str(console_port), "--site", "1"],
@@ -72,14 +79,27 @@ def test_click_terrain_then_plan_in_chromium(served, tmp_path: Path) -> None:  #
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         try:
-            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            # A viewer (no token): sees the scene and a read-only note, its clicks add nothing.
+            viewer = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
+            viewer.set_default_timeout(120_000)
+            viewer.goto(console_url)
+            viewer.get_by_text("read-only view", exact=False).first.wait_for()
+            time.sleep(4.0)
+            vbox = _canvas_box(viewer)
+            viewer.mouse.click(vbox["x"] + 0.5 * vbox["width"], vbox["y"] + 0.5 * vbox["height"])
+            viewer.get_by_text("Plan", exact=True).first.click()
+            time.sleep(2.0)
+            viewer.screenshot(path=str(ARTIFACTS / "console-viewer.png"))
+            state = httpx.get(f"{api}/goals/state", timeout=2).json()
+            assert state["goals"] == [] and state["plan_version"] == 0
+            # The operator logs in with the printed login URL.
+            page = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
             page.set_default_timeout(120_000)  # a loaded 2-core machine renders slowly
-            page.goto(console_url)
+            page.goto(f"{console_url}?token={TOKEN}")
             page.get_by_text("Plan", exact=True).first.wait_for()
             time.sleep(4.0)  # let the terrain mesh arrive and render
-            boxes = [b for c in page.locator("canvas").all() if (b := c.bounding_box())]
-            assert boxes, "the console shows no canvas"
-            box = max(boxes, key=lambda b: b["width"] * b["height"])  # the 3-D view
+            assert page.get_by_text("read-only view", exact=False).count() == 0
+            box = _canvas_box(page)
             page.screenshot(path=str(ARTIFACTS / "console-start.png"))
             # The camera looks at the site centre: click around the centre of the canvas
             # until one click lands a goal the planner accepts.

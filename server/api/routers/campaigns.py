@@ -9,6 +9,7 @@ from fastapi.concurrency import run_in_threadpool
 
 from server.api.campaign_jobs import CampaignJobs
 from server.api.deps import AuthDep, StoreDep
+from server.api.errors import redact_paths
 from server.api.schemas import CampaignCreate, CampaignModel, CampaignReport, ErrorModel
 
 router = APIRouter(prefix="/campaigns", tags=["campaigns"])
@@ -21,7 +22,8 @@ def _jobs(request: Request) -> CampaignJobs:
 
 def _model(row: dict[str, Any]) -> CampaignModel:
     url = f"/api/v1/campaigns/{row['id']}/report" if row["state"] == "finished" else None
-    return CampaignModel.model_validate({**row, "report_url": url})
+    return CampaignModel.model_validate({**row, "report_url": url,
+                                         "detail": redact_paths(str(row.get("detail", "")))})
 
 
 @router.post("", response_model=CampaignModel, status_code=202, dependencies=[AuthDep],

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
 from fastapi.concurrency import run_in_threadpool
 
 from server.api.deps import AuthDep, ManagerDep, StoreDep
-from server.api.errors import NotFound
+from server.api.errors import NotFound, redact_paths
 from server.api.goal_list import Goal
 from server.api.mission_manager import MissionManager, MissionOptionsSpec
 from server.api.schemas import ErrorModel, MissionCreate, MissionEvent, MissionModel
+from server.api.security import TOKEN_QUERY, has_credentials
 
 router = APIRouter(prefix="/missions", tags=["missions"])
 TELEMETRY_POLL_S = 0.05
@@ -20,7 +22,14 @@ TELEMETRY_POLL_S = 0.05
 
 def mission_model(row: dict[str, Any]) -> MissionModel:
     report_url = f"/api/v1/missions/{row['id']}/report" if row.get("has_report") else None
-    return MissionModel.model_validate({**row, "report_url": report_url})
+    return MissionModel.model_validate({**row, "report_url": report_url,
+                                        "detail": public_detail(str(row.get("detail", "")))})
+
+
+def public_detail(detail: str) -> str:
+    """A stored detail fit to serve: no traceback (older rows had them), no file paths."""
+    cut = detail.find("\nTraceback (most recent call last)")
+    return redact_paths(detail if cut < 0 else detail[:cut])
 
 
 @router.post("", response_model=MissionModel, status_code=201, dependencies=[AuthDep],
@@ -83,29 +92,66 @@ async def stream_telemetry(ws: WebSocket, manager: MissionManager, mission_id: i
     """Send each new telemetry message of ``mission_id`` (None: whatever runs) until it ends.
 
     Messages are JSON: ``{"type": "telemetry", "mission_id", "seq", "telemetry"}`` and a last
-    ``{"type": "end", "mission_id", "status"}`` once the mission has finished.
+    ``{"type": "end", "mission_id", "status"}`` once the mission has finished. With a server
+    token the URL needs ``?token=<token>`` (or the login cookie); at most
+    ``ROVER_MAX_WS_CLIENTS`` are open at once; a client that goes away is dropped at once.
     """
-    await ws.accept()
-    last_seq = -1
-    try:
-        while True:
-            snap = manager.snapshot()
-            current = snap.running_id if mission_id is None else mission_id
-            live = snap.last_mission_id == current and current is not None
-            if live and snap.telemetry is not None and snap.telemetry_seq != last_seq:
-                last_seq = snap.telemetry_seq
-                await ws.send_json({"type": "telemetry", "mission_id": current,
-                                    "seq": last_seq, "telemetry": snap.telemetry})
-            if mission_id is not None and snap.running_id != mission_id \
-                    and mission_id not in snap.queued_ids:
-                row = await run_in_threadpool(manager.store.get_mission, mission_id)
-                await ws.send_json({"type": "end", "mission_id": mission_id,
-                                    "status": None if row is None else row["status"]})
-                await ws.close()
-                return
-            await asyncio.sleep(TELEMETRY_POLL_S)
-    except WebSocketDisconnect:
+    settings = ws.app.state.settings
+    token = settings.token
+    if token is not None and not has_credentials(
+            token, ws.headers.get("authorization"), ws.headers.get("cookie"),
+            ws.query_params.get(TOKEN_QUERY)):
+        await ws.close(code=1008, reason="this server needs its token: add ?token=<token>")
         return
+    slots = ws.app.state.ws_slots
+    if not slots.take():
+        await ws.close(code=1013, reason=f"{slots.limit} telemetry websockets are open; retry")
+        return
+    try:
+        await ws.accept()
+        gone = asyncio.Event()
+        watcher = asyncio.create_task(_watch_disconnect(ws, gone))
+        try:
+            await _pump(ws, manager, mission_id, gone)
+        except (WebSocketDisconnect, RuntimeError, OSError):
+            pass  # the client went away mid-send
+        finally:
+            watcher.cancel()
+    finally:
+        slots.release()
+
+
+async def _watch_disconnect(ws: WebSocket, gone: asyncio.Event) -> None:
+    """Read (and drop) what the client sends, so that a disconnect is seen at once."""
+    try:
+        while (await ws.receive())["type"] != "websocket.disconnect":
+            pass
+    except (WebSocketDisconnect, RuntimeError, OSError):
+        pass
+    finally:
+        gone.set()
+
+
+async def _pump(ws: WebSocket, manager: MissionManager, mission_id: int | None,
+                gone: asyncio.Event) -> None:
+    last_seq = -1
+    while not gone.is_set():
+        snap = manager.snapshot(with_track=False)
+        current = snap.running_id if mission_id is None else mission_id
+        live = snap.last_mission_id == current and current is not None
+        if live and snap.telemetry is not None and snap.telemetry_seq != last_seq:
+            last_seq = snap.telemetry_seq
+            await ws.send_json({"type": "telemetry", "mission_id": current,
+                                "seq": last_seq, "telemetry": snap.telemetry})
+        if mission_id is not None and snap.running_id != mission_id \
+                and mission_id not in snap.queued_ids:
+            row = await run_in_threadpool(manager.store.get_mission, mission_id)
+            await ws.send_json({"type": "end", "mission_id": mission_id,
+                                "status": None if row is None else row["status"]})
+            await ws.close()
+            return
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(gone.wait(), TELEMETRY_POLL_S)
 
 
 @router.websocket("/{mission_id}/telemetry")

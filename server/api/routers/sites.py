@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, Query
 from fastapi.concurrency import run_in_threadpool
 
-from server.api.deps import AuthDep, SettingsDep, SiteMapsDep
+from server.api.deps import AuthDep, RateLimitDep, SettingsDep, SiteMapsDep
+from server.api.errors import redact_paths
 from server.api.schemas import (
     ElevationModel,
+    ErrorModel,
     GoalModel,
     MapMetadataModel,
     PointModel,
@@ -45,8 +48,20 @@ def _metadata(site_maps: SiteMaps, site_id: int) -> MapMetadataModel:
         resolution_m=float(tmap.resolution_m), shape=[int(n) for n in tmap.shape],
         bounds_min=PointModel(x=lo[0], y=lo[1], z=lo[2]),
         bounds_max=PointModel(x=hi[0], y=hi[1], z=hi[2]),
-        metadata=json_safe(dict(tmap.metadata)),
+        metadata=json_safe(public_metadata(tmap.metadata)),
     )
+
+
+def public_metadata(metadata: dict[str, Any]) -> dict[str, Any]:
+    """Map build metadata without where the server keeps files (paths become their name)."""
+    out: dict[str, Any] = {}
+    for k, v in metadata.items():
+        if isinstance(v, Path) or (isinstance(v, str) and v.startswith(("/", "~"))):
+            v = Path(v).name
+        elif isinstance(v, str):
+            v = redact_paths(v)
+        out[str(k)] = v
+    return out
 
 
 @router.get("", response_model=list[SiteModel])
@@ -61,7 +76,8 @@ def get_site(site_id: int, site_maps: SiteMapsDep) -> SiteModel:
     return _site_model(site_maps, site_id)
 
 
-@router.get("/{site_id}/mission", response_model=dict[str, Any])
+@router.get("/{site_id}/mission", response_model=dict[str, Any], dependencies=[RateLimitDep],
+            responses={429: {"model": ErrorModel}})
 async def suggested_mission(site_id: int, site_maps: SiteMapsDep) -> dict[str, Any]:
     """The site's suggested start and goals (used when a mission gives no goals)."""
     site_maps.check_site_id(site_id)
@@ -90,21 +106,25 @@ async def build_map(
     return _metadata(site_maps, site_id)
 
 
-@router.get("/{site_id}/map/elevation", response_model=ElevationModel)
+@router.get("/{site_id}/map/elevation", response_model=ElevationModel,
+            dependencies=[RateLimitDep],
+            responses={429: {"model": ErrorModel}, 503: {"model": ErrorModel}})
 async def elevation(
     site_id: int, site_maps: SiteMapsDep, settings: SettingsDep,
     resolution_m: Annotated[float, Query(allow_inf_nan=False, gt=0.0, le=100.0,
                                          description="grid spacing (m)")] = 0.5,
 ) -> ElevationModel:
-    """Top-surface heights of the map, resampled at ``resolution_m`` (null = unobserved)."""
+    """Top-surface heights of the built map at ``resolution_m`` (null = unobserved).
+
+    Never builds a map (503 until it is built); each resolution is computed once per map.
+    """
     site_maps.check_site_id(site_id)
     cells = (settings.site_size_m / resolution_m + 1) ** 2
     if cells > MAX_ELEVATION_CELLS:
         finest = settings.site_size_m / (math.sqrt(MAX_ELEVATION_CELLS) - 1)
         raise InvalidInput(f"resolution_m {resolution_m} m gives ~{cells:.0f} cells, more than "
                            f"{MAX_ELEVATION_CELLS}; use resolution_m >= {finest:.3f} m")
-    tmap = await run_in_threadpool(site_maps.terrain_map, site_id)
-    elev = await run_in_threadpool(tmap.elevation, max(resolution_m, tmap.resolution_m))
+    elev = await run_in_threadpool(site_maps.elevation, site_id, resolution_m)
     h = np.asarray(elev.heights, dtype=float)
     rows = [[None if not math.isfinite(v) else round(v, 4) for v in row] for row in h.tolist()]
     return ElevationModel(site_id=site_id, x0=elev.x0, y0=elev.y0,
