@@ -56,6 +56,7 @@ class Console:
         self.ready = threading.Event()
         self._period_s = 1.0 / rate_hz
         self._stop = threading.Event()
+        self._sync_lock = threading.Lock()
         self._seen = {"goals": -1, "plan": -1, "telemetry": -1}
         self._plots: deque[tuple[float, float, float, float, float, float]] = deque(
             maxlen=PLOT_KEEP)
@@ -116,7 +117,12 @@ class Console:
                 log.exception("console: sync failed")
 
     def sync(self) -> None:
-        """Redraw whatever changed in the manager since the last call."""
+        """Redraw whatever changed in the manager since the last call (one caller at a time:
+        a call returns after the sync thread's drawing, so it sees what was drawn)."""
+        with self._sync_lock:
+            self._sync()
+
+    def _sync(self) -> None:
         snap = self.manager.snapshot()
         if snap.goals_version != self._seen["goals"]:
             self._seen["goals"] = snap.goals_version
