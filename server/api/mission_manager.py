@@ -19,6 +19,7 @@ from server.api.errors import Conflict, NotFound
 from server.api.goal_list import Goal, GoalList
 from server.api.mission_worker import MissionRun
 from server.api.plan_worker import PlanJob, PlanWorker
+from server.api.recorder import Recorder
 from server.api.settings import Settings
 from server.api.site_maps import SiteMaps
 from server.api.store import Store, json_safe
@@ -90,6 +91,7 @@ class MissionManager:
         self.site_maps = site_maps
         self.goals = GoalList(settings.max_goals)
         self._planner = PlanWorker()
+        self.recorder = Recorder(store, settings.record_flush_s)
         self._lock = threading.RLock()
         self._queue: deque[tuple[int, dict[str, Any]]] = deque()
         self._running: tuple[int, MissionRun] | None = None
@@ -293,10 +295,12 @@ class MissionManager:
         outcome: tuple[str, Any] | None = None
         for kind, payload in run.messages():
             if kind == "telemetry":
+                self.recorder.telemetry(mid, payload)  # the live record (committed <= 1 s)
                 self._on_telemetry(payload)
             elif kind in ("result", "error"):
                 outcome = (kind, payload)
         code = run.join(self.settings.mission_stop_timeout_s)
+        self.recorder.forget(mid)
         try:
             self._record(mid, outcome, code)
         except Exception:
@@ -362,3 +366,4 @@ class MissionManager:
             self.wait_idle(self.settings.mission_stop_timeout_s)
             running[1].kill()
         self._planner.close()
+        self.recorder.close()

@@ -172,6 +172,15 @@ class MissionEvent(BaseModel):
     data: dict[str, Any]
 
 
+class TrackPointModel(BaseModel):
+    """One executed pose of R in G as recorded live (sim time ``t_s`` s, metres)."""
+
+    t_s: float | None
+    x: float
+    y: float
+    z: float | None
+
+
 class GoalListModel(BaseModel):
     """The shared goal list (the console and every client see the same one)."""
 

@@ -1,15 +1,20 @@
 """SQLite persistence of missions, plans, metrics and events (stdlib ``sqlite3``).
 
 Every write is one transaction: a mission's final status, its metrics, its events and its
-report land together or not at all. Opening a store whose previous server died marks every
-mission that was running or queued as ``interrupted``, so history survives a restart.
-Times are UNIX seconds (float).
+report land together or not at all. While a mission runs, its telemetry samples (the track),
+live events and re-plans are appended as they arrive (:class:`server.api.recorder.Recorder`
+commits them in batches), so a killed server keeps all but the last moment of a run. Opening
+a store whose previous server died marks every mission that was running or queued as
+``interrupted``, with the partial record its samples give. One server per database: a
+second one is refused (:class:`StoreLocked`). Times are UNIX seconds (float).
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
+import os
 import sqlite3
 import threading
 import time
@@ -18,7 +23,11 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from server.autonomy.errors import EuropaNavError
+
 ACTIVE_STATUSES = ("queued", "running")
+LIVE_PLAN = '{"source": "live"}'  # request_json of a plan recorded while its mission ran
+PARTIAL_METRICS = ("distance_m", "energy_kj_per_m", "failures", "recoveries")
 FINAL_STATUSES = ("completed", "failed", "cancelled", "error", "interrupted")
 
 _SCHEMA = """
@@ -65,7 +74,18 @@ CREATE TABLE IF NOT EXISTS campaigns (
     out_dir TEXT,
     detail TEXT NOT NULL DEFAULT ''
 );
+CREATE TABLE IF NOT EXISTS samples (
+    id INTEGER PRIMARY KEY AUTOINCREMENT,
+    mission_id INTEGER NOT NULL REFERENCES missions(id),
+    wall_s REAL NOT NULL,
+    t_s REAL,
+    x REAL,
+    y REAL,
+    z REAL,
+    data_json TEXT NOT NULL
+);
 CREATE INDEX IF NOT EXISTS events_by_mission ON events(mission_id);
+CREATE INDEX IF NOT EXISTS samples_by_mission ON samples(mission_id);
 CREATE INDEX IF NOT EXISTS plans_by_mission ON plans(mission_id);
 """
 
@@ -87,17 +107,48 @@ def _dumps(value: Any) -> str:
     return json.dumps(json_safe(value), allow_nan=False, default=str)
 
 
+class StoreLocked(EuropaNavError):
+    """Another server holds the database (it would mark that server's missions interrupted)."""
+
+
+class _InstanceLock:
+    """An exclusive ``flock`` on ``<db>.lock`` for the store's lifetime (freed by the OS when
+    the process dies, even by ``kill -9``)."""
+
+    def __init__(self, db: Path) -> None:
+        self.path = db.with_name(db.name + ".lock")
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = os.pread(self._fd, 32, 0).decode(errors="replace").strip() or "?"
+            os.close(self._fd)
+            raise StoreLocked(
+                f"another rover server (pid {holder}) is using the database {db.name}; stop "
+                "it, or give this one its own file with ROVER_DB_PATH") from None
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, str(os.getpid()).encode(), 0)
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)  # closing drops the flock
+            self._fd = -1
+
+
 class Store:
-    """The server's history in one SQLite file.
+    """The server's history in one SQLite file (WAL mode).
 
     Args:
         path: Database file; its folder is created. ``:memory:`` is not supported (the
             point is to survive a restart).
+    Raises:
+        StoreLocked: another live server (or Store) has the same file open.
     """
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._instance = _InstanceLock(self.path)
         self._lock = threading.Lock()
         self._conn = sqlite3.connect(
             str(self.path), check_same_thread=False, timeout=10.0, isolation_level=None
@@ -111,10 +162,14 @@ class Store:
 
     @contextmanager
     def _tx(self) -> Iterator[sqlite3.Connection]:
-        """One transaction: committed on success, rolled back on any exception."""
+        """One transaction: committed on success, rolled back on any exception.
+
+        A failed BEGIN raises as itself (there is nothing to roll back, and a ROLLBACK would
+        replace the real error with "no transaction is active").
+        """
         with self._lock:
+            self._conn.execute("BEGIN IMMEDIATE")
             try:
-                self._conn.execute("BEGIN IMMEDIATE")
                 yield self._conn
                 self._conn.execute("COMMIT")
             except BaseException:
@@ -127,9 +182,20 @@ class Store:
             ids = [int(r["id"]) for r in c.execute(
                 "SELECT id FROM missions WHERE status IN (?, ?)", ACTIVE_STATUSES)]
             for mid in ids:
+                detail = "the server stopped while this mission was queued or running"
+                last = c.execute("SELECT t_s, data_json, (SELECT COUNT(*) FROM samples WHERE "
+                                 "mission_id=?) AS n FROM samples WHERE mission_id=? ORDER BY "
+                                 "id DESC LIMIT 1", (mid, mid)).fetchone()
+                if last is not None:
+                    detail += (f"; partial record: {last['n']} telemetry samples up to "
+                               f"t={last['t_s']:.1f} s")
+                    tel = json.loads(last["data_json"])
+                    partial = {k: tel.get(k) for k in PARTIAL_METRICS}
+                    partial["sim_s"] = last["t_s"]
+                    self._write_metrics(c, mid, partial)
                 c.execute(
                     "UPDATE missions SET status='interrupted', finished_s=?, detail=? WHERE id=?",
-                    (now, "the server stopped while this mission was queued or running", mid),
+                    (now, detail, mid),
                 )
                 c.execute(
                     "INSERT INTO events (mission_id, wall_s, kind, data_json) VALUES (?,?,?,?)",
@@ -143,6 +209,44 @@ class Store:
     def close(self) -> None:
         with self._lock:
             self._conn.close()
+        self._instance.release()
+
+    # ---- the live record of a running mission -------------------------------------------
+    def append_records(self, samples: list[tuple[Any, ...]], events: list[tuple[Any, ...]],
+                       plans: list[tuple[int, float, dict[str, Any]]]) -> None:
+        """Append telemetry samples, events and plans of running missions in one transaction.
+
+        Args:
+            samples: (mission_id, wall_s, t_s, x, y, z, telemetry dict) each.
+            events: (mission_id, wall_s, kind, data dict) each.
+            plans: (mission_id, wall_s, PlannedPath dict) each.
+        """
+        if not (samples or events or plans):
+            return
+        with self._tx() as c:
+            c.executemany("INSERT INTO samples (mission_id, wall_s, t_s, x, y, z, data_json) "
+                          "VALUES (?,?,?,?,?,?,?)",
+                          [(*row[:6], _dumps(row[6])) for row in samples])
+            c.executemany("INSERT INTO events (mission_id, wall_s, kind, data_json) "
+                          "VALUES (?,?,?,?)", [(*row[:3], _dumps(row[3])) for row in events])
+            c.executemany("INSERT INTO plans (mission_id, created_s, status, request_json, "
+                          "path_json) VALUES (?,?,?,?,?)",
+                          [(mid, t, str(p.get("status", "")), LIVE_PLAN, _dumps(p))
+                           for mid, t, p in plans])
+
+    def track(self, mission_id: int) -> list[dict[str, Any]]:
+        """The executed track as recorded live: ``{t_s, x, y, z}`` per telemetry sample."""
+        with self._lock:
+            rows = self._conn.execute(
+                "SELECT t_s, x, y, z FROM samples WHERE mission_id=? AND x IS NOT NULL "
+                "ORDER BY id", (mission_id,)).fetchall()
+        return [{"t_s": r["t_s"], "x": r["x"], "y": r["y"], "z": r["z"]} for r in rows]
+
+    def sample_count(self, mission_id: int) -> int:
+        with self._lock:
+            row = self._conn.execute("SELECT COUNT(*) AS n FROM samples WHERE mission_id=?",
+                                     (mission_id,)).fetchone()
+        return int(row["n"])
 
     # ---- missions -------------------------------------------------------------------------
     def create_mission(self, site_id: int, request: dict[str, Any], status: str = "queued") -> int:
@@ -197,14 +301,10 @@ class Store:
                 (status, now, detail, failure_class,
                  None if report is None else _dumps(report), mission_id),
             )
-            for name, value in metrics.items():
-                if isinstance(value, bool) or not isinstance(value, int | float):
-                    continue
-                v = float(value)
-                c.execute(
-                    "INSERT OR REPLACE INTO metrics (mission_id, name, value) VALUES (?,?,?)",
-                    (mission_id, name, v if math.isfinite(v) else None),
-                )
+            self._write_metrics(c, mission_id, metrics)
+            if plans:  # the report's list is complete: it replaces the live-recorded plans
+                c.execute("DELETE FROM plans WHERE mission_id=? AND request_json=?",
+                          (mission_id, LIVE_PLAN))
             for ev in events:
                 c.execute(
                     "INSERT INTO events (mission_id, wall_s, kind, data_json) VALUES (?,?,?,?)",
@@ -220,6 +320,15 @@ class Store:
                 "INSERT INTO events (mission_id, wall_s, kind, data_json) VALUES (?,?,?,?)",
                 (mission_id, now, status, _dumps({"detail": detail})),
             )
+
+    @staticmethod
+    def _write_metrics(c: sqlite3.Connection, mission_id: int, metrics: dict[str, Any]) -> None:
+        for name, value in metrics.items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                continue
+            v = float(value)
+            c.execute("INSERT OR REPLACE INTO metrics (mission_id, name, value) VALUES (?,?,?)",
+                      (mission_id, name, v if math.isfinite(v) else None))
 
     def get_mission(self, mission_id: int) -> dict[str, Any] | None:
         """A mission row with its request and metrics (no report), or None."""

@@ -1,7 +1,9 @@
-"""Persistence across a restart: a real ``rover serve`` process is killed mid-mission.
+"""Persistence across a restart: a real ``rover serve`` process is ``kill -9``-ed mid-mission.
 
 The finished mission keeps its metrics, events and report; the one that was driving comes
-back as ``interrupted``; the orphaned mission process stops on its own (its pipe closed).
+back as ``interrupted`` with its partial record (metrics of its last sample, live events, the
+track up to at most 1 s before the kill); the orphaned mission process stops on its own (its
+pipe closed). A second server on the same database refuses to start while the first runs.
 """
 
 from __future__ import annotations
@@ -71,8 +73,19 @@ def test_history_survives_a_killed_server(tmp_path: Path, monkeypatch: pytest.Mo
                                                       "options": opts}).json()["id"]
             _wait(c, f"{base}/missions/{run_id}",
                   lambda m: ((m.get("telemetry") or {}).get("distance_m") or 0) > 0.1, 240)
+            # A second server on the same database refuses to start, and changes nothing.
+            second = subprocess.run(
+                [sys.executable, "-m", "server.cli.main", "serve", "--port", str(_free_port()),
+                 "--no-console", "--no-prebuild"], cwd=tmp_path, env=env, capture_output=True,
+                text=True, timeout=120)
+            assert second.returncode == 2, second.stdout + second.stderr
+            assert "another rover server" in second.stderr and "ROVER_DB_PATH" in second.stderr
+            seen = c.get(f"{base}/missions/{run_id}").json()
+            assert seen["status"] == "running"
+            seen_t = seen["telemetry"]["t_s"]
+            time.sleep(1.05)  # what arrived by now must survive the kill (<= 1 s is lost)
     finally:
-        proc.kill()  # no graceful shutdown: the server dies mid-mission
+        proc.kill()  # kill -9, no graceful shutdown: the server dies mid-mission
         proc.wait(30)
 
     monkeypatch.delenv("ROVER_API_TOKEN", raising=False)
@@ -83,8 +96,13 @@ def test_history_survives_a_killed_server(tmp_path: Path, monkeypatch: pytest.Mo
         assert rows[done_id]["status"] == "completed"
         assert rows[done_id]["metrics"] == done["metrics"] and rows[done_id]["has_report"]
         assert client.get(f"/api/v1/missions/{done_id}/report").json()["status"] == "completed"
-        assert rows[run_id]["status"] == "interrupted"
-        assert "server stopped" in rows[run_id]["detail"]
+        run = rows[run_id]
+        assert run["status"] == "interrupted"
+        assert "server stopped" in run["detail"] and "partial record" in run["detail"]
+        assert run["metrics"]["distance_m"] > 0.1 and run["metrics"]["sim_s"] >= seen_t
         kinds = [e["kind"] for e in client.get(f"/api/v1/missions/{run_id}/events").json()]
-        assert kinds == ["created", "running", "interrupted"]
+        assert kinds[:2] == ["created", "running"] and kinds[-1] == "interrupted", kinds
+        track = client.get(f"/api/v1/missions/{run_id}/track").json()
+        assert len(track) >= 2 and max(p["t_s"] for p in track) >= seen_t
+        assert [p["t_s"] for p in track] == sorted(p["t_s"] for p in track)
         assert client.get("/api/v1/health").json()["rover"] == "idle"

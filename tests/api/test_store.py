@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import math
+import os
+import sqlite3
+import time
 from pathlib import Path
 
 import pytest
 
-from server.api.store import Store, json_safe
+from server.api.recorder import Recorder
+from server.api.store import Store, StoreLocked, json_safe
 
 
 def test_mission_lifecycle_and_restart(tmp_path: Path) -> None:
@@ -85,3 +89,84 @@ def test_running_campaign_is_interrupted_by_a_restart(tmp_path: Path) -> None:
     assert ca is not None and ca["state"] == "interrupted" and ca["out_dir"].endswith("c1")
     assert cb is not None and cb["state"] == "finished" and cb["finished_s"] is not None
     assert [c["name"] for c in s2.list_campaigns()] == ["table1", "smoke"]
+
+
+def test_a_second_server_on_the_same_database_is_refused(tmp_path: Path) -> None:
+    db = tmp_path / "r.sqlite3"
+    s = Store(db)
+    mid = s.create_mission(1, {})
+    s.set_status(mid, "running")
+    with pytest.raises(StoreLocked, match=rf"pid {os.getpid()}.*ROVER_DB_PATH"):
+        Store(db)
+    assert s.get_mission(mid)["status"] == "running"  # type: ignore[index]  # not interrupted
+    s.close()
+    s2 = Store(db)  # the first one stopped: the next may start
+    assert s2.interrupted_ids == [mid]
+    s2.close()
+
+
+class _FailingBegin:
+    """A connection whose BEGIN fails as a locked database does."""
+
+    def __init__(self, conn: sqlite3.Connection) -> None:
+        self._conn = conn
+
+    def execute(self, sql: str, *args: object) -> object:
+        if sql.startswith("BEGIN"):
+            raise sqlite3.OperationalError("database is locked")
+        return self._conn.execute(sql, *args)
+
+
+def test_a_failed_begin_raises_its_own_error(tmp_path: Path) -> None:
+    s = Store(tmp_path / "r.sqlite3")
+    real = s._conn
+    s._conn = _FailingBegin(real)  # type: ignore[assignment]
+    with pytest.raises(sqlite3.OperationalError, match="database is locked"):
+        s.create_mission(1, {})
+    s._conn = real
+    assert s.list_missions() == []
+    s.close()
+
+
+def _tel(t: float, x: float, failures: int = 0, plan: dict | None = None) -> dict:
+    return {"t_s": t, "world_from_rover": {"x": x, "y": 2.0, "z": 0.3}, "distance_m": x - 1.0,
+            "energy_kj_per_m": 1.5, "failures": failures, "recoveries": 0,
+            "localization_health": "ok", "new_plan": plan}
+
+
+def test_live_record_survives_as_a_partial_interrupted_mission(tmp_path: Path) -> None:
+    db = tmp_path / "r.sqlite3"
+    s = Store(db)
+    mid = s.create_mission(1, {})
+    s.set_status(mid, "running")
+    rec = Recorder(s, flush_s=0.2)
+    rec.telemetry(mid, _tel(0.5, 1.0, plan={"status": "exact", "length_m": 4.0, "poses": []}))
+    rec.telemetry(mid, _tel(1.0, 1.5))
+    rec.telemetry(mid, _tel(1.5, 2.0, failures=1))
+    time.sleep(0.5)  # the flusher commits on its own (every flush_s / 2)
+    assert len(s.track(mid)) == 3
+    rec.telemetry(mid, _tel(2.0, 2.5, failures=1))  # never flushed: the server "dies" now
+    s.close()
+
+    s2 = Store(db)
+    m = s2.get_mission(mid)
+    assert m is not None and m["status"] == "interrupted"
+    assert "partial record: 3 telemetry samples up to t=1.5 s" in m["detail"]
+    assert m["metrics"]["distance_m"] == pytest.approx(1.0)
+    assert m["metrics"]["sim_s"] == pytest.approx(1.5) and m["metrics"]["failures"] == 1.0
+    assert [p["x"] for p in s2.track(mid)] == [1.0, 1.5, 2.0]
+    kinds = [e["kind"] for e in s2.events(mid)]
+    assert kinds == ["created", "running", "replan", "disengagement", "interrupted"], kinds
+    s2.close()
+
+
+def test_the_report_replaces_the_live_plans(tmp_path: Path) -> None:
+    s = Store(tmp_path / "r.sqlite3")
+    mid = s.create_mission(1, {})
+    s.append_records([], [], [(mid, 1.0, {"status": "exact", "poses": []})])
+    s.finish_mission(mid, "completed", "", {}, [], [{"status": "exact", "poses": [1]},
+                                                     {"status": "approximate", "poses": []}],
+                     {"status": "completed"})
+    n = s._conn.execute("SELECT COUNT(*) FROM plans WHERE mission_id=?", (mid,)).fetchone()[0]
+    assert n == 2
+    s.close()

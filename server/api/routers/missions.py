@@ -13,7 +13,13 @@ from server.api.deps import AuthDep, ManagerDep, StoreDep
 from server.api.errors import NotFound, redact_paths
 from server.api.goal_list import Goal
 from server.api.mission_manager import MissionManager, MissionOptionsSpec
-from server.api.schemas import ErrorModel, MissionCreate, MissionEvent, MissionModel
+from server.api.schemas import (
+    ErrorModel,
+    MissionCreate,
+    MissionEvent,
+    MissionModel,
+    TrackPointModel,
+)
 from server.api.security import TOKEN_QUERY, has_credentials
 
 router = APIRouter(prefix="/missions", tags=["missions"])
@@ -74,6 +80,14 @@ def cancel_mission(mission_id: int, manager: ManagerDep) -> MissionModel:
 def mission_events(mission_id: int, manager: ManagerDep, store: StoreDep) -> list[MissionEvent]:
     manager.mission(mission_id)
     return [MissionEvent.model_validate(e) for e in store.events(mission_id)]
+
+
+@router.get("/{mission_id}/track", response_model=list[TrackPointModel],
+            responses={404: {"model": ErrorModel}})
+def mission_track(mission_id: int, manager: ManagerDep, store: StoreDep) -> list[TrackPointModel]:
+    """The executed track as recorded while the mission ran (kept even if the server died)."""
+    manager.mission(mission_id)
+    return [TrackPointModel.model_validate(p) for p in store.track(mission_id)]
 
 
 @router.get("/{mission_id}/report", response_model=dict[str, Any],
