@@ -35,6 +35,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.bench_map_cmd",
     "server.cli.sim_cmd",
     "server.cli.bench_sim_cmd",
+    "server.cli.health_cmd",
 )
 
 
