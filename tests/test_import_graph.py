@@ -23,9 +23,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 HEAVY = frozenset({
     "fastapi", "gtsam", "httpx", "kiss_icp", "matplotlib", "ompl", "open3d", "pybullet",
-    "pybullet_data", "ray", "small_gicp", "starlette", "trimesh", "uvicorn", "viser",
+    "pybullet_data", "ray", "scipy.spatial", "small_gicp", "starlette", "trimesh", "uvicorn",
+    "viser",
 })
-"""Third-party packages slow to import (seconds) or needed by one command or process only."""
+"""Third-party modules slow to import (0.5 s to seconds) or needed by one command or process
+only. A dotted name is one submodule (``scipy.spatial``: 0.5 s beyond the scipy the engine
+loads)."""
 
 LAYERS = ("childproc", "autonomy", "mission", "sim", "campaign", "api", "console", "cli")
 """``server`` packages, each importing only from the ones before it (docs/architecture)."""
@@ -35,15 +38,11 @@ CYCLE_BREAKS: dict[tuple[str, str], str] = {}
 
 PENDING = frozenset({
     "server.api.campaign_jobs", "server.api.mission_worker", "server.api.routers.sites",
-    "server.api.site_maps", "server.autonomy.localization.local_map",
-    "server.autonomy.mapping.surface_normals", "server.autonomy.planner.bench_pool",
-    "server.autonomy.planner.planner", "server.campaign.mission_trial", "server.cli.bench_api_cmd",
-    "server.cli.bench_map_cmd", "server.cli.bench_mission_cmd", "server.cli.bench_planner_cmd",
-    "server.cli.bench_sim_cmd", "server.cli.bench_sites_cmd", "server.cli.bench_slam_cmd",
-    "server.cli.campaign_cmd", "server.cli.main", "server.cli.map_cmd", "server.cli.mission_cmd",
-    "server.cli.plan_cmd", "server.cli.serve_cmd", "server.cli.sim_cmd", "server.cli.site_cmd",
-    "server.console._console", "server.console._panel", "server.sim.mission",
-    "server.sim.sim_rover", "server.sim.site_map", "server.sim.slam_lib_compare",
+    "server.api.site_maps", "server.campaign.mission_trial", "server.cli.bench_map_cmd",
+    "server.cli.bench_mission_cmd", "server.cli.bench_planner_cmd", "server.cli.bench_slam_cmd",
+    "server.cli.campaign_cmd", "server.cli.mission_cmd", "server.cli.plan_cmd",
+    "server.cli.serve_cmd", "server.console._console", "server.console._panel",
+    "server.sim.mission",
 })
 """Modules whose function-level imports are still being sorted (issue 17 item 6): each leaves
 this set in its own commit. Nothing may be added to it."""
@@ -56,7 +55,7 @@ class Imp:
     importer: str
     line: int
     targets: frozenset[str]  # server modules it loads
-    externals: frozenset[str]  # top-level names of the other modules it loads
+    externals: frozenset[str]  # the other modules it loads (dotted names)
     module_level: bool  # runs when the module is imported (not inside a def)
     commented: bool  # a comment on its lines or right above its group
 
@@ -116,16 +115,23 @@ def _resolve(importer: str, is_pkg: bool, node: ast.Import | ast.ImportFrom,
             for _ in range(node.level - 1):
                 pkg = pkg.rsplit(".", 1)[0]
             base = f"{pkg}.{base}" if base else pkg
-        names = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
-                 for a in node.names]
+        # ``from pkg import name``: name may be a submodule; outside server, count it as one
+        names = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules
+                 or base.split(".")[0] != "server" else base for a in node.names]
     for name in names:
         if name.split(".")[0] == "server":
             while name not in modules and "." in name:
                 name = name.rsplit(".", 1)[0]
             targets.add(name)
         else:
-            externals.add(name.split(".")[0])
+            externals.add(name)
     return targets, externals
+
+
+def _heavy(externals: frozenset[str]) -> set[str]:
+    """The HEAVY entries that loading ``externals`` loads (a module loads its packages)."""
+    return {h for name in externals for h in HEAVY
+            if name == h or name.startswith(h + ".")}
 
 
 @functools.cache
@@ -189,7 +195,7 @@ def heavy_loaded(module: str) -> frozenset[str]:
             continue
         seen.add(m)
         for imp in by_module.get(m, []):
-            heavy |= imp.externals & HEAVY
+            heavy |= _heavy(imp.externals)
             for t in imp.targets:
                 stack += [t, *ancestors(t)]
     return frozenset(heavy)
@@ -281,7 +287,7 @@ def unjustified_function_level_imports() -> list[str]:
         if imp.module_level or imp.importer in PENDING:
             continue
         where = f"{imp.importer.replace('.', '/')}:{imp.line}"
-        brings = set(imp.externals & HEAVY)
+        brings = _heavy(imp.externals)
         for t in imp.targets:
             brings |= heavy_loaded(t)
         deferred = brings - heavy_loaded(imp.importer)

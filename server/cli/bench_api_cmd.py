@@ -56,7 +56,7 @@ def percentile(values: list[float], q: float) -> float:
 
 
 def _wait_health(client: Any, base: str, timeout_s: float) -> None:
-    import httpx
+    import httpx  # the HTTP client: only for this benchmark
 
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
@@ -110,7 +110,7 @@ def _one_run(client: Any, base: str, args: argparse.Namespace) -> dict[str, Any]
 
 
 def _run(args: argparse.Namespace) -> int:
-    import httpx
+    import httpx  # the HTTP client: only for this benchmark
 
     port = _free_port()
     with tempfile.TemporaryDirectory(prefix="rover-bench-api-") as tmp:

@@ -32,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _one(site: Any, args: argparse.Namespace, lidar: bool) -> dict[str, float]:
-    from server.sim.drive import run_drive
+    from server.sim.drive import run_drive  # pybullet and open3d: only when this runs
 
     r = run_drive(site, args.mode, args.seconds, 0.1, seed=args.seed, lidar=lidar)
     return {"rtf": r.rtf, "cpu_rtf": r.cpu_rtf, "sim_s": r.sim_s, "wall_s": r.wall_s,
@@ -40,6 +40,7 @@ def _one(site: Any, args: argparse.Namespace, lidar: bool) -> dict[str, float]:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    # the site generator (open3d, trimesh): only when this runs
     from server.sim.sites import generate_site
 
     t0 = time.perf_counter()

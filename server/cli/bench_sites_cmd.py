@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
+import time
 
+import psutil
+
+from server.autonomy.errors import InvalidInput
 from server.cli.bench import bench_subparsers
 
 
@@ -19,12 +24,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import statistics
-    import time
-
-    import psutil
-
-    from server.autonomy.errors import InvalidInput
+    # the site generator (open3d, trimesh): only when this runs
     from server.sim.sites import generate_site
 
     if args.runs < 1:

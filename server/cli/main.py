@@ -17,6 +17,8 @@ import os
 import sys
 from collections.abc import Sequence
 
+from server.autonomy.errors import EuropaNavError
+
 # Sub-command modules, in help order.
 COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.demo_cmd",
@@ -53,8 +55,6 @@ def run(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     # The command as typed, for the provenance stamped into stored results.
     args.command_line = "rover " + " ".join(sys.argv[1:] if argv is None else argv)
-    from server.autonomy.errors import EuropaNavError
-
     try:
         return int(args.func(args) or 0)
     except EuropaNavError as exc:

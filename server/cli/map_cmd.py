@@ -16,6 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from server.autonomy.errors import InvalidInput
+from server.autonomy.mapping.map_files import check_writable
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("map", help="build terrain maps (survey + signed distance field)")
@@ -50,8 +53,6 @@ def _emit(summary: dict[str, Any], as_json: bool) -> None:
 
 
 def _run_build(args: argparse.Namespace) -> int:
-    from server.autonomy.errors import InvalidInput
-
     t0 = time.perf_counter()
     if args.cloud is not None:
         summary = _build_cloud(args)
@@ -67,7 +68,7 @@ def _run_build(args: argparse.Namespace) -> int:
 
 
 def _build_site(args: argparse.Namespace) -> dict[str, Any]:
-    from server.autonomy.mapping.map_files import check_writable
+    # the simulator's survey and site generator (open3d, trimesh): only when this runs
     from server.sim.site_map import (
         build_site_map,
         load_or_build_site_map,
@@ -75,11 +76,10 @@ def _build_site(args: argparse.Namespace) -> dict[str, Any]:
         site_map_summary,
         validate_site_args,
     )
+    from server.sim.sites import generate_site
 
     validate_site_args(args.site, args.size, args.resolution)
     if args.out is not None:
-        from server.sim.sites import generate_site
-
         check_writable(args.out)
         t0 = time.perf_counter()
         site = generate_site(args.site, seed=args.seed, size_m=args.size)
@@ -109,12 +109,12 @@ def _build_site(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _build_cloud(args: argparse.Namespace) -> dict[str, Any]:
+    # open3d (cloud reading) and the simulator's map summary: only when this runs
     from server.autonomy.mapping.cloud import (
         build_map_from_cloud,
         load_cloud_origins,
         load_point_cloud,
     )
-    from server.autonomy.mapping.map_files import check_writable
     from server.sim.site_map import site_map_summary
 
     out = args.out if args.out is not None else Path("maps") / "user" / args.cloud.stem

@@ -10,6 +10,8 @@ import argparse
 import json
 from typing import Any
 
+from server.autonomy.errors import InvalidInput
+
 SCENARIOS = ("flat", "step", "nodules")
 
 
@@ -34,6 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def make_site(args: argparse.Namespace) -> Any:
     """The site named by --scenario or --site/--seed/--size."""
+    # the site generator (open3d, trimesh): only when this runs
     from server.sim.sites import generate_site
     from server.sim.sites.scenarios import flat_site, nodule_field_site, step_site
 
@@ -47,8 +50,6 @@ def make_site(args: argparse.Namespace) -> Any:
 
 
 def parse_start(text: str | None) -> tuple[float, float, float] | None:
-    from server.autonomy.errors import InvalidInput
-
     if text is None:
         return None
     try:
@@ -59,7 +60,7 @@ def parse_start(text: str | None) -> tuple[float, float, float] | None:
 
 
 def _drive(args: argparse.Namespace) -> int:
-    from server.sim.drive import run_drive
+    from server.sim.drive import run_drive  # pybullet and open3d: only when this runs
 
     site = make_site(args)
     result = run_drive(site, args.mode, args.seconds, args.vx, args.wz, start=parse_start(args.start),

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import asdict
+
+from server.sim.site import Site
 
 
 def _add_site_args(p: argparse.ArgumentParser) -> None:
@@ -26,13 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     export.set_defaults(func=_export)
 
 
-def site_summary(site: object) -> dict[str, object]:
+def site_summary(site: Site) -> dict[str, object]:
     """JSON-able summary of a Site: ids, mission, fragile patches and stats."""
-    from dataclasses import asdict
-
-    from server.sim.site import Site
-
-    assert isinstance(site, Site)
     return {
         "site_id": site.site_id,
         "seed": site.seed,
@@ -44,6 +42,7 @@ def site_summary(site: object) -> dict[str, object]:
 
 
 def _show(args: argparse.Namespace) -> int:
+    # the site generator (open3d, trimesh): only when this runs
     from server.sim.sites import generate_site
 
     site = generate_site(args.site, seed=args.seed, size_m=args.size, resolution_m=args.resolution)
@@ -72,6 +71,7 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
+    # the site generator (open3d, trimesh): only when this runs
     from server.sim.sites import generate_site, save_site_mesh
 
     site = generate_site(args.site, seed=args.seed, size_m=args.size, resolution_m=args.resolution)

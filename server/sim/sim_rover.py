@@ -37,6 +37,7 @@ from server.autonomy.limb_kinematics import LimbLookupTable
 from server.autonomy.rover_io import GroundTruth, JointCommand, LidarScan, SensorFrame
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.transforms import Pose
+from server.sim.lidar import LidarModel
 from server.sim.raycast import MeshRaycaster
 from server.sim.sensors import ImuModel, MotorModel
 from server.sim.site import Site
@@ -169,8 +170,6 @@ class SimRover:
         # One BVH of the site mesh, shared by the start placement and the LiDAR.
         self._caster = MeshRaycaster(site.vertices, site.triangles)
         if lidar:
-            from server.sim.lidar import LidarModel
-
             self._lidar = LidarModel(spec, site.vertices, site.triangles, seed, raycaster=self._caster)
         self._hold_limbs = self.table.nominal_angles(spec)
         self._cmd = JointCommand(limb_positions_rad=self._hold_limbs.copy())

@@ -24,6 +24,8 @@ from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.terrain_map import TerrainMap
 from server.sim.raycast import MeshRaycaster
 from server.sim.site import Site
+from server.sim.sites import generate_site, save_site_mesh
+from server.sim.sites.generate import GENERATOR_VERSION
 from server.sim.survey import DEFAULT_STATION_SPACING_M, simulate_survey
 
 # Bump when the map pipeline changes so stale caches are rebuilt.
@@ -136,8 +138,6 @@ def validate_site_args(site_id: int, size_m: float, resolution_m: float) -> None
 
 def save_site_map(build: SiteMapBuild, site: Site, out_dir: Path) -> Path:
     """Write the map and the site's ground-truth mesh (``terrain_mesh.ply``) to ``out_dir``."""
-    from server.sim.sites import save_site_mesh
-
     check_writable(out_dir)
     build.tmap.save(out_dir)
     save_site_mesh(site, out_dir / MESH_FILE)
@@ -189,8 +189,6 @@ def load_or_build_site_map(
                 return tmap
         except MapBuildError:
             pass  # corrupt cache: rebuild below
-    from server.sim.sites import generate_site
-
     site = generate_site(site_id, seed=seed, size_m=size_m)
     build = build_site_map(site, resolution_m=resolution_m)
     check_writable(root)
@@ -215,8 +213,6 @@ def load_or_build_site_map(
 
 def _cache_is_current(metadata: dict[str, object]) -> bool:
     """A cached map is reused only if both the map builder and the terrain generator match."""
-    from server.sim.sites.generate import GENERATOR_VERSION
-
     return (metadata.get("cache_version") == MAP_CACHE_VERSION
             and metadata.get("generator_version") == GENERATOR_VERSION)
 

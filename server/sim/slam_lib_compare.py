@@ -89,6 +89,7 @@ def make_backend(name: str, spec: RoverSpec, start: np.ndarray) -> Backend:
             return new
         return o3d_icp
     if name == "kiss_icp":
+        # kiss_icp: an optional comparison backend, loaded only when asked for
         from kiss_icp.config import KISSConfig
         from kiss_icp.kiss_icp import KissICP
 

@@ -16,6 +16,7 @@ import numpy as np
 import small_gicp
 
 from server.autonomy.localization.se3 import transform_points
+from server.autonomy.mapping.integrator import build_map_from_rays
 
 if TYPE_CHECKING:
     from server.autonomy.terrain_map import TerrainMap
@@ -62,8 +63,6 @@ class LocalMapWindow:
 
         Returns None when the window holds no points. Cached until the keys or poses change.
         """
-        from server.autonomy.mapping import build_map_from_rays
-
         frames = [(k, p) for k, p in self._frames if k in keyframe_poses and len(p)]
         if not frames:
             return None

@@ -19,13 +19,12 @@ from typing import Any
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.planner.benchmark import Query, plan_row
+from server.autonomy.planner.planner import Planner
+from server.autonomy.terrain_map import TerrainMap
 
 
 def _worker(tasks: Any, results: Any, map_dirs: dict[str, str], time_s: float, seed: int, modes: int) -> None:
     try:
-        from server.autonomy.planner.planner import Planner
-        from server.autonomy.terrain_map import TerrainMap
-
         planners: dict[str, Planner] = {}
         while True:
             task = tasks.get()

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from ompl import base as ob
+from ompl import util as ou
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.mode_policy import ModePolicy
@@ -149,8 +151,6 @@ class Planner:
             raise InvalidInput("goals must be a non-empty list of (x, y) or (x, y, yaw)")
         if warm_start is not None and len(goals) != 1:
             raise InvalidInput("warm_start needs exactly one goal (it seeds a single leg)")
-        from ompl import util as ou
-
         ou.setLogLevel(ou.LOG_NONE)
         ou.RNG.setSeed(int(seed) + 1)
         validity = StateValidity(self.settler, modes, single_mode=single_mode)
@@ -224,8 +224,6 @@ class Planner:
         validity: StateValidity, checker: MotionChecker, warm_start: Any = None,
         max_motions: int | None = None,
     ) -> LegOutcome:
-        from ompl import base as ob
-
         seed = seed_states(warm_start, start, goal) if warm_start is not None else None
         seed_cost = chain_cost(seed, checker) if seed is not None else None
 
