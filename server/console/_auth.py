@@ -34,6 +34,7 @@ from typing import Any
 from urllib.parse import parse_qsl, urlsplit
 
 import viser
+from viser.infra import _infra
 
 from server.api.security import (
     TOKEN_QUERY,
@@ -200,8 +201,6 @@ class _Proxy(types.SimpleNamespace):
 
 def _hook_viser() -> None:
     """Route viser's ``websockets.asyncio.server.serve`` through :func:`_gated_serve` (once)."""
-    from viser.infra import _infra
-
     if isinstance(_infra.websockets, _Proxy):
         return
     real = _infra.websockets
