@@ -11,6 +11,8 @@ import sys
 import urllib.error
 import urllib.request
 
+from server.api.settings import Settings
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("health", help="check that the API and the console answer")
@@ -36,8 +38,6 @@ def check(urls: dict[str, str], timeout_s: float) -> list[str]:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from server.api.settings import Settings
-
     s = Settings()
     urls = {"api": f"http://127.0.0.1:{args.port or s.port}/api/v1/health"}
     if not args.no_console:
