@@ -45,6 +45,12 @@ class SlamConfig:
             position and at least this many keyframes apart.
         local_map_keyframes: Keyframes in the rolling-window local TerrainMap.
         local_map_resolution_m: Its voxel size.
+        pose_graph_window_keyframes: The newest keyframes the pose graph optimises; older
+            ones are frozen (open3d's solver is dense: over all keyframes its cost and
+            memory grew with the square of the mission's length). Also the keyframes whose
+            clouds are all kept for loop closure.
+        loop_cloud_spacing_m: Older keyframes keep their clouds (loop-closure candidates)
+            at least this far apart (m), so they grow with the ground covered, not with time.
     """
 
     use_wheel_odometry: bool = True
@@ -79,3 +85,5 @@ class SlamConfig:
     loop_min_separation: int = 20
     local_map_keyframes: int = 30
     local_map_resolution_m: float = 0.1
+    pose_graph_window_keyframes: int = 60
+    loop_cloud_spacing_m: float = 1.0

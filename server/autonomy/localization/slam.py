@@ -23,6 +23,7 @@ import numpy as np
 from server.autonomy.errors import InvalidInput
 from server.autonomy.localization.config import SlamConfig
 from server.autonomy.localization.global_registration import GlobalFix, GlobalRegistrar
+from server.autonomy.localization.keyframe_clouds import KeyframeClouds
 from server.autonomy.localization.local_map import LocalMapWindow
 from server.autonomy.localization.loop_closure import LoopCloser
 from server.autonomy.localization.motion_prior import MotionPrior
@@ -69,12 +70,16 @@ class SlamLocalizer:
             normals = getattr(global_map, "surface_normals", None)
             self._registrar = GlobalRegistrar(global_map.surface_points, self.config, normals)
         self._odom: ScanOdometry | None = None
-        self._graph = PoseGraph()
+        cfg = self.config
+        if cfg.pose_graph_window_keyframes < max(cfg.global_window_keyframes, 2):
+            raise InvalidInput("pose_graph_window_keyframes must be at least "
+                               f"global_window_keyframes ({cfg.global_window_keyframes}) and 2")
+        self._graph = PoseGraph(cfg.pose_graph_window_keyframes)
         self._window = LocalMapWindow(spec.lidar.mount_in_rover_m, self.config.local_map_keyframes,
                                       self.config.local_map_resolution_m)
         self._loops = LoopCloser(self.config)
-        self._kf_odom: list[np.ndarray] = []
-        self._kf_clouds: list[np.ndarray] = []
+        self._kf_odom: dict[int, np.ndarray] = {}  # the newest global_window_keyframes
+        self._kf_clouds = KeyframeClouds(cfg.pose_graph_window_keyframes, cfg.loop_cloud_spacing_m)
         self._map_from_odom = np.eye(4)
         self._odom_pose = np.eye(4)
         self._prior = MotionPrior(spec, use_wheels=self.config.use_wheel_odometry)
@@ -176,7 +181,7 @@ class SlamLocalizer:
         self._odom_failures = 0
         if not step.keyframe:
             return
-        prev = self._kf_odom[-1]
+        prev = self._kf_odom[self._graph.n_keyframes - 1]
         rel = inverse(prev) @ step.odom_from_rover
         dist = float(np.linalg.norm(rel[:3, 3]))
         sig_xyz = 0.002 + self.config.odom_sigma_per_m * dist
@@ -191,7 +196,8 @@ class SlamLocalizer:
             reg = self._loops.verify(key - 1, key, rel, self._kf_clouds)
             self._fitness, self._rmse = reg.fitness, reg.inlier_rmse_m
             self._degenerate = self._degenerate or reg.degenerate
-        loop = self._loops.try_close(key, self._graph.poses(), self._kf_clouds)
+        loop = self._loops.try_close(key, self._graph.positions(), self._graph.pose,
+                                     self._kf_clouds)
         if loop is not None:
             j, j_from_key, fitness, rmse = loop
             self._graph.add_loop(j, key, j_from_key, 0.002, 0.02)
@@ -205,8 +211,9 @@ class SlamLocalizer:
                       sig_rot: float, sig_xyz: float, rel: np.ndarray | None = None) -> int:
         key = self._graph.add_keyframe(self._map_from_odom @ odom_pose, rel, sig_rot, sig_xyz)
         self._last_kf_t = self._last_t if self._last_t is not None else 0.0
-        self._kf_odom.append(odom_pose.copy())
-        self._kf_clouds.append(pts_ds)
+        self._kf_odom[key] = odom_pose.copy()
+        self._kf_odom.pop(key - self.config.global_window_keyframes, None)
+        self._kf_clouds.add(key, pts_ds, self._graph.positions())
         self._window.add(key, pts_full)
         self._stats["keyframes"] += 1
         if key == 0:
@@ -217,7 +224,7 @@ class SlamLocalizer:
         assert self._registrar is not None
         n = self.config.global_window_keyframes
         kf_odom = self._kf_odom[key]
-        clouds = [transform_points(inverse(kf_odom) @ self._kf_odom[j], self._kf_clouds[j])
+        clouds = [transform_points(inverse(kf_odom) @ self._kf_odom[j], self._kf_clouds.get(j))
                   for j in range(max(0, key - n + 1), key + 1)]
         guess = self._map_from_odom @ kf_odom
         if self._lost_reason and self._rejections >= self.config.lost_after_rejections:

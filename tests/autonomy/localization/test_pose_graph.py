@@ -75,3 +75,57 @@ def test_localization_loads_next_to_the_planner() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=False, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-500:]
+
+
+def _drive(g: PoseGraph, n: int, rng: np.random.Generator) -> np.ndarray:
+    """A circle of 0.5 m odometry steps with noise, a global prior every 3rd keyframe and a
+    loop closure every 50th; returns the true positions."""
+    truth, est = np.eye(4), np.eye(4)
+    hist = []
+    for k in range(n):
+        rel = np.eye(4)
+        rel[0, 3], a = 0.5, 0.05
+        rel[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+        truth = truth @ rel
+        noisy = rel.copy()
+        noisy[:3, 3] += rng.normal(0.0, 0.01, 3)
+        est = est @ noisy
+        g.add_keyframe(truth if k == 0 else est, None if k == 0 else noisy, 0.001, 0.01)
+        if k % 3 == 0 and k > 0:
+            prior = truth.copy()
+            prior[:3, 3] += rng.normal(0.0, 0.005, 3)
+            g.add_prior(k, prior, 0.002, 0.005)
+        if k % 50 == 49:
+            g.add_loop(k - 30, k, np.linalg.inv(hist[k - 30]) @ truth, 0.002, 0.02)
+        hist.append(truth.copy())
+        g.optimize()
+    return np.array([t[:3, 3] for t in hist])
+
+
+def test_a_window_as_long_as_the_drive_is_the_full_graph() -> None:
+    full, win = PoseGraph(window=10_000), PoseGraph(window=40)
+    _drive(full, 40, np.random.default_rng(1))
+    _drive(win, 40, np.random.default_rng(1))
+    a = np.array([p[:3, 3] for p in full.poses()])
+    b = np.array([p[:3, 3] for p in win.poses()])
+    assert np.abs(a - b).max() < 1e-9
+
+
+def test_the_window_bounds_the_graph_and_keeps_the_estimate() -> None:
+    full, win = PoseGraph(window=10_000), PoseGraph(window=40)
+    truth = _drive(full, 200, np.random.default_rng(2))
+    _drive(win, 200, np.random.default_rng(2))
+    a = np.array([p[:3, 3] for p in full.poses()])
+    b = np.array([p[:3, 3] for p in win.poses()])
+    # Only edges touching the newest 40 keyframes are kept (odometry, priors, loops).
+    assert len(win._edges) < 2 * 40
+    assert len(full._edges) > 250
+    assert win.first_active == 160 and win.n_keyframes == 200
+    assert np.abs(a - b).max() < 1e-3
+    assert np.abs(b - truth).max() < 0.05
+    assert np.allclose(win.positions(), b)
+
+
+def test_a_window_needs_two_keyframes() -> None:
+    with pytest.raises(InvalidInput, match="at least 2"):
+        PoseGraph(window=1)
