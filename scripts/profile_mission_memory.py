@@ -35,8 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-tracemalloc", action="store_true")
     args = ap.parse_args(argv)
 
-    from server.sim.mission import run_mission
-    from server.sim.mission_types import MissionConfig
+    from server.mission import MissionConfig, run_mission
+    from server.sim.mission_world import open_sim_world
 
     proc = psutil.Process()
     use_tm = not args.no_tracemalloc
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = MissionConfig(site_id=args.site, seed=args.seed, localizer=args.localizer,
                         max_sim_s=args.max_sim, goals=goals)  # type: ignore[arg-type]
     w0 = time.perf_counter()
-    res = run_mission(cfg, on_telemetry=on_tele)
+    res = run_mission(cfg, open_sim_world, on_telemetry=on_tele)
     wall = time.perf_counter() - w0
     out: dict[str, Any] = {"status": res.status, "sim_s": res.metrics.get("sim_s"),
                            "wall_s": wall, "rss": state["rss"]}
@@ -77,9 +77,13 @@ def main(argv: list[str] | None = None) -> int:
                         "count_diff": st.count_diff,
                         "where": [f"{f.filename}:{f.lineno}" for f in st.traceback]})
         out["growth_top"] = top
-    print(json.dumps(out, indent=2))
+    print(json.dumps(out, indent=2), flush=True)
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    import os
+
+    code = main()
+    sys.stderr.flush()
+    os._exit(code)  # a process that planned (ompl) can crash at interpreter exit
