@@ -65,6 +65,9 @@ class TrialRow:
     failure_kind: str = ""
     """The failure monitor's kind that ended a failed trial (``failure_class`` is its paper
     class), e.g. "no_progress"; "" when none."""
+    goal_redraws: int | None = None
+    """Drawn goal sets rejected before the trial's (they did not connect to the start;
+    ``goal_check``); None for fixed goals or results from before the check."""
     interventions: int | None = None
     """Simulated operator interventions (recovery OFF with the paper's semantics: the
     rover set down past each failure and driven on); None in results from before them."""
@@ -113,6 +116,7 @@ def trial_row(rec: TrialRecord) -> TrialRow:
         wall_s=rec.wall_s, sim_s=_num(r, "sim_s"), error=(error or "").strip(),
         failure_kind=str(r.get("failure_class") or "") if failures else "",
         interventions=None if r.get("interventions") is None else int(r["interventions"]),
+        goal_redraws=None if r.get("goal_redraws") is None else int(r["goal_redraws"]),
     )
 
 

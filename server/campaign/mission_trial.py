@@ -30,14 +30,31 @@ GOAL_STREAM = 0x60A1
 """Second SeedSequence entropy word of the goal-drawing rng (apart from the mission's)."""
 
 
+def goal_draw(trial: TrialConfig) -> Any:
+    """The checked goal draw (``goal_check.GoalDraw``) of a trial that draws its goals
+    (``leg_m``), else None. Loads (or builds) the site's survey map for the check."""
+    if trial.goals is not None or trial.leg_m is None:
+        return None
+    # the goal check plans on the map (ompl, open3d): only in the trial's process
+    from server.campaign.goal_check import draw_connected_goals
+    from server.sim.site_map import load_or_build_site_map
+    from server.sim.sites import generate_site
+
+    site = generate_site(trial.site_id, trial.seed, trial.size_m)
+    count = MULTI_GOALS if trial.goal_count == "multi" else 1
+    rng = np.random.default_rng(np.random.SeedSequence([trial.seed, GOAL_STREAM]))
+    tmap = load_or_build_site_map(trial.site_id, trial.seed, trial.size_m)
+    return draw_connected_goals(site, tmap, rng, count, *trial.leg_m)
+
+
 def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
     """The goals to pass to run_mission (x, y in G, m).
 
     Explicit goal sets are used as given. Otherwise the site is generated from the trial's
     seed (as run_mission does). With ``leg_m``, 1 ("single") or ``MULTI_GOALS`` ("multi")
     goals are drawn from its drivable ground with legs in that range, from an rng seeded by
-    the trial's seed (so every cell's trial k on a site drives the same first goal, unless
-    the two-goal draw needed a second attempt). Without,
+    the trial's seed, and redrawn leg by leg until each connects (``goal_draw``; so every
+    cell's trial k on a site drives the same first goal). Without,
     a "single" trial takes the first of the site's suggested goals and a "multi" trial the
     first ``MULTI_GOALS`` of them, in order.
     """
@@ -48,10 +65,7 @@ def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
     site = generate_site(trial.site_id, trial.seed, trial.size_m)
     count = MULTI_GOALS if trial.goal_count == "multi" else 1
     if trial.leg_m is not None:
-        from server.sim.sites.goals import pick_goals
-
-        rng = np.random.default_rng(np.random.SeedSequence([trial.seed, GOAL_STREAM]))
-        return list(pick_goals(site, rng, count, *trial.leg_m))
+        return list(goal_draw(trial).goals)
     if site.mission is None or not site.mission.goals:
         from server.autonomy.errors import InvalidInput
 
@@ -59,12 +73,13 @@ def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
     return [(float(x), float(y)) for x, y in site.mission.goals[:count]]
 
 
-def mission_config(trial: TrialConfig) -> Any:
-    """The MissionConfig of a trial (imports the simulator)."""
+def mission_config(trial: TrialConfig, goals: list[tuple[float, float]] | None = None) -> Any:
+    """The MissionConfig of a trial (imports the simulator); ``goals`` None resolves them."""
     from server.mission import MissionConfig
 
     return MissionConfig(
-        site_id=trial.site_id, seed=trial.seed, size_m=trial.size_m, goals=resolve_goals(trial),
+        site_id=trial.site_id, seed=trial.seed, size_m=trial.size_m,
+        goals=resolve_goals(trial) if goals is None else goals,
         modes=trial.modes, single_mode=trial.single_mode, map_kind=trial.map_kind,
         localizer=trial.localizer, recovery=trial.recovery, planner=trial.planner, plan_time_s=trial.plan_time_s,
         max_sim_s=trial.max_sim_s, out_dir=None,
@@ -101,8 +116,13 @@ def run_trial(trial: TrialConfig) -> dict[str, Any]:
     from server.mission import run_mission
     from server.sim.mission_world import open_sim_world
 
-    result = run_mission(mission_config(trial), open_sim_world)
+    draw = goal_draw(trial)
+    result = run_mission(mission_config(trial, None if draw is None else list(draw.goals)),
+                         open_sim_world)
     out = result.to_dict()
     out["figure"] = figure_payload(result)
+    if draw is not None:
+        out["goal_draw"] = draw.to_dict()
+        out["goal_redraws"] = draw.redraws
     out["provenance"] = provenance("campaign trial")
     return out

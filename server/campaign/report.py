@@ -120,6 +120,24 @@ def recovery_rows(rows: Sequence[TrialRow]) -> list[dict[str, Any]]:
     return out
 
 
+def redraw_counts(rows: Sequence[TrialRow]) -> dict[str, int]:
+    """Trials that drew their goals, the rejected draws in all, the trials with any."""
+    drawn = [r for r in rows if r.goal_redraws is not None]
+    return {"trials_drawn": len(drawn), "redraws": sum(r.goal_redraws or 0 for r in drawn),
+            "trials_redrawn": sum(bool(r.goal_redraws) for r in drawn)}
+
+
+def _redraws_line(rows: Sequence[TrialRow]) -> str:
+    c = redraw_counts(rows)
+    if not c["trials_drawn"]:
+        return ("Goals: no trial recorded a checked goal draw (fixed goals, or results from "
+                "before the goal check).")
+    return (f"Goals: {c['trials_drawn']} trials drew their goals and checked every leg to "
+            "connect to its start on the traversability graph; "
+            f"**{c['redraws']} drawn goal sets were rejected and redrawn** "
+            f"({c['trials_redrawn']} trials needed a redraw). See the trials table.")
+
+
 def _off_semantics(rows: Sequence[TrialRow]) -> str:
     """One sentence: how the recovery-OFF trials treated a failure."""
     off = [r for r in rows if not r.recovery and r.counted]
@@ -148,6 +166,7 @@ def campaign_headline(rows: Sequence[TrialRow], rec: list[dict[str, Any]]) -> di
             out[f"disengagements_per_10m_{side}"] = round(total[f"rate_{side}_per_10m"], 3)
             out[f"raw_events_per_10m_{side}"] = round(total[f"raw_events_per_10m_{side}"], 3)
     out["paper_failures_per_10m"] = round(total["paper_rate_per_10m"], 3)
+    out["goal_redraws"] = redraw_counts(rows)["redraws"]
     return out
 
 
@@ -242,7 +261,8 @@ def _trial_dict(r: TrialRow) -> dict[str, Any]:
 
 def _trials_markdown(rows: Sequence[TrialRow]) -> str:
     lines = ["| Trial | Seed | Status | Dist. [m] | Rot. [m] | Fail. | Raw ev. | Recov. "
-             "| kJ/m | RMSE [m] | Wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| kJ/m | RMSE [m] | Wall [s] | Goal redraws |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         # Energy per metre of a trial that hardly moved is standing power over ~0 m.
         kj_m = r.energy_kj_per_m if r.distance_m >= MIN_DISTANCE_M else math.nan
@@ -250,7 +270,7 @@ def _trials_markdown(rows: Sequence[TrialRow]) -> str:
             f"| {r.trial_id} | {r.seed} | {r.status}{' (' + r.failure_class + ')' if r.failure_class else ''} "
             f"| {_f(r.distance_m, 1)} | {_f(r.rot_distance_m, 1)} | {r.failures} | {r.raw_events} "
             f"| {r.recoveries} | {_f(kj_m, 1)} | {_f(r.rmse_wheel_contact_m, 3)} "
-            f"| {r.wall_s:.0f} |"
+            f"| {r.wall_s:.0f} | {'-' if r.goal_redraws is None else r.goal_redraws} |"
         )
     return "\n".join(lines)
 
@@ -281,6 +301,7 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
         e = table1_entries(rows, recovery)
         entries.extend(e)
         md += [f"## Table I, recovery {'ON' if recovery else 'OFF'}", "", table1_markdown(e), ""]
+    md += [_redraws_line(rows), ""]
     rec = recovery_rows(rows)
     md += ["## Disengagements with recovery OFF and ON, beside the paper", "",
            "Trial k of every cell on a site shares its seed, so OFF and ON rows of one "
@@ -339,7 +360,7 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
         "provenance": campaign_provenance(records, last_run),
         "columns": [config_label(c) for c in columns_for(rows)], "missing": files.missing,
         "figures": [str(p.relative_to(out)) for p in files.figures], "last_run": last_run,
-        "recovery_pairs": pairs_summary(pairs),
+        "recovery_pairs": pairs_summary(pairs), "goal_redraws": redraw_counts(rows),
     }
     (out / "report.json").write_text(json.dumps(summary, indent=2))
     return files

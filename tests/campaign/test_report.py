@@ -214,3 +214,21 @@ def test_a_wall_clock_timeout_stays_in_the_table_as_an_error_and_a_failure() -> 
     assert s.distance_m == pytest.approx(4.0)
     assert s.rate_per_10m == pytest.approx(10.0 * 2 / 4.0)
     assert s.failure_classes["error"] == 1 and s.failure_classes["hub snag"] == 1
+
+
+def test_goal_redraws_are_counted_in_the_report() -> None:
+    from server.campaign.aggregate import trial_row
+    from server.campaign.report import _redraws_line, _trials_markdown, redraw_counts
+    from server.campaign.trials import TrialRecord, expand_trials
+
+    t = expand_trials(SPEC)[0]
+    base = {"status": "completed", "distance_m": 9.0, "rot_distance_m": 1.0, "failures": 0,
+            "energy_kj_per_m": 20.0, "events": []}
+    rows = [trial_row(TrialRecord(t, "done", {**base, "goal_redraws": n}, None, "", 1.0, "pool"))
+            for n in (0, 2, 1)]
+    fixed = trial_row(TrialRecord(t, "done", base, None, "", 1.0, "pool"))
+    assert redraw_counts([*rows, fixed]) == {"trials_drawn": 3, "redraws": 3, "trials_redrawn": 2}
+    assert "**3 drawn goal sets were rejected and redrawn** (2 trials" in _redraws_line(rows)
+    assert "no trial recorded a checked goal draw" in _redraws_line([fixed])
+    table = _trials_markdown([rows[1], fixed]).splitlines()
+    assert table[2].rstrip().endswith("| 2 |") and table[3].rstrip().endswith("| - |")
