@@ -37,12 +37,11 @@ CYCLE_BREAKS: dict[tuple[str, str], str] = {}
 """(importer, imported) function-level imports kept to break an unavoidable cycle -> why."""
 
 PENDING = frozenset({
-    "server.api.campaign_jobs", "server.api.mission_worker", "server.api.routers.sites",
-    "server.api.site_maps", "server.campaign.mission_trial", "server.cli.bench_map_cmd",
-    "server.cli.bench_mission_cmd", "server.cli.bench_planner_cmd", "server.cli.bench_slam_cmd",
-    "server.cli.campaign_cmd", "server.cli.mission_cmd", "server.cli.plan_cmd",
-    "server.cli.serve_cmd", "server.console._console", "server.console._panel",
-    "server.sim.mission",
+    "server.api.campaign_jobs", "server.api.routers.sites", "server.api.site_maps",
+    "server.campaign.mission_trial", "server.cli.bench_map_cmd", "server.cli.bench_mission_cmd",
+    "server.cli.bench_planner_cmd", "server.cli.bench_slam_cmd", "server.cli.campaign_cmd",
+    "server.cli.mission_cmd", "server.cli.plan_cmd", "server.cli.serve_cmd",
+    "server.console._console", "server.console._panel",
 })
 """Modules whose function-level imports are still being sorted (issue 17 item 6): each leaves
 this set in its own commit. Nothing may be added to it."""

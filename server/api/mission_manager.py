@@ -17,7 +17,7 @@ from typing import Any
 
 from server.api.errors import Conflict, NotFound
 from server.api.goal_list import Goal, GoalList
-from server.api.mission_worker import MissionRun
+from server.api.mission_worker import Killed, MissionRun, MissionTarget, mission_child
 from server.api.plan_worker import PlanJob, PlanWorker
 from server.api.recorder import Recorder
 from server.api.settings import Settings
@@ -83,10 +83,13 @@ class MissionManager:
         settings: Server settings (limits, default site, seed).
         store: Persistence of missions, plans, metrics and events.
         site_maps: The sites and their maps (for validation and planning).
+        mission_target: The mission process body (``mission_child``; tests pass their own).
     """
 
-    def __init__(self, settings: Settings, store: Store, site_maps: SiteMaps) -> None:
+    def __init__(self, settings: Settings, store: Store, site_maps: SiteMaps,
+                 mission_target: MissionTarget = mission_child) -> None:
         self.settings = settings
+        self._mission_target = mission_target
         self.store = store
         self.site_maps = site_maps
         self.goals = GoalList(settings.max_goals)
@@ -272,7 +275,7 @@ class MissionManager:
                     return "cancelled"
             if self._running is not None and self._running[0] == mission_id:
                 self._cancel_requested.add(mission_id)
-                self._running[1].send("cancel")
+                self._running[1].stop("cancel")  # killed after mission_stop_timeout_s
                 return "cancelling"
         raise Conflict(f"mission {mission_id} already ended ({row['status']}); nothing to cancel")
 
@@ -280,7 +283,9 @@ class MissionManager:
         if self._running is not None or not self._queue or self._closed:
             return
         mid, config = self._queue.popleft()
-        run = MissionRun(config)
+        run = MissionRun(config, wall_limit_s=self.settings.mission_wall_limit_s,
+                         stop_grace_s=self.settings.mission_stop_timeout_s,
+                         target=self._mission_target)
         self.store.set_status(mid, "running")
         self._running = (mid, run)
         self._last_mission_id = mid
@@ -297,7 +302,7 @@ class MissionManager:
             if kind == "telemetry":
                 self.recorder.telemetry(mid, payload)  # the live record (committed <= 1 s)
                 self._on_telemetry(payload)
-            elif kind in ("result", "error"):
+            elif kind in ("result", "error", "killed"):
                 outcome = (kind, payload)
         code = run.join(self.settings.mission_stop_timeout_s)
         self.recorder.forget(mid)
@@ -329,6 +334,9 @@ class MissionManager:
             self.store.finish_mission(mid, "error", detail, {}, [], [], None)
             return
         kind, payload = outcome
+        if isinstance(payload, Killed):  # told to stop, and killed past its grace
+            self.store.finish_mission(mid, payload.status, payload.message, {}, [], [], None)
+            return
         if kind == "error":
             self.store.finish_mission(mid, "error", str(payload), {}, [], [], None)
             return
@@ -362,8 +370,8 @@ class MissionManager:
                                           "started", {}, [], [], None)
             self._queue.clear()
         if running is not None:
-            running[1].send("cancel")
-            self.wait_idle(self.settings.mission_stop_timeout_s)
+            running[1].stop("shutdown")  # its reader kills it past mission_stop_timeout_s
+            self.wait_idle(self.settings.mission_stop_timeout_s + 5.0)
             running[1].kill()
         self._planner.close()
         self.recorder.close()

@@ -37,7 +37,10 @@ class Settings(BaseSettings):
         max_goals: Most goals one plan or mission may have.
         plan_time_min_s, plan_time_max_s: Allowed planner time budget per request (s).
         max_queued_missions: Most missions waiting behind the running one.
-        mission_stop_timeout_s: How long a cancelled mission's worker may take to stop (s).
+        mission_stop_timeout_s: How long a mission told to stop (Cancel, its wall-clock limit,
+            shutdown) may take to end before its process is killed (s).
+        mission_wall_limit_s: Wall-clock seconds a mission may run, pauses excluded; then it
+            is stopped and ends as an error, so a hung mission never blocks the queue.
         generate_token: When no ``api_token`` is set, ``rover serve`` makes one at start and
             prints the login URLs (as Jupyter does); false leaves a loopback server open.
         allowed_hosts: Host names accepted besides the loopback ones (DNS-rebinding guard).
@@ -68,6 +71,7 @@ class Settings(BaseSettings):
     plan_time_max_s: float = Field(default=60.0, gt=0.0, allow_inf_nan=False)
     max_queued_missions: int = Field(default=8, ge=0, le=100)
     mission_stop_timeout_s: float = Field(default=20.0, gt=0.0, allow_inf_nan=False)
+    mission_wall_limit_s: float = Field(default=3600.0, gt=0.0, allow_inf_nan=False)
     generate_token: bool = True
     allowed_hosts: list[str] = Field(default_factory=list)
     max_ws_clients: int = Field(default=16, ge=1, le=1000)
