@@ -82,7 +82,13 @@ def install_error_handlers(app: FastAPI) -> None:
         assert isinstance(exc, RequestValidationError)
         return JSONResponse(validation_body(exc.errors()), status_code=422)
 
+    async def _overflow(_: Request, exc: Exception) -> JSONResponse:
+        # e.g. an id past 2**63-1 reaching SQLite: the request's number is out of range
+        return JSONResponse({"detail": "a number in the request is out of range (ids and "
+                             "counts must fit in 64 bits)"}, status_code=422)
+
     app.add_exception_handler(ApiError, _api_error)
+    app.add_exception_handler(OverflowError, _overflow)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(EuropaNavError, _engine_error)
 

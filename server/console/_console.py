@@ -21,6 +21,7 @@ from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
 from server.console._auth import ConsoleGate, start_gated_server
 from server.console._display_mesh import display_mesh
+from server.console._overlays import HISTORY_ROWS, Overlays, estimate_error_m
 from server.console._panel import ControlPanel
 from server.console._picking import GoalPicker
 from server.console._scene import SceneLayers
@@ -52,12 +53,14 @@ class Console:
         self.server.scene.set_up_direction("+z")
         self.layers = SceneLayers(self.server, spec)
         self.panel = ControlPanel(self.server, manager)
+        shown = "127.0.0.1" if settings.host in WILDCARD_HOSTS else settings.host
+        self.overlays = Overlays(self.server, f"http://{shown}:{settings.port}")
         self.picker: GoalPicker | None = None
         self.ready = threading.Event()
         self._period_s = 1.0 / rate_hz
         self._stop = threading.Event()
         self._sync_lock = threading.Lock()
-        self._seen = {"goals": -1, "plan": -1, "telemetry": -1}
+        self._seen: dict[str, Any] = {"goals": -1, "plan": -1, "telemetry": -1, "history": None}
         self._plots: deque[tuple[float, float, float, float, float, float]] = deque(
             maxlen=PLOT_KEEP)
         self.server.scene.on_click()(self._on_click)
@@ -130,9 +133,15 @@ class Console:
         if snap.plan_version != self._seen["plan"]:
             self._seen["plan"] = snap.plan_version
             self.layers.plan(snap.plan)
+            self.overlays.show_plan(snap.plan)
         if snap.telemetry_seq != self._seen["telemetry"] and snap.telemetry is not None:
             self._seen["telemetry"] = snap.telemetry_seq
             self._draw_telemetry(snap.telemetry, snap.track, snap.running_id)
+            self.overlays.telemetry(snap.telemetry, snap.last_mission_id)
+        history = (snap.running_id, snap.last_mission_id, tuple(snap.queued_ids))
+        if history != self._seen["history"]:
+            self._seen["history"] = history
+            self.overlays.show_history(self.manager.store.list_missions(HISTORY_ROWS))
 
     def _draw_goals(self, goals: list[Any]) -> None:
         pts = [(g.x, g.y, self._terrain_z(g.x, g.y) if self.picker else 0.0) for g in goals]
@@ -155,7 +164,9 @@ class Console:
             f"distance: {tel.get('distance_m', 0.0):.2f} m, "
             f"energy: {tel.get('energy_kj_per_m', 0.0):.1f} kJ/m",
             f"disengagements: {tel.get('failures', 0)}, recoveries: {tel.get('recoveries', 0)}",
-            f"localization: {tel.get('localization_health')}",
+            f"localization: {tel.get('localization_health')}" + (
+                "" if (err := estimate_error_m(tel)) is None
+                else f", estimate {err:.2f} m from truth"),
         ])
         planned = tel.get("wheel4_planned_z_m")
         self._plots.append((

@@ -88,8 +88,10 @@ class ControlPanel:
         _, path = self._manager.plan_goal_list(
             planner=str(self.planner.value), plan_time_s=float(self.plan_time.value),
             modes=int(self.modes.value))
+        first = path.get("first_solution_s")
         return (f"plan **{path['status']}**: {path['length_m']:.1f} m, cost "
-                f"{path['cost']:.1f}, first solution {path['first_solution_s']} s")
+                f"{path['cost']:.1f}, first solution "
+                + ("none" if first is None else f"{first:.2f} s"))
 
     def _execute(self) -> str:
         mid = self._manager.execute_goal_list(self._options())

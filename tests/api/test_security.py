@@ -204,3 +204,10 @@ def test_a_crash_in_the_mission_process_is_logged_not_served(
     assert [k for k, _ in msgs] == ["error"], msgs
     assert msgs[0][1].startswith("TypeError:") and "Traceback" not in msgs[0][1]
     assert "Traceback" in caplog.text
+
+
+def test_huge_ids_are_422_not_500(client: TestClient) -> None:
+    """Found by the fuzzer: an id past 2**63-1 overflowed SQLite into a 500."""
+    for path in ("/api/v1/plans/9223372036854775808", "/api/v1/missions/9223372036854775808"):
+        r = client.get(path)
+        assert r.status_code == 422 and "out of range" in r.json()["detail"], path
