@@ -99,6 +99,8 @@ def test_click_terrain_then_plan_in_chromium(served, tmp_path: Path) -> None:  #
             page.get_by_text("Plan", exact=True).first.wait_for()
             time.sleep(4.0)  # let the terrain mesh arrive and render
             assert page.get_by_text("read-only view", exact=False).count() == 0
+            page.get_by_text("follow rover").first.wait_for()  # its own camera toggle
+            page.get_by_text("best cost while planning").first.wait_for()
             box = _canvas_box(page)
             page.screenshot(path=str(ARTIFACTS / "console-start.png"))
             # The camera looks at the site centre: click around the centre of the canvas
