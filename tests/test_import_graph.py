@@ -22,9 +22,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 HEAVY = frozenset({
-    "fastapi", "gtsam", "httpx", "kiss_icp", "matplotlib", "ompl", "open3d", "pybullet",
-    "pybullet_data", "ray", "scipy.spatial", "small_gicp", "starlette", "trimesh", "uvicorn",
-    "viser",
+    "fastapi", "gtsam", "httpx", "kiss_icp", "matplotlib", "numba", "ompl", "open3d",
+    "pybullet", "pybullet_data", "ray", "scipy.spatial", "small_gicp", "starlette", "trimesh",
+    "uvicorn", "viser",
 })
 """Third-party modules slow to import (0.5 s to seconds) or needed by one command or process
 only. A dotted name is one submodule (``scipy.spatial``: 0.5 s beyond the scipy the engine
@@ -36,15 +36,6 @@ LAYERS = ("childproc", "autonomy", "mission", "sim", "campaign", "api", "console
 CYCLE_BREAKS: dict[tuple[str, str], str] = {}
 """(importer, imported) function-level imports kept to break an unavoidable cycle -> why."""
 
-PENDING = frozenset({
-    "server.api.campaign_jobs", "server.api.routers.sites", "server.api.site_maps",
-    "server.campaign.mission_trial", "server.cli.bench_map_cmd", "server.cli.bench_mission_cmd",
-    "server.cli.bench_planner_cmd", "server.cli.bench_slam_cmd", "server.cli.campaign_cmd",
-    "server.cli.mission_cmd", "server.cli.plan_cmd", "server.cli.serve_cmd",
-    "server.console._console", "server.console._panel",
-})
-"""Modules whose function-level imports are still being sorted (issue 17 item 6): each leaves
-this set in its own commit. Nothing may be added to it."""
 
 
 @dataclass(frozen=True)
@@ -147,8 +138,8 @@ def scan() -> tuple[frozenset[str], tuple[Imp, ...]]:
                         for i in range(node.lineno, (node.end_lineno or node.lineno) + 1)}
         for node, module_level in found:
             span = range(node.lineno, (node.end_lineno or node.lineno) + 1)
-            above = node.lineno - 1
-            while above in import_lines:
+            above = node.lineno - 1  # past the imports (and blank lines) of its group
+            while above in import_lines or (above >= 1 and not lines[above - 1].strip()):
                 above -= 1
             commented = any("#" in lines[i - 1] for i in span) or (
                 above >= 1 and lines[above - 1].strip().startswith("#"))
@@ -283,7 +274,7 @@ def unjustified_function_level_imports() -> list[str]:
     _, imps = scan()
     bad = []
     for imp in imps:
-        if imp.module_level or imp.importer in PENDING:
+        if imp.module_level:
             continue
         where = f"{imp.importer.replace('.', '/')}:{imp.line}"
         brings = _heavy(imp.externals)

@@ -16,6 +16,13 @@ from typing import Any
 from server.api.errors import Conflict, NotFound
 from server.api.settings import Settings
 from server.api.store import Store
+from server.campaign.mission_trial import run_trial
+from server.campaign.report import write_report
+from server.campaign.runner import make_backend, run_campaign
+from server.campaign.spec import parse_spec
+from server.campaign.spec_loader import load_spec
+from server.campaign.store import CampaignStore
+from server.campaign.trials import expand_trials
 
 log = logging.getLogger(__name__)
 
@@ -44,10 +51,6 @@ class CampaignJobs:
         if not self.settings.campaigns_enabled:
             raise Conflict("campaigns are disabled on this server; start it with "
                            "ROVER_CAMPAIGNS_ENABLED=true, or run `rover campaign run`")
-        from server.campaign.spec import parse_spec
-        from server.campaign.spec_loader import load_spec
-        from server.campaign.trials import expand_trials
-
         parsed = load_spec(spec) if isinstance(spec, str) else parse_spec(spec, "request body")
         parsed = parsed.scaled(trials_scale)
         total = len(expand_trials(parsed))
@@ -65,10 +68,6 @@ class CampaignJobs:
 
     def _run(self, cid: int, spec: Any, out: Path, workers: int) -> None:
         try:
-            from server.campaign.mission_trial import run_trial
-            from server.campaign.report import write_report
-            from server.campaign.runner import make_backend, run_campaign
-
             summary = run_campaign(spec, out, run_trial, backend=make_backend(workers=workers),
                                    progress=False)
             write_report(out)
@@ -90,8 +89,6 @@ class CampaignJobs:
         done, errors = 0, 0
         out = Path(row["out_dir"]) if row["out_dir"] else None
         if out is not None and (out / "campaign.sqlite").is_file():
-            from server.campaign.store import CampaignStore
-
             with CampaignStore(out) as cs:
                 recs = cs.records()
             done = len(recs)

@@ -17,6 +17,7 @@ from server.api.errors import Unavailable, redact_paths
 from server.api.goal_list import Goal
 from server.api.settings import Settings
 from server.autonomy.errors import InvalidInput, OutsideMap
+from server.autonomy.rover_spec import DEFAULT_SPEC
 
 SITE_NAMES: dict[int, str] = {1: "benign", 2: "rough", 3: "ridges"}
 ELEVATION_CACHE_KEEP = 8  # elevation grids kept per map (one per resolution asked)
@@ -66,7 +67,7 @@ class SiteMaps:
         with self._locks[site_id]:
             e = self._entries[site_id]
             if e.site is None:
-                from server.sim.sites import generate_site
+                from server.sim.sites import generate_site  # open3d, trimesh: on first use
 
                 e.site = generate_site(site_id, seed=self.settings.seed,
                                        size_m=self.settings.site_size_m)
@@ -91,6 +92,7 @@ class SiteMaps:
             with self._state_lock:
                 e.state, e.detail = "building", ""
             try:
+                # the map builder (open3d, trimesh) loads on the first map, not with the app
                 from server.sim.site_map import load_or_build_site_map
 
                 tmap = load_or_build_site_map(site_id, self.settings.seed,
@@ -146,6 +148,7 @@ class SiteMaps:
             if not (0.0 <= g.x <= size and 0.0 <= g.y <= size):
                 raise OutsideMap(f"{what} {i} at ({g.x:.2f}, {g.y:.2f}) m is off site {site_id},"
                                  f" which spans x, y in [0, {size:g}] m; pick a point inside it")
+        # ompl and numba (the planner's endpoint checks) load on the first goal check
         from server.autonomy.planner.endpoints import settle_endpoint
         from server.autonomy.planner.sampler import StateValidity
 
@@ -160,8 +163,7 @@ class SiteMaps:
         with self._locks[site_id]:
             e = self._entries[site_id]
             if e.settler is None:
-                from server.autonomy.rover_spec import DEFAULT_SPEC
-                from server.autonomy.settle import Settler
+                from server.autonomy.settle import Settler  # numba: on the first settle
 
                 e.settler = Settler(tmap, DEFAULT_SPEC)
             return e.settler

@@ -12,8 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from server.autonomy.errors import InvalidInput
 from server.campaign.provenance import provenance
 from server.campaign.trials import TrialConfig
+from server.mission import MissionConfig, run_mission
 
 TRACE_SAMPLES = 800
 """Most trace samples kept per trial for the figures."""
@@ -60,23 +62,20 @@ def resolve_goals(trial: TrialConfig) -> list[tuple[float, float]] | None:
     """
     if trial.goals is not None:
         return [tuple(g) for g in trial.goals]  # type: ignore[misc]
-    from server.sim.sites import generate_site
+    from server.sim.sites import generate_site  # open3d, trimesh: only to draw goals
 
     site = generate_site(trial.site_id, trial.seed, trial.size_m)
     count = MULTI_GOALS if trial.goal_count == "multi" else 1
     if trial.leg_m is not None:
         return list(goal_draw(trial).goals)
     if site.mission is None or not site.mission.goals:
-        from server.autonomy.errors import InvalidInput
-
         raise InvalidInput(f"site {trial.site_id} seed {trial.seed} suggests no goal: give goal_sets")
     return [(float(x), float(y)) for x, y in site.mission.goals[:count]]
 
 
-def mission_config(trial: TrialConfig, goals: list[tuple[float, float]] | None = None) -> Any:
-    """The MissionConfig of a trial (imports the simulator); ``goals`` None resolves them."""
-    from server.mission import MissionConfig
-
+def mission_config(trial: TrialConfig,
+                   goals: list[tuple[float, float]] | None = None) -> MissionConfig:
+    """The MissionConfig of a trial; ``goals`` None resolves them (generating the site)."""
     return MissionConfig(
         site_id=trial.site_id, seed=trial.seed, size_m=trial.size_m,
         goals=resolve_goals(trial) if goals is None else goals,
@@ -113,8 +112,7 @@ def figure_payload(result: Any) -> dict[str, Any]:
 
 def run_trial(trial: TrialConfig) -> dict[str, Any]:
     """Run one trial with the real simulator; the runner's default trial function."""
-    from server.mission import run_mission
-    from server.sim.mission_world import open_sim_world
+    from server.sim.mission_world import open_sim_world  # pybullet: in the trial process only
 
     draw = goal_draw(trial)
     result = run_mission(mission_config(trial, None if draw is None else list(draw.goals)),

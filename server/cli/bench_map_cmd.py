@@ -17,7 +17,10 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from server.cli.bench import bench_subparsers
+from server.sim.site import Site
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -36,8 +39,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _query_rates(tmap: Any, n: int, seed: int) -> dict[str, float]:
     """Median (of 3) million queries/s of distance/gradient/observed (wall and per CPU-second),
     on points uniform in the map box and on points within 0.5 m of the surface."""
-    import numpy as np
-
     rng = np.random.default_rng(seed)
     uniform = rng.uniform(tmap.bounds_min, tmap.bounds_max, (n, 3))
     base = tmap.surface_points[rng.integers(0, len(tmap.surface_points), n)]
@@ -60,9 +61,7 @@ def _query_rates(tmap: Any, n: int, seed: int) -> dict[str, float]:
 
 
 def _child(mesh_path: str, args: dict[str, Any], queue: Any) -> None:
-    import numpy as np
-
-    from server.sim.site import Site
+    # the simulator's map builder (open3d, trimesh): in the measured child only
     from server.sim.site_map import build_site_map, site_map_summary
 
     with np.load(mesh_path) as z:
@@ -86,8 +85,7 @@ def _child(mesh_path: str, args: dict[str, Any], queue: Any) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import numpy as np
-
+    # the site generator and map builder (open3d, trimesh): only for this command
     from server.sim.site_map import validate_site_args
     from server.sim.sites import generate_site
 

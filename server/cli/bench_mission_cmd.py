@@ -22,6 +22,7 @@ from server.autonomy.seeds import protocol_seeds, seeds_kind
 from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 from server.cli.mission_cmd import parse_goal
+from server.mission import MissionConfig, run_mission
 from server.mission.config import PLAN_BUDGETS
 
 SUMMARY_KEYS = ("status", "failure_class", "distance_m", "rot_distance_m",
@@ -72,12 +73,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace, **over: Any) -> dict[str, Any]:
-    from server.mission import MissionConfig, run_mission
-    from server.sim.mission_world import open_sim_world
+    from server.sim.mission_world import open_sim_world  # pybullet: only when a mission runs
 
     goals = None if not args.goal else [parse_goal(g) for g in args.goal]
     if goals is None and getattr(args, "goal_count", "all") == "first":
-        from server.sim.sites import generate_site
+        from server.sim.sites import generate_site  # open3d, trimesh: only to draw goals
 
         site = generate_site(args.site, over.get("seed", 0), args.size)
         if site.mission is not None and site.mission.goals:

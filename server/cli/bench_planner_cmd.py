@@ -18,10 +18,15 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.autonomy.settle import Settler
 from server.cli.bench import bench_subparsers
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    # ompl: the planner package, its names included, loads only for this command
     from server.autonomy.planner import PLANNER_NAMES
 
     group = bench_subparsers(subparsers)
@@ -56,6 +61,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _planner(args: argparse.Namespace) -> int:
+    # ompl (the planners) and the simulator's map builder (open3d): only for this command
     from server.autonomy.planner import Planner
     from server.autonomy.planner.bench_pool import run_in_workers
     from server.autonomy.planner.benchmark import (
@@ -118,10 +124,7 @@ def _planner(args: argparse.Namespace) -> int:
 
 
 def _settle(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from server.autonomy.rover_spec import DEFAULT_SPEC
-    from server.autonomy.settle import Settler
+    # the simulator's map builder (open3d, trimesh): only for this command
     from server.sim.site_map import load_or_build_site_map
 
     tmap = load_or_build_site_map(args.site, seed=args.seed, size_m=args.size)

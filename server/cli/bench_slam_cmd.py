@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 
+from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.cli.bench import bench_subparsers
 
 
@@ -41,8 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    import time
-
+    # the simulator (open3d, trimesh) and the SLAM libraries (small_gicp): only for this
     from server.sim.site_map import load_or_build_site_map
     from server.sim.sites import generate_site
     from server.sim.slam_bench import SlamBenchConfig, run_slam_bench
@@ -61,7 +62,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _libs(args: argparse.Namespace) -> int:
-    from server.autonomy.rover_spec import DEFAULT_SPEC
+    # the simulator (open3d, trimesh) and the SLAM libraries (small_gicp): only for this
     from server.sim.sites import generate_site
     from server.sim.slam_lib_compare import BACKENDS, compare_odometry
 

@@ -17,6 +17,11 @@ import signal
 import sys
 from typing import Any
 
+from server.campaign.mission_trial import run_trial
+from server.campaign.report import write_report
+from server.campaign.runner import make_backend, run_campaign
+from server.campaign.spec_loader import load_spec
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("campaign", help="run and report trial campaigns (Table I)")
@@ -40,10 +45,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from server.campaign.mission_trial import run_trial
-    from server.campaign.runner import make_backend, run_campaign
-    from server.campaign.spec_loader import load_spec
-
     spec = load_spec(args.spec)
     if args.trials_scale != 1.0:
         spec = spec.scaled(args.trials_scale)
@@ -65,8 +66,6 @@ def _run(args: argparse.Namespace) -> int:
            "total": summary.total, "ran": summary.ran, "skipped": summary.skipped,
            "errors": summary.errors, "wall_s": round(summary.wall_s, 1)}
     if not args.no_report:
-        from server.campaign.report import write_report
-
         files = write_report(args.out)
         out["report"] = str(files.markdown)
         out["table1_missing"] = files.missing
@@ -75,8 +74,6 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from server.campaign.report import write_report
-
     files = write_report(args.dir, figures=not args.no_figures)
     print(json.dumps({"report": str(files.markdown), "csv": [str(p) for p in files.csvs],
                       "figures": [str(p) for p in files.figures],

@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 
 from server.autonomy.errors import InvalidInput
+from server.mission import run_mission
 from server.mission.config import PLAN_BUDGETS, MissionConfig
 
 JSON_KEYS = ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
@@ -68,14 +69,13 @@ def config_from_args(args: argparse.Namespace) -> MissionConfig:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from server.mission import run_mission
-    from server.sim.mission_world import open_sim_world
+    from server.sim.mission_world import open_sim_world  # pybullet: only when a mission runs
 
     cfg = config_from_args(args)
     cfg.validate()
     result = run_mission(cfg, open_sim_world)
     if cfg.out_dir is not None:
-        from server.campaign.mission_figures import plot_mission
+        from server.campaign.mission_figures import plot_mission  # matplotlib: figures only
 
         goals = [(float(g[0]), float(g[1])) for g in result.trace.get("goals", [])]
         plot_mission(result.trace, result.plans, goals, cfg.out_dir,

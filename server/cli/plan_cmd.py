@@ -16,6 +16,8 @@ import math
 from typing import Any
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.terrain_map import TerrainMap
+from server.campaign.plan_figure import save_plan_figure
 
 
 def parse_pose(text: str, what: str, need_yaw: bool) -> tuple[float, ...]:
@@ -31,6 +33,7 @@ def parse_pose(text: str, what: str, need_yaw: bool) -> tuple[float, ...]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
+    # ompl: the planner package, its names included, loads only for this command
     from server.autonomy.planner import PLANNER_NAMES
 
     p = subparsers.add_parser("plan", help="plan a rover path (settled SE(3) poses, modes)")
@@ -61,10 +64,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def load_map(args: argparse.Namespace) -> Any:
     """The TerrainMap named by --map or --site/--seed/--size."""
     if args.map:
-        from server.autonomy.terrain_map import TerrainMap
-
         return TerrainMap.load(args.map)
-    from server.sim.site_map import load_or_build_site_map
+    from server.sim.site_map import load_or_build_site_map  # open3d, trimesh: --site only
 
     return load_or_build_site_map(args.site, seed=args.seed, size_m=args.size)
 
@@ -78,17 +79,15 @@ def _run(args: argparse.Namespace) -> int:
                   stop_at_first=args.stop_at_first, seed=args.seed, allow_partial=args.partial,
                   lattice_fallback=args.lattice_fallback)
     if args.subprocess:
-        from server.autonomy.planner import plan_in_subprocess
+        from server.autonomy.planner import plan_in_subprocess  # ompl: only when planning
 
         src = args.map if args.map else tmap.metadata.get("cache_dir", tmap)
         path = plan_in_subprocess(src, start, goals, **kwargs)
     else:
-        from server.autonomy.planner import Planner
+        from server.autonomy.planner import Planner  # ompl: only when planning
 
         path = Planner(tmap).plan(start, goals, **kwargs)
     if args.figure:
-        from server.campaign.plan_figure import save_plan_figure
-
         save_plan_figure(tmap, path, args.figure, start=start, goals=goals)
     if args.json:
         print(json.dumps(path.to_dict()))

@@ -16,6 +16,11 @@ import sys
 from typing import Any
 from urllib.parse import quote
 
+from pydantic import SecretStr
+
+from server.api.settings import Settings, check_bind
+from server.autonomy.rover_spec import DEFAULT_SPEC
+
 log = logging.getLogger("rover.serve")
 
 
@@ -38,8 +43,6 @@ def add_serve_arguments(p: argparse.ArgumentParser) -> None:
 
 def settings_from_args(args: argparse.Namespace) -> Any:
     """Settings from the environment / .env, overridden by the command-line flags."""
-    from server.api.settings import Settings
-
     overrides = {k: v for k, v in (("host", args.host), ("port", args.port),
                                    ("console_port", args.console_port), ("site", args.site))
                  if v is not None}
@@ -57,8 +60,6 @@ def start_console(manager: Any, host: str, port: int) -> Any | None:
     if start is None:
         log.warning("server.console has no start_console yet; serving the API only")
         return None
-    from server.autonomy.rover_spec import DEFAULT_SPEC
-
     return start(manager, DEFAULT_SPEC, host, port)
 
 
@@ -81,17 +82,15 @@ def ensure_token(settings: Any) -> tuple[Any, bool]:
     """
     if settings.token is not None or not settings.generate_token:
         return settings, False
-    from pydantic import SecretStr
-
     return settings.model_copy(update={"api_token": SecretStr(secrets.token_urlsafe(24))}), True
 
 
 def serve(args: argparse.Namespace, banner: str = "rover serve") -> int:
     """Build the app, prebuild the site map, start the console, run uvicorn until stopped."""
+    # the web stack (uvicorn, fastapi) loads only when serving
     import uvicorn
 
     from server.api.app import create_app
-    from server.api.settings import check_bind
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     settings = settings_from_args(args)

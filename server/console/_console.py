@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from server.api.goal_list import Goal
 from server.api.security import WILDCARD_HOSTS, allowed_hosts
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
@@ -79,8 +80,6 @@ class Console:
         if hit is None:
             self.panel.status.content = "click missed the terrain"
             return
-        from server.api.goal_list import Goal
-
         try:
             self.manager.goals.add(Goal(hit[0], hit[1]))
             self.panel.status.content = f"goal added at ({hit[0]:.2f}, {hit[1]:.2f}) m"

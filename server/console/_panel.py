@@ -14,6 +14,7 @@ import numpy as np
 import viser
 import viser.uplot
 
+from server.api.mission_manager import MissionOptionsSpec
 from server.console._colors import legend_markdown
 
 PLANNERS = ("abitstar", "bitstar", "aitstar", "eitstar", "rrtstar", "rrtconnect")
@@ -76,9 +77,7 @@ class ControlPanel:
                 title="motor currents", aspect=2.0)
 
     # ---- actions (all through the manager) ----------------------------------------------
-    def _options(self) -> Any:
-        from server.api.mission_manager import MissionOptionsSpec
-
+    def _options(self) -> MissionOptionsSpec:
         return MissionOptionsSpec(
             modes=int(self.modes.value), map_kind=str(self.map_kind.value),
             localizer=str(self.localizer.value), recovery=bool(self.recovery.value),

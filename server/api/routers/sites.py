@@ -22,6 +22,7 @@ from server.api.schemas import (
     StartModel,
 )
 from server.api.site_maps import SITE_NAMES, SiteMaps
+from server.api.store import json_safe
 from server.autonomy.errors import InvalidInput
 
 router = APIRouter(prefix="/sites", tags=["sites"])
@@ -41,8 +42,6 @@ def _metadata(site_maps: SiteMaps, site_id: int) -> MapMetadataModel:
     if tmap is None:
         return MapMetadataModel(site_id=site_id, state=state, detail=detail)  # type: ignore[arg-type]
     lo, hi = np.asarray(tmap.bounds_min, float), np.asarray(tmap.bounds_max, float)
-    from server.api.store import json_safe
-
     return MapMetadataModel(
         site_id=site_id, state=state, detail=detail,  # type: ignore[arg-type]
         resolution_m=float(tmap.resolution_m), shape=[int(n) for n in tmap.shape],
