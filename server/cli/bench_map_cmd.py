@@ -1,6 +1,6 @@
 """``rover bench map``: wall time and peak RSS of survey + ESDF, and TerrainMap query rates.
 
-The map is built in a fresh (spawned) process that reads the site mesh, so its peak RSS
+The map is built in a fresh (spawned) child process that reads the site mesh, so its peak RSS
 (``ru_maxrss``) covers the survey and the ESDF only, not the site generator. JSON on stdout.
 """
 
@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
-import os
-import queue as queue_mod
 import resource
 import tempfile
 import time
@@ -19,8 +16,13 @@ from typing import Any
 
 import numpy as np
 
+from server.autonomy.errors import EuropaNavError
+from server.childproc import Channel, run_in_child
 from server.cli.bench import bench_subparsers
 from server.sim.site import Site
+
+CHILD_LIMIT_S = 6 * 3600.0
+"""Longest the measured map build may take (s) before its process is killed."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -60,7 +62,8 @@ def _query_rates(tmap: Any, n: int, seed: int) -> dict[str, float]:
     return out
 
 
-def _child(mesh_path: str, args: dict[str, Any], queue: Any) -> None:
+def _child(channel: Channel, mesh_path: str, args: dict[str, Any]) -> dict[str, Any]:
+    """The measured process: build the map, time its queries, return the numbers."""
     # the simulator's map builder (open3d, trimesh): in the measured child only
     from server.sim.site_map import build_site_map, site_map_summary
 
@@ -78,10 +81,7 @@ def _child(mesh_path: str, args: dict[str, Any], queue: Any) -> None:
         **site_map_summary(build.tmap),
     }
     result.update(_query_rates(build.tmap, args["queries"], args["seed"]))
-    queue.put(result)
-    queue.close()
-    queue.join_thread()
-    os._exit(0)  # open3d can crash in C++ destructors at exit; the result is delivered
+    return result  # the child then ends with os._exit: open3d can crash at interpreter exit
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -96,21 +96,9 @@ def _run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         mesh = Path(tmp) / "mesh.npz"
         np.savez(mesh, vertices=site.vertices, triangles=site.triangles)
-        ctx = mp.get_context("spawn")
-        queue = ctx.Queue()
         child_args = {k: getattr(args, k) for k in ("site", "seed", "size", "resolution", "queries")}
-        proc = ctx.Process(target=_child, args=(str(mesh), child_args, queue))
-        proc.start()
-        result = None
-        while result is None:
-            try:
-                result = queue.get(timeout=2.0)
-            except queue_mod.Empty:
-                if not proc.is_alive():
-                    raise RuntimeError(
-                        f"map bench worker died (exit code {proc.exitcode})"
-                    ) from None
-        proc.join()
+        result = run_in_child(_child, str(mesh), child_args, name="map bench worker",
+                              timeout_s=CHILD_LIMIT_S, reraise=(EuropaNavError,))
     out = {
         "bench": "map",
         "site_id": args.site,

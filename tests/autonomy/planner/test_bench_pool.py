@@ -32,3 +32,16 @@ def test_bad_worker_arguments_are_rejected(tmp_path: Path) -> None:
         run_in_workers({"a": tmp_path}, q, ["abitstar"], 0.1, 0, workers=0)
     with pytest.raises(InvalidInput, match="map folder"):
         run_in_workers({}, q, ["abitstar"], 0.1, 0, workers=1)
+
+
+def test_a_task_that_fails_in_its_worker_is_a_failed_row_and_the_rest_go_on(
+        mild_map: TerrainMap, tmp_path: Path) -> None:
+    d = tmp_path / "mild"
+    mild_map.save(d)
+    (tmp_path / "empty").mkdir()
+    queries = [Query("empty", (2.0, 5.0, 0.0), (5.0, 5.5, 0.0)),
+               Query("mild", (2.0, 5.0, 0.0), (5.0, 5.5, 0.0))]
+    rows = run_in_workers({"mild": d, "empty": tmp_path / "empty"}, queries, ["rrtconnect"],
+                          time_s=0.5, seed=0, workers=1)
+    assert rows[0]["success"] is False and rows[0]["error"].startswith("MapBuildError: no map at")
+    assert rows[1]["success"] is True and rows[1]["error"] == ""
