@@ -1,5 +1,5 @@
-"""What the autonomy sees, drawn over the scene: failure and recovery markers, the localizer's
-estimate beside the true pose, a follow-the-rover camera, the planner's best cost over its
+"""What the autonomy sees, drawn over the scene: failure and recovery markers, the
+navigator's keep-outs as discs, the localizer's estimate beside the true pose, a follow-the-rover camera, the planner's best cost over its
 planning time, and the mission history.
 
 Everything comes from the manager's telemetry and store (the console owns no mission state):
@@ -23,6 +23,7 @@ from server.autonomy.transforms import Pose
 FAILURE_COLOR = (235, 40, 40)
 RECOVERY_COLOR = (40, 200, 120)
 ESTIMATE_COLOR = (250, 210, 40)
+KEEP_OUT_COLOR = (255, 90, 30)
 HISTORY_ROWS = 8
 FOLLOW_BACK_M, FOLLOW_UP_M = 6.0, 4.0  # follow camera: behind and above R (m)
 
@@ -136,6 +137,8 @@ class Overlays:
         self._mission: int | None = None
         self._nodes: list[Any] = []
         self._estimate: Any = None
+        self._keep_outs: list[tuple[float, float, float]] = []
+        self._keep_out_nodes: list[Any] = []
         self._follow: set[int] = set()
         self._lock = threading.Lock()
         with server.gui.add_folder("Planner"):
@@ -190,6 +193,7 @@ class Overlays:
                                                    position=(m.x, m.y, m.z + 0.6)))
             self._nodes.append(scene.add_label(f"/events/e{k}_label", m.label,
                                                position=(m.x, m.y, m.z + 1.0)))
+        self.show_keep_outs(tel.get("keep_outs") or [])
         est = tel.get("estimate")
         if isinstance(est, dict):
             pose = Pose.from_dict(est)
@@ -203,6 +207,28 @@ class Overlays:
         truth = tel.get("world_from_rover")
         if isinstance(truth, dict):
             self.follow(Pose.from_dict(truth))
+
+    def show_keep_outs(self, keep_outs: list[dict[str, Any]]) -> None:
+        """The navigator's keep-outs as translucent discs at their tops (redrawn on change)."""
+        discs = [(float(k["x"]), float(k["y"]), float(k["radius_m"])) for k in keep_outs
+                 if isinstance(k, dict) and all(isinstance(k.get(f), int | float)
+                                                for f in ("x", "y", "radius_m"))]
+        if discs == self._keep_outs:
+            return
+        for node in self._keep_out_nodes:
+            node.remove()
+        self._keep_out_nodes = []
+        scene = self._server.scene
+        for i, (k, (x, y, r)) in enumerate(zip(keep_outs, discs, strict=False)):
+            z = k.get("z_top_m")
+            z = float(z) if isinstance(z, int | float) and math.isfinite(z) else 0.0
+            self._keep_out_nodes.append(scene.add_cylinder(
+                f"/keep_outs/k{i}", radius=r, height=0.06, color=KEEP_OUT_COLOR, opacity=0.45,
+                position=(x, y, z + 0.03), cast_shadow=False))
+            self._keep_out_nodes.append(scene.add_label(
+                f"/keep_outs/k{i}_label", f"keep-out {i + 1}: {k.get('kind') or '?'}",
+                position=(x, y, z + 0.4)))
+        self._keep_outs = discs
 
     def show_plan(self, plan: dict[str, Any] | None) -> None:
         """The plan's best cost over planning time (each improvement) and a rounded summary."""

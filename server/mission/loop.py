@@ -66,7 +66,7 @@ def _telemetry(tick: NavTick, truth_pose: Pose, speed: float, rec: MissionRecord
         recoveries=nav.recoveries, localization_health=tick.health,
         wheel4_contact_z_m=z4_exe, wheel4_planned_z_m=z4_plan,
         motor_current_max_a=float(cur.max()), motor_current_mean_a=float(cur.mean()),
-        new_plan=new_plan)
+        new_plan=new_plan, keep_outs=[k.to_dict() for k in nav.keep_outs])
 
 
 def run_mission(config: MissionConfig, open_world: WorldFactory,

@@ -39,6 +39,8 @@ class Telemetry:
         motor_current_max_a: Largest |motor current| over all joints (A).
         motor_current_mean_a: Mean |motor current| over all joints (A).
         new_plan: The PlannedPath produced since the previous telemetry, else None.
+        keep_outs: The navigator's keep-out discs so far (``KeepOut.to_dict()`` each: x, y,
+            radius_m, z_top_m in G, kind).
     """
 
     t_s: float
@@ -59,6 +61,7 @@ class Telemetry:
     motor_current_max_a: float
     motor_current_mean_a: float
     new_plan: PlannedPath | None = None
+    keep_outs: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -73,6 +76,7 @@ class Telemetry:
             "motor_current_max_a": self.motor_current_max_a,
             "motor_current_mean_a": self.motor_current_mean_a,
             "new_plan": None if self.new_plan is None else self.new_plan.to_dict(),
+            "keep_outs": [dict(k) for k in self.keep_outs],
         }
 
 

@@ -196,7 +196,8 @@ def test_a_crash_in_the_mission_process_is_logged_not_served(
     """The mission's error message has no traceback; the traceback goes to the log."""
     from server.api.mission_worker import MissionRun
 
-    run = MissionRun({"site_id": 1, "no_such_field": 1})  # MissionConfig(**...) raises
+    run = MissionRun({"site_id": 1, "no_such_field": 1}, wall_limit_s=60.0,  # config raises
+                     stop_grace_s=5.0)
     run.start()
     with caplog.at_level("DEBUG"):
         msgs = list(run.messages())

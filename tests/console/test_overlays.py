@@ -76,6 +76,14 @@ def test_console_draws_what_the_telemetry_says(manager) -> None:  # type: ignore
         manager._on_telemetry(_tel(5.0, 3.0, failures=1, recoveries=1))
         console.sync()
         assert [m.kind for m in console.overlays.markers] == ["disengagement", "recovery"]
+        assert console.overlays._keep_out_nodes == []
+        tel = _tel(6.0, 3.2, failures=1, recoveries=1)
+        tel["keep_outs"] = [{"x": 3.0, "y": 2.0, "radius_m": 0.4, "z_top_m": 0.5,
+                             "kind": "hub_snag"}]
+        manager._on_telemetry(tel)
+        console.sync()
+        assert console.overlays._keep_outs == [(3.0, 2.0, 0.4)]
+        assert len(console.overlays._keep_out_nodes) == 2  # the disc and its label
         assert "estimate 0.50 m from truth" in console.panel.telemetry.content
         assert "energy: 1.2 kJ/m" in console.panel.telemetry.content
         assert f"#{mid} site 1: **completed**, 3.0 m [report](" in console.overlays.history.content

@@ -48,3 +48,6 @@ def test_result_json_flattens_metrics() -> None:
     t = Telemetry(1.0, Pose(0, 0, 0), Pose(0, 0, 0), "drive", 2, 0, "passive", 0.1, 1.0, 20.0,
                   0, 0, "ok", 0.1, 0.12, 3.0, 1.0)
     assert t.to_dict()["estimate"]["qw"] == 1.0
+    assert t.to_dict()["keep_outs"] == []
+    t.keep_outs = [{"x": 1.0, "y": 2.0, "radius_m": 0.3, "z_top_m": 0.4, "kind": "hub_snag"}]
+    assert t.to_dict()["keep_outs"][0]["radius_m"] == 0.3
