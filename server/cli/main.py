@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.site_cmd",
     "server.cli.bench_sites_cmd",
     "server.cli.bench_mission_cmd",
+    "server.cli.bench_memory_cmd",
     "server.cli.bench_api_cmd",
     "server.cli.bench_slam_cmd",
     "server.cli.campaign_cmd",

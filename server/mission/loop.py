@@ -129,12 +129,12 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
     m: dict[str, Any] = dict(rec.metrics(spec, nav.plans, energy.total_j, nav.failures,
                                          nav.recoveries, len(nav.events), nav.plan_wall_s,
                                          completed).to_dict())
-    m.update({"wall_s": time.perf_counter() - wall0, "sim_s": rec.t_s[-1] if rec.t_s else 0.0,
+    m.update({"wall_s": time.perf_counter() - wall0, "sim_s": float(rec.t_s[-1]) if len(rec) else 0.0,
               "goals_reached": nav.goal_index, "n_plans": len(nav.plans),
               "keep_outs": [k.to_dict() for k in nav.keep_outs],
               "loop_wall_s": loop_wall_s, "timings_s": dict(nav.timings_s),
               **truth_summary})
-    loop_sim_s = rec.t_s[-1] - rec.t_s[0] if len(rec.t_s) > 1 else 0.0
+    loop_sim_s = float(rec.t_s[-1] - rec.t_s[0]) if len(rec) > 1 else 0.0
     m["loop_sim_s"] = loop_sim_s
     m["realtime_factor"] = loop_sim_s / loop_wall_s if loop_wall_s > 0 else None
     # CPU-time based factor: robust to other jobs sharing the cores (threads add up).

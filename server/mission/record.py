@@ -18,44 +18,83 @@ from server.autonomy.path import PlannedPath
 from server.autonomy.rover_io import GroundTruth
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
+from server.mission.columns import Columns
 
 TRACKING_PHASES = frozenset({"steer", "drive", "reached"})
 
 
 class MissionRecord:
-    """Accumulates one sample per control tick."""
+    """Accumulates one sample per control tick, as columns (``server.mission.columns``).
+
+    The per-tick fields read as arrays: ``t_s`` (N,), ``truth_xyz`` (N, 3), ``truth_yaw``
+    (N,), ``estimate_xyz`` (N, 3), ``contacts`` (N, 4, 3), ``plan_index`` (N,) (index into
+    plans, -1 when not tracking), ``planned_wheel4_z`` (N,) (NaN when none); ``track`` is
+    the list of truth Poses, built when asked for.
+    """
 
     def __init__(self) -> None:
-        self.t_s: list[float] = []
-        self.truth_xyz: list[np.ndarray] = []
-        self.truth_yaw: list[float] = []
-        self.estimate_xyz: list[np.ndarray] = []
-        self.contacts: list[np.ndarray] = []
-        self.plan_index: list[int] = []  # index into plans, -1 when not tracking
-        self.planned_wheel4_z: list[float] = []
-        self.track: list[Pose] = []
+        f8 = np.float64
+        self._cols = Columns({"t_s": ((), f8), "truth_xyz": ((3,), f8), "truth_q": ((4,), f8),
+                              "truth_yaw": ((), f8), "estimate_xyz": ((3,), f8),
+                              "contacts": ((4, 3), f8), "plan_index": ((), np.int64),
+                              "planned_wheel4_z": ((), f8)})
         self._distance_m = 0.0  # running sum of the truth track's steps (m)
+
+    def __len__(self) -> int:
+        return len(self._cols)
 
     def add(self, truth: GroundTruth, estimate: Pose, phase: str, plans: list[PlannedPath],
             nearest_index: int) -> float | None:
         """Record one tick; returns the planned wheel-4 contact z at the nearest path pose."""
         pose = truth.world_from_rover
-        self.t_s.append(float(truth.t_s))
-        if self.truth_xyz:
-            self._distance_m += float(np.linalg.norm(pose.position - self.truth_xyz[-1]))
-        self.truth_xyz.append(pose.position)
-        self.truth_yaw.append(pose.yaw)
-        self.estimate_xyz.append(estimate.position)
-        self.contacts.append(np.asarray(truth.contacts_world, dtype=float).copy())
-        self.track.append(pose)
+        xyz = pose.position
+        if len(self._cols):
+            self._distance_m += float(np.linalg.norm(xyz - self._cols.last("truth_xyz")))
         tracking = phase in TRACKING_PHASES and len(plans) > 0
-        self.plan_index.append(len(plans) - 1 if tracking else -1)
         z4 = None
         if tracking and plans[-1].poses:
             i = min(max(nearest_index, 0), len(plans[-1].poses) - 1)
             z4 = float(plans[-1].poses[i].contacts_world[3, 2])
-        self.planned_wheel4_z.append(np.nan if z4 is None else z4)
+        self._cols.append(t_s=float(truth.t_s), truth_xyz=xyz,
+                          truth_q=(pose.qw, pose.qx, pose.qy, pose.qz), truth_yaw=pose.yaw,
+                          estimate_xyz=estimate.position, contacts=truth.contacts_world,
+                          plan_index=len(plans) - 1 if tracking else -1,
+                          planned_wheel4_z=np.nan if z4 is None else z4)
         return z4
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self._cols.view("t_s")
+
+    @property
+    def truth_xyz(self) -> np.ndarray:
+        return self._cols.view("truth_xyz")
+
+    @property
+    def truth_yaw(self) -> np.ndarray:
+        return self._cols.view("truth_yaw")
+
+    @property
+    def estimate_xyz(self) -> np.ndarray:
+        return self._cols.view("estimate_xyz")
+
+    @property
+    def contacts(self) -> np.ndarray:
+        return self._cols.view("contacts")
+
+    @property
+    def plan_index(self) -> np.ndarray:
+        return self._cols.view("plan_index")
+
+    @property
+    def planned_wheel4_z(self) -> np.ndarray:
+        return self._cols.view("planned_wheel4_z")
+
+    @property
+    def track(self) -> list[Pose]:
+        """Truth poses of R in G, one per tick (built on each call)."""
+        xyz, q = self._cols.view("truth_xyz"), self._cols.view("truth_q")
+        return [Pose(*map(float, p), *map(float, r)) for p, r in zip(xyz, q, strict=True)]
 
     def distance_m(self) -> float:
         """Distance driven so far along the truth track (m), kept as a running sum: the
@@ -68,7 +107,7 @@ class MissionRecord:
         idx = np.asarray(self.plan_index, dtype=int)
         if len(idx) == 0 or not np.any(idx >= 0):
             return None
-        exe = np.asarray(self.contacts)
+        exe = self.contacts
         sq: list[np.ndarray] = []
         for k in np.unique(idx[idx >= 0]):
             planned = np.array([pp.contacts_world for pp in plans[int(k)].poses])
@@ -85,8 +124,7 @@ class MissionRecord:
                 failures: int, recoveries: int, raw_events: int, plan_time_s: float,
                 completed: bool) -> TrialMetrics:
         m = compute_trial_metrics(
-            spec, np.asarray(self.t_s), np.asarray(self.truth_xyz).reshape(-1, 3),
-            np.asarray(self.truth_yaw), None, None, energy_j, failures, recoveries,
+            spec, self.t_s, self.truth_xyz, self.truth_yaw, None, None, energy_j, failures, recoveries,
             raw_events, plan_time_s, completed)
         m.rmse_wheel_contact_m = self.contact_rmse(plans)
         return m
@@ -94,11 +132,11 @@ class MissionRecord:
     def trace(self) -> dict[str, Any]:
         """Arrays for figures (see server/campaign/mission_figures.py)."""
         return {
-            "t_s": np.asarray(self.t_s),
-            "truth_xyz": np.asarray(self.truth_xyz).reshape(-1, 3),
-            "truth_yaw": np.asarray(self.truth_yaw),
-            "estimate_xyz": np.asarray(self.estimate_xyz).reshape(-1, 3),
-            "contacts": np.asarray(self.contacts).reshape(-1, 4, 3),
-            "planned_wheel4_z": np.asarray(self.planned_wheel4_z, dtype=float),
-            "plan_index": np.asarray(self.plan_index, dtype=int),
+            "t_s": self.t_s.copy(),
+            "truth_xyz": self.truth_xyz.copy(),
+            "truth_yaw": self.truth_yaw.copy(),
+            "estimate_xyz": self.estimate_xyz.copy(),
+            "contacts": self.contacts.copy(),
+            "planned_wheel4_z": self.planned_wheel4_z.copy(),
+            "plan_index": self.plan_index.astype(int),
         }
