@@ -1,4 +1,4 @@
-"""``rover bench map``: wall time and peak RSS of survey + ESDF, and TerrainMap query rates.
+"""``rover bench map``: survey + ESDF wall time and peak RSS, the stand layer, query rates.
 
 The map is built in a fresh (spawned) child process that reads the site mesh, so its peak RSS
 (``ru_maxrss``) covers the survey and the ESDF only, not the site generator. JSON on stdout.
@@ -80,8 +80,35 @@ def _child(channel: Channel, mesh_path: str, args: dict[str, Any]) -> dict[str, 
         "returns": build.returns,
         **site_map_summary(build.tmap),
     }
+    result.update(_stand_layer_cost(build.tmap))
     result.update(_query_rates(build.tmap, args["queries"], args["seed"]))
     return result  # the child then ends with os._exit: open3d can crash at interpreter exit
+
+
+def _stand_layer_cost(tmap: Any) -> dict[str, Any]:
+    """Time and memory of the planner's per-map stand layer, after the map is built."""
+    import numpy as np
+
+    from server.autonomy.planner.stand_layer import build_stand_layer
+    from server.autonomy.rover_spec import DEFAULT_SPEC
+    from server.autonomy.settle import Settler
+
+    t0 = time.perf_counter()
+    settler = Settler(tmap, DEFAULT_SPEC)
+    setup_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    settler.settle(np.zeros(1), np.zeros(1), np.zeros(1))  # load (or compile) the settle kernel
+    kernel_s = time.perf_counter() - t0
+    c0 = time.process_time()
+    layer = build_stand_layer(settler)
+    layer_cpu_s = time.process_time() - c0
+    return {
+        "settler_setup_s": setup_s, "settle_kernel_load_s": kernel_s,
+        "stand_layer_s": layer.build_s, "stand_layer_cpu_s": layer_cpu_s, "stand_layer_poses": int(layer.reason.size),
+        "stand_layer_bytes": layer.nbytes,
+        "stand_layer_standable_fraction": float(layer.stand_mask().mean()),
+        "peak_rss_with_layer_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
 
 
 def _run(args: argparse.Namespace) -> int:

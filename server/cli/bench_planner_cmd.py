@@ -67,6 +67,7 @@ def _planner(args: argparse.Namespace) -> int:
     from server.autonomy.planner.benchmark import (
         Query,
         pick_queries,
+        quality_and_pairs,
         run_planner_benchmark,
         summarize,
     )
@@ -116,6 +117,7 @@ def _planner(args: argparse.Namespace) -> int:
         "time_s": args.time, "size_m": args.size, "modes": args.modes, "workers": args.workers,
         "min_dist_m": args.min_dist, "max_dist_m": args.max_dist,
         "query_pick_s": pick_s, "planners": summary, "wall_s": time.perf_counter() - t0,
+        **quality_and_pairs(rows, names),
     }
     if args.rows:
         result["rows"] = rows

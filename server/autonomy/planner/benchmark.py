@@ -151,6 +151,48 @@ def summarize(rows: Sequence[dict[str, Any]], planner_names: Sequence[str]) -> d
     return summary
 
 
+def quality_and_pairs(rows: Sequence[dict[str, Any]], planner_names: Sequence[str],
+                      pair: tuple[str, str] = ("abitstar", "bitstar")) -> dict[str, Any]:
+    """Cost ratios against the best any planner found, and a paired motion-count comparison.
+
+    - ``cost_1s_ratio_to_best``: per planner, the median over queries of its best cost at 1 s
+      divided by the lowest final cost (``cost_10s``: at the end of the run's time) any
+      planner of the run reached on that query; a query it had not solved by 1 s counts as
+      +inf (None when the median is). Queries no planner solved are left out.
+    - ``paired_motions_to_first``: over the queries both planners of ``pair`` solved, the
+      median motions each checked up to its first solution, how many queries, and on how
+      many the first needed fewer (the paper's ABIT* claim).
+    """
+    best: dict[tuple[str, int], float] = {}
+    for r in rows:
+        c = r.get("cost_10s")
+        if c is not None:
+            k = (r["map"], r["query"])
+            best[k] = min(best.get(k, float("inf")), float(c))
+    ratios: dict[str, Any] = {}
+    for name in planner_names:
+        vals = []
+        for r in rows:
+            k = (r["map"], r["query"])
+            if r["planner"] != name or k not in best:
+                continue
+            vals.append(float(r["cost_1s"]) / best[k] if r.get("cost_1s") is not None else float("inf"))
+        ratios[name] = {"queries": len(vals), "median_cost_1s_ratio_to_best": _median(vals)}
+    a, b = pair
+    first = {(r["planner"], r["map"], r["query"]): r.get("motions_to_first_solution") for r in rows
+             if r["success"]}
+    both: list[tuple[int, int]] = []
+    for (p, m, q), n_a in first.items():
+        n_b = first.get((b, m, q))
+        if p == a and n_a is not None and n_b is not None:
+            both.append((int(n_a), int(n_b)))
+    paired = {"planners": list(pair), "queries_both_solved": len(both),
+              f"median_{a}": float(statistics.median([x for x, _ in both])) if both else None,
+              f"median_{b}": float(statistics.median([y for _, y in both])) if both else None,
+              f"{a}_fewer": sum(x < y for x, y in both), f"{b}_fewer": sum(y < x for x, y in both)}
+    return {"cost_1s_ratio_to_best": ratios, "paired_motions_to_first": paired}
+
+
 def run_planner_benchmark(
     planners: dict[str, Planner], queries: Sequence[Query], planner_names: Sequence[str],
     time_s: float, seed: int, modes: int = 2, progress: Any = None,

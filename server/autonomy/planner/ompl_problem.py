@@ -9,12 +9,14 @@ MotionChecker). OMPL's own RNG is seeded by the caller (``ompl.util.RNG.setSeed`
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from ompl import base as ob
 from ompl import geometric as og
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
 
@@ -109,10 +111,22 @@ class LegProblem:
     checker: MotionChecker
     keep: list[Any] = field(default_factory=list)
 
-    def make_planner(self, name: str) -> Any:
-        """A fresh OMPL planner of ``name`` (a key of PLANNER_CLASSES) on this problem."""
+    def make_planner(self, name: str, settings: Mapping[str, Any] | None = None) -> Any:
+        """A fresh OMPL planner of ``name`` (a key of PLANNER_CLASSES) on this problem.
+
+        ``settings``: OMPL setter suffixes and values, e.g. ``{"SamplesPerBatch": 50}`` calls
+        ``setSamplesPerBatch(50)``.
+
+        Raises:
+            InvalidInput: a setting the planner has no setter for.
+        """
         cls = getattr(og, PLANNER_CLASSES[name])
         planner = cls(self.si)
+        for key, value in (settings or {}).items():
+            setter = getattr(planner, f"set{key}", None)
+            if setter is None:
+                raise InvalidInput(f"{name} has no setting {key!r} (no set{key} in OMPL's {cls.__name__})")
+            setter(value)
         planner.setProblemDefinition(self.pdef)
         planner.setup()
         return planner

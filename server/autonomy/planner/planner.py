@@ -62,6 +62,8 @@ class Planner:
             whole surface throughout (OMPL then rejects the samples that cannot help).
         use_stand_layer: Sample only near ground where the rover stands at some heading (the
             map's ``stand_layer``, built once per map or loaded from its cache folder).
+        planner_settings: Per planner name, OMPL settings (``LegProblem.make_planner``),
+            e.g. ``{"abitstar": {"SamplesPerBatch": 50}}``; none by default.
     """
 
     def __init__(
@@ -74,10 +76,12 @@ class Planner:
         active_sample_keep: float = 1.0,
         informed_sampling: bool = True,
         use_stand_layer: bool = True,
+        planner_settings: dict[str, dict[str, Any]] | None = None,
     ) -> None:
         self.active_sample_keep = float(active_sample_keep)
         self.informed_sampling = bool(informed_sampling)
         self.use_stand_layer = bool(use_stand_layer)
+        self.planner_settings = dict(planner_settings or {})
         self.map = terrain_map
         self.spec = spec
         self.settler = Settler(terrain_map, spec, settle_config)
@@ -253,7 +257,7 @@ class Planner:
 
         callback = ob.ReportIntermediateSolutionFn(on_solution)
         problem.pdef.setIntermediateSolutionCallback(callback)
-        ompl_planner = problem.make_planner(planner)
+        ompl_planner = problem.make_planner(planner, self.planner_settings.get(planner))
         if allow_partial and hasattr(ompl_planner, "setConsiderApproximateSolutions"):
             ompl_planner.setConsiderApproximateSolutions(True)
         deadline = [0.0]

@@ -45,3 +45,25 @@ def test_a_task_that_fails_in_its_worker_is_a_failed_row_and_the_rest_go_on(
                           time_s=0.5, seed=0, workers=1)
     assert rows[0]["success"] is False and rows[0]["error"].startswith("MapBuildError: no map at")
     assert rows[1]["success"] is True and rows[1]["error"] == ""
+
+
+def test_quality_ratios_and_paired_motion_counts() -> None:
+    from server.autonomy.planner.benchmark import quality_and_pairs
+
+    def row(planner: str, q: int, ok: bool, c1: float | None, c10: float | None, first: int | None) -> dict:
+        return {"planner": planner, "map": "site2", "query": q, "success": ok, "cost_1s": c1,
+                "cost_10s": c10, "motions_to_first_solution": first}
+
+    rows = [row("abitstar", 0, True, 11.0, 10.0, 100), row("bitstar", 0, True, 12.0, 10.5, 300),
+            row("abitstar", 1, True, None, 20.0, 900), row("bitstar", 1, True, 22.0, 21.0, 400),
+            row("abitstar", 2, False, None, None, None), row("bitstar", 2, True, 30.0, 30.0, 50),
+            row("abitstar", 3, False, None, None, None), row("bitstar", 3, False, None, None, None)]
+    out = quality_and_pairs(rows, ["abitstar", "bitstar"])
+    ratios = out["cost_1s_ratio_to_best"]
+    assert ratios["abitstar"]["queries"] == 3  # query 3: nobody solved it
+    assert ratios["abitstar"]["median_cost_1s_ratio_to_best"] is None  # 1.1, inf, inf
+    assert ratios["bitstar"]["median_cost_1s_ratio_to_best"] == pytest.approx(22.0 / 20.0)
+    pairs = out["paired_motions_to_first"]
+    assert pairs["queries_both_solved"] == 2
+    assert (pairs["median_abitstar"], pairs["median_bitstar"]) == (500.0, 350.0)
+    assert (pairs["abitstar_fewer"], pairs["bitstar_fewer"]) == (1, 1)

@@ -167,3 +167,13 @@ def test_a_motion_budget_plans_the_same_path_whatever_the_wall_clock(bumpy_map: 
 def test_a_bad_motion_budget_is_refused(bumpy_map: TerrainMap) -> None:
     with pytest.raises(InvalidInput, match="max_motions"):
         Planner(bumpy_map, SPEC).plan(START, [GOAL], max_motions=0)
+
+
+def test_planner_settings_reach_ompl_and_unknown_ones_are_refused(mild_map: TerrainMap) -> None:
+    start, goal = (2.0, 2.0, 0.0), (4.0, 2.5)
+    tuned = Planner(mild_map, planner_settings={"abitstar": {"SamplesPerBatch": 20}})
+    path = tuned.plan(start, [goal], time_s=2.0, stop_at_first=True, seed=1)
+    assert path.status == "exact"
+    bad = Planner(mild_map, planner_settings={"abitstar": {"NoSuchSetting": 1}})
+    with pytest.raises(InvalidInput, match="NoSuchSetting"):
+        bad.plan(start, [goal], time_s=1.0, seed=1)
