@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import EuropaNavError
+from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.childproc import Channel, run_in_child
 from server.cli.bench import bench_subparsers
 from server.sim.site import Site
@@ -87,10 +88,8 @@ def _child(channel: Channel, mesh_path: str, args: dict[str, Any]) -> dict[str, 
 
 def _stand_layer_cost(tmap: Any) -> dict[str, Any]:
     """Time and memory of the planner's per-map stand layer, after the map is built."""
-    import numpy as np
-
+    # the planner and the compiled settle (numba, ompl): in the measured child only
     from server.autonomy.planner.stand_layer import build_stand_layer
-    from server.autonomy.rover_spec import DEFAULT_SPEC
     from server.autonomy.settle import Settler
 
     t0 = time.perf_counter()
