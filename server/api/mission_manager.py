@@ -106,6 +106,9 @@ class MissionManager:
         self._track: deque[tuple[float, float, float]] = deque(maxlen=TRACK_KEEP)
         self._last_mission_id: int | None = None
         self._closed = False
+        self._progress: list[dict[str, Any]] = []  # best-cost improvements of the latest plan
+        self._progress_version = 0
+        self._planning = False
         self.console_url: str | None = None  # set by ``rover serve`` once the console is up
 
     # ---- readers --------------------------------------------------------------------------
@@ -188,7 +191,15 @@ class MissionManager:
             time_s=plan_time_s, modes=modes, stop_at_first=stop_at_first, plan_seed=seed,
             single_mode=single_mode,
         )
-        path = dict(json_safe(self._planner.plan(job)))
+        with self._lock:
+            self._progress, self._planning = [], True
+            self._progress_version += 1
+        try:
+            path = dict(json_safe(self._planner.plan(job, self._on_plan_progress)))
+        finally:
+            with self._lock:
+                self._planning = False
+                self._progress_version += 1
         request = {"site_id": site_id, "start": list(start), "goals": [list(g.as_tuple())
                    for g in goals], "planner": planner, "plan_time_s": plan_time_s,
                    "modes": modes, "single_mode": single_mode, "stop_at_first": stop_at_first,
@@ -198,6 +209,16 @@ class MissionManager:
             self._plan = path
             self._plan_version += 1
         return plan_id, path
+
+    def _on_plan_progress(self, point: dict[str, Any]) -> None:
+        with self._lock:
+            self._progress.append(point)
+            self._progress_version += 1
+
+    def plan_progress(self) -> tuple[int, bool, list[dict[str, Any]]]:
+        """(version, planning now, ``{"leg", "cost", "t_s"}`` improvements of the latest plan)."""
+        with self._lock:
+            return self._progress_version, self._planning, list(self._progress)
 
     def plan_goal_list(self, planner: str = "abitstar", plan_time_s: float = 2.0,
                        modes: int = 2) -> tuple[int, dict[str, Any]]:

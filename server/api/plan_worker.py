@@ -9,6 +9,8 @@ imported by the web process and by the spawned child: it must stay light at impo
 from __future__ import annotations
 
 import threading
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -62,7 +64,11 @@ def _serve_plans(channel: Channel) -> None:
         if key not in maps:
             maps.clear()  # keep one map in memory
             maps[key] = load_or_build_site_map(job.site_id, job.seed, job.size_m)
-        path = Planner(maps[key], DEFAULT_SPEC).plan(
+        planner = Planner(maps[key], DEFAULT_SPEC)
+        t0 = time.perf_counter()
+        planner.on_progress = lambda leg, cost: channel.emit(
+            {"leg": leg, "cost": cost, "t_s": time.perf_counter() - t0})
+        path = planner.plan(
             start=job.start, goals=list(job.goals), planner=job.planner,
             time_s=job.time_s, modes=job.modes, stop_at_first=job.stop_at_first,
             seed=job.plan_seed, single_mode=job.single_mode, lattice_fallback=True,
@@ -94,8 +100,12 @@ class PlanWorker:
             self._child.close()
         self._child = None
 
-    def plan(self, job: PlanJob) -> dict[str, Any]:
+    def plan(self, job: PlanJob,
+             on_progress: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
         """Plan in the worker (blocking; call off the event loop). Returns PlannedPath.to_dict().
+
+        ``on_progress`` gets ``{"leg", "cost", "t_s"}`` each time a leg's best cost improves
+        (``t_s``: wall time since the plan started, s).
 
         Raises:
             EuropaNavError: whatever the planner raised (bad goal, cannot settle, ...).
@@ -106,7 +116,7 @@ class PlanWorker:
         with self._lock:
             child = self._ensure()
             try:
-                return dict(child.call(job, limit_s))
+                return dict(child.call(job, limit_s, on_progress))
             except ChildTimeout as exc:
                 self._reset()
                 raise Unavailable(

@@ -226,11 +226,12 @@ class Child:
             if on_event is not None:
                 on_event(msg.payload)
 
-    def call(self, payload: Any, timeout_s: float) -> Any:
+    def call(self, payload: Any, timeout_s: float,
+             on_event: Callable[[Any], None] | None = None) -> Any:
         """Send a Command to a serving child and return its answer (see :meth:`result`)."""
         if not self.send(payload):
             raise self._crashed()
-        return self.result(timeout_s)
+        return self.result(timeout_s, on_event)
 
 
 def run_in_child(target: Callable[..., Any], *args: Any, name: str = "child",

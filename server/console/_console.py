@@ -61,7 +61,8 @@ class Console:
         self._period_s = 1.0 / rate_hz
         self._stop = threading.Event()
         self._sync_lock = threading.Lock()
-        self._seen: dict[str, Any] = {"goals": -1, "plan": -1, "telemetry": -1, "history": None}
+        self._seen: dict[str, Any] = {"goals": -1, "plan": -1, "telemetry": -1, "history": None,
+                                  "progress": -1}
         self._plots: deque[tuple[float, float, float, float, float, float]] = deque(
             maxlen=PLOT_KEEP)
         self.server.scene.on_click()(self._on_click)
@@ -137,6 +138,10 @@ class Console:
             self._seen["telemetry"] = snap.telemetry_seq
             self._draw_telemetry(snap.telemetry, snap.track, snap.running_id)
             self.overlays.telemetry(snap.telemetry, snap.last_mission_id)
+        version, planning, points = self.manager.plan_progress()
+        if version != self._seen["progress"]:
+            self._seen["progress"] = version
+            self.overlays.show_progress(planning, points)
         history = (snap.running_id, snap.last_mission_id, tuple(snap.queued_ids))
         if history != self._seen["history"]:
             self._seen["history"] = history

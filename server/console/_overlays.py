@@ -230,6 +230,20 @@ class Overlays:
                 position=(x, y, z + 0.4)))
         self._keep_outs = discs
 
+    def show_progress(self, planning: bool, points: list[dict[str, Any]]) -> None:
+        """While a plan runs: its best cost so far over planning time, per leg."""
+        if not planning:
+            return
+        if not points:
+            self.plan_summary.content = "planning... no solution yet"
+            return
+        steps = cost_steps(points, None)
+        if steps is not None:
+            self.cost_plot.data = steps
+        last = points[-1]
+        self.plan_summary.content = (f"planning... leg {int(last['leg']) + 1}: best cost "
+                                     f"{float(last['cost']):.1f} after {float(last['t_s']):.1f} s")
+
     def show_plan(self, plan: dict[str, Any] | None) -> None:
         """The plan's best cost over planning time (each improvement) and a rounded summary."""
         if not plan:

@@ -4,6 +4,8 @@ the follow camera's view, the mission history with report links."""
 from __future__ import annotations
 
 import math
+import threading
+import time
 
 import pytest
 
@@ -90,7 +92,21 @@ def test_console_draws_what_the_telemetry_says(manager) -> None:  # type: ignore
         from server.api.goal_list import Goal
 
         manager.goals.add(Goal(*_settleable_goal(manager)))
-        _, path = manager.plan_goal_list(planner="abitstar", plan_time_s=1.0, modes=2)
+        seen: list[str] = []
+        out: list[dict] = []
+        worker = threading.Thread(target=lambda: out.append(manager.plan_goal_list(
+            planner="abitstar", plan_time_s=2.5, modes=2)[1]))
+        worker.start()
+        while worker.is_alive():  # the sync thread shows the best cost while it plans
+            seen.append(console.overlays.plan_summary.content)
+            time.sleep(0.05)
+        worker.join()
+        path = out[0]
+        assert any(c.startswith("planning... leg 1: best cost") for c in seen), set(seen)
+        version, planning, points = manager.plan_progress()
+        assert not planning and points and [p["leg"] for p in points] == [0] * len(points)
+        costs = [p["cost"] for p in points]
+        assert costs == sorted(costs, reverse=True)  # each point improves on the last
         console.sync()
         assert console.overlays.plan_summary.content.startswith(f"**{path['status']}**")
         t, c = console.overlays.cost_plot.data[:2]
@@ -108,3 +124,22 @@ def test_cost_steps_and_rounded_summary() -> None:
             "history": hist}
     assert plan_summary(plan) == ("**exact**: 12.3 m, cost 24.0, first solution 0.01 s, "
                                   "2 improvements")
+
+
+def test_progress_line_while_planning() -> None:
+    class _Md:
+        content = ""
+
+    class _Plot:
+        data: object = None
+
+    from server.console._overlays import Overlays
+
+    o = Overlays.__new__(Overlays)
+    o.plan_summary, o.cost_plot = _Md(), _Plot()  # type: ignore[assignment]
+    o.show_progress(True, [])
+    assert o.plan_summary.content == "planning... no solution yet"
+    o.show_progress(True, [{"leg": 0, "cost": 20.0, "t_s": 0.2},
+                           {"leg": 0, "cost": 12.34, "t_s": 0.51}])
+    assert o.plan_summary.content == "planning... leg 1: best cost 12.3 after 0.5 s"
+    assert o.cost_plot.data[1].tolist() == [20.0, 20.0, 12.34]  # type: ignore[index]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -64,6 +64,10 @@ class Planner:
             map's ``stand_layer``, built once per map or loaded from its cache folder).
         planner_settings: Per planner name, OMPL settings (``LegProblem.make_planner``),
             e.g. ``{"abitstar": {"SamplesPerBatch": 50}}``; none by default.
+
+    Attribute ``on_progress`` (None by default): called as ``on_progress(leg, cost)`` each time
+    a leg's best solution improves while it plans (leg index from 0; cost in the planner's
+    units), e.g. to show planning progress live.
     """
 
     def __init__(
@@ -91,6 +95,8 @@ class Planner:
         self.bounds_xy = ((float(lk.bounds_min[0]), float(lk.bounds_min[1])),
                           (float(lk.bounds_max[0]), float(lk.bounds_max[1])))
         self.lattice_graphs = LatticeGraphs()  # kept for ``lattice_fallback`` replans
+        self.on_progress: Callable[[int, float], None] | None = None
+        self._leg = 0  # the leg being solved, for on_progress
 
     def plan(
         self,
@@ -180,6 +186,7 @@ class Planner:
         legs: list[LegOutcome] = []
         for i in range(len(goals)):
             a, b = endpoints[i], endpoints[i + 1]
+            self._leg = i
             leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
                                   sampler, validity, checker, warm_start, max_motions)
             if not leg.exact and lattice_fallback:
@@ -250,6 +257,8 @@ class Planner:
             if history and c >= history[-1][1]:
                 return  # not better than the incumbent (a warm start the planner does not know)
             history.append((time.perf_counter() - t0, c))
+            if self.on_progress is not None:
+                self.on_progress(self._leg, c)
             if not motions_first:
                 motions_first.append(checker.motions_checked - motions0)
             if self.informed_sampling:

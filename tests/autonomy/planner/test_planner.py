@@ -177,3 +177,12 @@ def test_planner_settings_reach_ompl_and_unknown_ones_are_refused(mild_map: Terr
     bad = Planner(mild_map, planner_settings={"abitstar": {"NoSuchSetting": 1}})
     with pytest.raises(InvalidInput, match="NoSuchSetting"):
         bad.plan(start, [goal], time_s=1.0, seed=1)
+
+
+def test_on_progress_reports_each_improvement_while_it_plans(bumpy_map: TerrainMap) -> None:
+    planner = Planner(bumpy_map, SPEC)
+    seen: list[tuple[int, float]] = []
+    planner.on_progress = lambda leg, cost: seen.append((leg, cost))
+    path = planner.plan(START, [GOAL], planner="abitstar", time_s=1.5, modes=2, seed=1)
+    assert seen and {leg for leg, _ in seen} == {0}
+    assert [c for _, c in seen] == [c for _, c in path.history]  # the same improvements
