@@ -2,7 +2,8 @@
 
 The Navigator (``server.autonomy.navigator``) drives through protocols, never a simulator:
 a RoverIO, a LocalizerLike, a MobilityLike, a FailureMonitorLike and a PlanFn.
-``NavigatorParams`` are its mission options and ``NavTick`` what one control step did.
+``NavigatorParams`` are its mission options, ``NavPhase`` what it is doing, ``PlanReason``
+why it plans and ``NavTick`` what one control step did.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from server.autonomy.local_goal import LocalGoalParams
 from server.autonomy.path import Mode, PlannedPath
 from server.autonomy.recovery import KeepOut, RecoveryParams
 from server.autonomy.rover_io import JointCommand, SensorFrame
-from server.autonomy.tracker import TrackerParams
+from server.autonomy.tracker import TrackerParams, TrackerState
 from server.autonomy.transforms import Pose
 
 PlanFn = Callable[[Any, tuple[float, float, float], tuple[float, float], Sequence[KeepOut]],
@@ -52,6 +53,32 @@ class PlanReason(StrEnum):
 REPLAN_REASONS = frozenset({PlanReason.OFF_PATH, PlanReason.LOCAL_MAP, PlanReason.RECOVERY,
                             PlanReason.THERMAL_HOLD})
 """The reasons that make a plan a re-plan (the leg already had a path)."""
+
+
+class NavPhase(StrEnum):
+    """What the Navigator is doing; WAIT_MAP to BACKING each have one handler.
+
+    COOL (a thermal hold: every joint held where it is) and DONE (finished: see
+    ``Navigator.status``) hold the rover still and have none.
+    """
+
+    WAIT_MAP = "wait_map"  # local-only: waiting for the first local map
+    PLAN = "plan"  # planning to the current goal (local-only: to a sub-goal)
+    TRACK = "track"  # tracking the plan (a tick reports the tracker's state instead)
+    STOP = "stop"  # recovery: standing still after a failure
+    BACKING = "backing"  # recovery: reversing along the executed track
+    COOL = "cool"  # thermal hold
+    DONE = "done"
+
+
+LOCALIZING = "localizing"
+"""The tick state while localization is lost (the rover holds still, whatever the phase)."""
+
+TICK_STATES: tuple[str, ...] = (
+    *(s.value for s in TrackerState if s is not TrackerState.DONE),
+    *(p.value for p in NavPhase if p is not NavPhase.TRACK), LOCALIZING)
+"""Every value ``NavTick.phase`` takes: the tracker's steer / drive / reached while tracking
+(a finished path leaves TRACK in the same tick), else the phase, or LOCALIZING."""
 
 
 class LocalizerLike(Protocol):
@@ -125,7 +152,7 @@ class NavTick:
     frame: SensorFrame
     estimate: Pose
     health: str
-    phase: str  # tracker state, or wait_map / plan / stop / backing / cool / localizing / done
+    phase: str  # one of TICK_STATES
     goal_index: int
     waypoint_index: int
     nearest_index: int

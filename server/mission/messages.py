@@ -24,7 +24,10 @@ class Telemetry:
         t_s: Sim time (s).
         world_from_rover: Truth pose of R in G.
         estimate: Localizer's pose of R in G.
-        tracker_state: "steer" | "drive" | "reached" | "recover" | "plan" | "idle" | "paused".
+        tracker_state: What the navigator is doing, one of ``navigator.TICK_STATES``: the
+            tracker's "steer" | "drive" | "reached" while tracking, else "wait_map" |
+            "plan" | "stop" | "backing" (recovery) | "cool" (thermal hold) | "localizing"
+            | "done". (A paused mission sends no telemetry.)
         waypoint_index: Index of the waypoint being tracked in the current plan.
         goal_index: Index of the goal being driven to.
         mode: Mobility mode in use ("passive" | "active").

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from server.autonomy.errors import InvalidInput, PlanningFailed
-from server.autonomy.navigator import Navigator, NavigatorParams
+from server.autonomy.navigator import TICK_STATES, Navigator, NavigatorParams, NavPhase
 from server.autonomy.path import Mode, PathPose, PlannedPath
 from server.autonomy.recovery import RecoveryParams
 from server.autonomy.rover_io import JointCommand, SensorFrame
@@ -178,6 +178,29 @@ def test_snag_with_recovery_backs_away_marks_keep_out_and_completes() -> None:
     assert min(t.vx_mps for t in ticks if t.phase == "backing") < 0.0
     snag_x = nav.events[0].x
     assert min(t.estimate.x for t in ticks[i:] if t.phase == "backing") < snag_x - 0.5
+
+
+def test_phases_are_an_enum_and_a_recovery_is_one_episode() -> None:
+    rover = UnicycleRover(snag_zones=[(3.0, 0.0, 0.3)])
+    plan, _ = straight_plan()
+    nav = make(rover, plan, goals=[(6.0, 0.0)])
+    assert nav.phase is NavPhase.PLAN and nav.episode is None
+    ticks, episodes = [], []
+    while nav.status is None and rover.t < 2000.0:
+        ticks.append(nav.step())
+        assert isinstance(nav.phase, NavPhase)
+        if nav.phase in (NavPhase.STOP, NavPhase.BACKING):
+            episodes.append(nav.episode)
+    assert nav.phase is NavPhase.DONE and nav.status == "completed"
+    # One episode from the snag to the replan after it, then none.
+    assert len({id(e) for e in episodes}) == 1 and episodes[0].kind == "hub_snag"
+    assert episodes[0].backaway is not None and nav.episode is None and nav.recoveries == 1
+    phases = [t.phase for t in ticks]
+    assert set(phases) <= set(TICK_STATES) and "track" not in phases
+    # Planning and tracking share the first tick; the tick that ends the stop backs no further.
+    assert ticks[0].new_plan is not None and phases[0] == "drive" and ticks[0].vx_mps > 0.0
+    j = phases.index("backing")
+    assert phases[j - 1] == "stop" and ticks[j].vx_mps == 0.0 and ticks[j + 1].vx_mps < 0.0
 
 
 def test_snag_without_recovery_is_a_disengagement() -> None:

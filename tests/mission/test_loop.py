@@ -9,6 +9,7 @@ import threading
 
 import pytest
 
+from server.autonomy.navigator import TICK_STATES
 from server.mission import MissionConfig, MissionControl, run_mission
 from server.mission.run_log import read_run_log
 from server.sim.mission_world import open_sim_world
@@ -53,6 +54,7 @@ def test_short_mission_completes_with_metrics(mission) -> None:
     assert len(tele) >= m["loop_sim_s"] / 0.5 - 2
     assert sum(t.new_plan is not None for t in tele) == len(res.plans)
     assert {t.tracker_state for t in tele} & {"steer", "drive"}
+    assert {t.tracker_state for t in tele} <= set(TICK_STATES)
 
 
 def test_run_log_and_summary(mission) -> None:
