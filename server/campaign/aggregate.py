@@ -65,6 +65,13 @@ class TrialRow:
     failure_kind: str = ""
     """The failure monitor's kind that ended a failed trial (``failure_class`` is its paper
     class), e.g. "no_progress"; "" when none."""
+    rmse_traverse_m: float = math.nan
+    """Wheel-contact RMSE over the whole traverse (m; ``rmse_wheel_contact_m`` is the
+    tracking-only one); NaN in results from before it."""
+    goal_error_truth_m: float = math.nan
+    """Distance of the true pose from the last goal counted reached (m); NaN if none."""
+    estimate_error_at_goal_m: float = math.nan
+    """|estimate - truth| in xy where the trial ended (m)."""
     goal_redraws: int | None = None
     """Drawn goal sets rejected before the trial's (they did not connect to the start;
     ``goal_check``); None for fixed goals or results from before the check."""
@@ -117,6 +124,9 @@ def trial_row(rec: TrialRecord) -> TrialRow:
         failure_kind=str(r.get("failure_class") or "") if failures else "",
         interventions=None if r.get("interventions") is None else int(r["interventions"]),
         goal_redraws=None if r.get("goal_redraws") is None else int(r["goal_redraws"]),
+        rmse_traverse_m=_num(r, "rmse_wheel_contact_traverse_m"),
+        goal_error_truth_m=_num(r, "goal_error_truth_m"),
+        estimate_error_at_goal_m=_num(r, "estimate_error_at_goal_m"),
     )
 
 
@@ -143,6 +153,7 @@ class CellStats:
     recoveries: int = 0
     energy_kj_per_m: float = math.nan
     rmse_wheel_contact_m: float = math.nan
+    rmse_traverse_m: float = math.nan
     failure_classes: dict[str, int] = field(default_factory=dict)
     raw_event_classes: dict[str, int] = field(default_factory=dict)
 
@@ -177,6 +188,7 @@ def cell_stats(rows: Sequence[TrialRow]) -> CellStats:
     s.energy_kj_per_m = _mean(r.energy_kj_per_m for r in counted
                               if r.distance_m >= MIN_DISTANCE_M)
     s.rmse_wheel_contact_m = _mean(r.rmse_wheel_contact_m for r in counted)
+    s.rmse_traverse_m = _mean(r.rmse_traverse_m for r in counted)
     for r in counted:
         if r.failures:
             s.failure_classes[r.failure_class] += r.failures

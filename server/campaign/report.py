@@ -261,8 +261,9 @@ def _trial_dict(r: TrialRow) -> dict[str, Any]:
 
 def _trials_markdown(rows: Sequence[TrialRow]) -> str:
     lines = ["| Trial | Seed | Status | Dist. [m] | Rot. [m] | Fail. | Raw ev. | Recov. "
-             "| kJ/m | RMSE [m] | Wall [s] | Goal redraws |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| kJ/m | RMSE tracking [m] | Wall [s] | Goal redraws | RMSE traverse [m] "
+             "| Truth to goal [m] | Estimate error [m] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         # Energy per metre of a trial that hardly moved is standing power over ~0 m.
         kj_m = r.energy_kj_per_m if r.distance_m >= MIN_DISTANCE_M else math.nan
@@ -270,7 +271,9 @@ def _trials_markdown(rows: Sequence[TrialRow]) -> str:
             f"| {r.trial_id} | {r.seed} | {r.status}{' (' + r.failure_class + ')' if r.failure_class else ''} "
             f"| {_f(r.distance_m, 1)} | {_f(r.rot_distance_m, 1)} | {r.failures} | {r.raw_events} "
             f"| {r.recoveries} | {_f(kj_m, 1)} | {_f(r.rmse_wheel_contact_m, 3)} "
-            f"| {r.wall_s:.0f} | {'-' if r.goal_redraws is None else r.goal_redraws} |"
+            f"| {r.wall_s:.0f} | {'-' if r.goal_redraws is None else r.goal_redraws} "
+            f"| {_f(r.rmse_traverse_m, 3)} | {_f(r.goal_error_truth_m, 2)} "
+            f"| {_f(r.estimate_error_at_goal_m, 2)} |"
         )
     return "\n".join(lines)
 

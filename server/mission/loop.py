@@ -34,7 +34,7 @@ from server.mission.config import MissionConfig
 from server.mission.control import MissionControl
 from server.mission.messages import MissionResult, Telemetry
 from server.mission.plan_fn import make_plan_fn
-from server.mission.record import MissionRecord
+from server.mission.record import MissionRecord, truth_verdict
 from server.mission.run_log import RunLog
 from server.mission.world import MissionWorld, WorldFactory, WorldRequest
 
@@ -125,10 +125,18 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         if log is not None:
             log.close()
         world.close()
+    # Completion is judged on the truth: a navigator that believes it arrived on its
+    # estimate, while the true pose ended outside the goal tolerance, did not complete.
+    arrival = rec.goal_check(goals, nav.params.goal_tolerance_m, nav.goal_index)
+    status, failures, failure_class, message = truth_verdict(
+        status, arrival, len(goals), nav.failures, nav.failure_class, nav.message)
     completed = status == "completed"
-    m: dict[str, Any] = dict(rec.metrics(spec, nav.plans, energy.total_j, nav.failures,
+    m: dict[str, Any] = dict(rec.metrics(spec, nav.plans, energy.total_j, failures,
                                          nav.recoveries, len(nav.events), nav.plan_wall_s,
                                          completed).to_dict())
+    m["rmse_wheel_contact_tracking_m"] = m["rmse_wheel_contact_m"]
+    m["rmse_wheel_contact_traverse_m"] = rec.contact_rmse(nav.plans, traverse=True)
+    m.update(arrival)
     m.update({"wall_s": time.perf_counter() - wall0, "sim_s": float(rec.t_s[-1]) if len(rec) else 0.0,
               "goals_reached": nav.goal_index, "n_plans": len(nav.plans),
               "keep_outs": [k.to_dict() for k in nav.keep_outs],
@@ -146,8 +154,8 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
     m["realtime_factor_main_cpu"] = loop_sim_s / loop_main_cpu_s if loop_main_cpu_s > 0 else None
     result = MissionResult(
         status=status, metrics=m, events=[_event_dict(e) for e in nav.events],
-        failure_class=nav.failure_class if status == "failed" else None, plans=nav.plans,
-        track=rec.track, config=config, message=nav.message if status != "completed" else "",
+        failure_class=failure_class if status == "failed" else None, plans=nav.plans,
+        track=rec.track, config=config, message=message if status != "completed" else "",
         log_path=None if log is None else log.path)
     result.trace = rec.trace()
     result.trace["goals"] = np.asarray(goals, dtype=float).reshape(-1, 2)

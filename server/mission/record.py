@@ -1,14 +1,25 @@
 """Per-tick record of a mission (truth, estimate, contacts, active plan) and its scoring.
 
-Truth comes from the simulator and is used for metrics only. The wheel-contact RMSE pools,
-for every tick where a plan was being tracked (steer or drive), the distance from each
-executed contact to the planned contact track of the same wheel in the plan active then
-(``server.autonomy.metrics.wheel_contact_rmse`` matching); ticks while planning, stopped
-or backing away in a recovery are excluded.
+Truth comes from the simulator and is used for metrics only. Two wheel-contact RMSEs pool
+the distance from each executed contact to the planned contact track of the same wheel
+(``server.autonomy.metrics.wheel_contact_rmse`` matching):
+
+- the traverse RMSE (``rmse_wheel_contact_traverse_m``): every tick once a plan exists,
+  against the latest plan made by then, so the ticks stopped, backing off or recovering
+  count too;
+- the tracking-only RMSE (``rmse_wheel_contact_m``, also ``rmse_wheel_contact_tracking_m``):
+  only the ticks where a plan was being tracked (steer, drive, reached), against that plan.
+  It leaves out the ticks where the rover is off its plan, so it flatters; it is kept beside
+  the traverse RMSE under its own name.
+
+``goal_check`` scores arrival on the truth: a goal counts only when the true pose came
+within the goal tolerance (the last one: where the true pose ended), with the localizer's
+error there reported beside it (``truth_verdict``).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -21,6 +32,28 @@ from server.autonomy.transforms import Pose
 from server.mission.columns import Columns
 
 TRACKING_PHASES = frozenset({"steer", "drive", "reached"})
+GOAL_MISSED = "goal_missed"
+"""Failure class of a mission the navigator completed on its estimate while the true pose
+ended outside the goal tolerance (the paper's classes count it as "other")."""
+
+
+def truth_verdict(status: str, arrival: dict[str, Any], n_goals: int, failures: int,
+                  failure_class: str | None, message: str) -> tuple[str, int, str | None, str]:
+    """(status, failures, failure_class, message) with completion judged on the truth.
+
+    A mission the navigator completed (on its estimate) whose true pose did not reach every
+    goal (``MissionRecord.goal_check``'s ``reached_by_truth``) is failed, class
+    ``GOAL_MISSED``, one more disengagement (an operator would drive it the rest of the
+    way). ``arrival`` gains ``completed_by_estimate``. Anything else passes through.
+    """
+    arrival["completed_by_estimate"] = status == "completed"
+    if status != "completed" or arrival["reached_by_truth"] >= n_goals:
+        return status, failures, failure_class, message
+    k = int(arrival["reached_by_truth"])
+    err = arrival["goal_errors_truth_m"][k] if k < len(arrival["goal_errors_truth_m"]) else math.nan
+    return ("failed", failures + 1, GOAL_MISSED,
+            f"the navigator reached goal {k + 1} of {n_goals} on its estimate, but the true "
+            f"pose came no closer than {err:.2f} m (tolerance {arrival['goal_tolerance_m']:g} m)")
 
 
 class MissionRecord:
@@ -28,7 +61,8 @@ class MissionRecord:
 
     The per-tick fields read as arrays: ``t_s`` (N,), ``truth_xyz`` (N, 3), ``truth_yaw``
     (N,), ``estimate_xyz`` (N, 3), ``contacts`` (N, 4, 3), ``plan_index`` (N,) (index into
-    plans, -1 when not tracking), ``planned_wheel4_z`` (N,) (NaN when none); ``track`` is
+    plans, -1 when not tracking), ``plan_latest`` (N,) (the latest plan made by then, -1
+    before any), ``planned_wheel4_z`` (N,) (NaN when none); ``track`` is
     the list of truth Poses, built when asked for.
     """
 
@@ -37,7 +71,7 @@ class MissionRecord:
         self._cols = Columns({"t_s": ((), f8), "truth_xyz": ((3,), f8), "truth_q": ((4,), f8),
                               "truth_yaw": ((), f8), "estimate_xyz": ((3,), f8),
                               "contacts": ((4, 3), f8), "plan_index": ((), np.int64),
-                              "planned_wheel4_z": ((), f8)})
+                              "plan_latest": ((), np.int64), "planned_wheel4_z": ((), f8)})
         self._distance_m = 0.0  # running sum of the truth track's steps (m)
 
     def __len__(self) -> int:
@@ -59,7 +93,7 @@ class MissionRecord:
                           truth_q=(pose.qw, pose.qx, pose.qy, pose.qz), truth_yaw=pose.yaw,
                           estimate_xyz=estimate.position, contacts=truth.contacts_world,
                           plan_index=len(plans) - 1 if tracking else -1,
-                          planned_wheel4_z=np.nan if z4 is None else z4)
+                          plan_latest=len(plans) - 1, planned_wheel4_z=np.nan if z4 is None else z4)
         return z4
 
     @property
@@ -87,6 +121,10 @@ class MissionRecord:
         return self._cols.view("plan_index")
 
     @property
+    def plan_latest(self) -> np.ndarray:
+        return self._cols.view("plan_latest")
+
+    @property
     def planned_wheel4_z(self) -> np.ndarray:
         return self._cols.view("planned_wheel4_z")
 
@@ -102,9 +140,11 @@ class MissionRecord:
         call O(ticks)."""
         return self._distance_m
 
-    def contact_rmse(self, plans: list[PlannedPath]) -> float | None:
-        """Pooled RMSE of executed vs planned (active plan, same wheel) contacts (m)."""
-        idx = np.asarray(self.plan_index, dtype=int)
+    def contact_rmse(self, plans: list[PlannedPath], traverse: bool = False) -> float | None:
+        """Pooled RMSE of executed vs planned (same wheel) contacts (m): over the tracking
+        ticks against the plan tracked (default), or with ``traverse`` over every tick
+        once a plan exists, against the latest plan then."""
+        idx = np.asarray(self.plan_latest if traverse else self.plan_index, dtype=int)
         if len(idx) == 0 or not np.any(idx >= 0):
             return None
         exe = self.contacts
@@ -128,6 +168,36 @@ class MissionRecord:
             raw_events, plan_time_s, completed)
         m.rmse_wheel_contact_m = self.contact_rmse(plans)
         return m
+
+    def goal_check(self, goals: list[tuple[float, float]], tolerance_m: float,
+                   reached: int) -> dict[str, Any]:
+        """Arrival judged on the truth, for the ``reached`` goals the navigator counted.
+
+        Goal k < last counts when the true track came within ``tolerance_m`` of it; the
+        last goal when the true pose ended within it. Returns (m, JSON-able):
+        ``goal_errors_truth_m`` (per counted goal: the closest the true track came; the
+        last: the final distance), ``goal_error_truth_m`` (the last counted one's),
+        ``estimate_error_at_goal_m`` (|estimate - truth| in xy at the end),
+        ``reached_by_truth`` (goals counted that the truth confirms, in order) and
+        ``goal_tolerance_m``.
+        """
+        truth = np.asarray(self.truth_xyz, dtype=float).reshape(-1, 3)[:, :2]
+        est = np.asarray(self.estimate_xyz, dtype=float).reshape(-1, 3)[:, :2]
+        errors: list[float] = []
+        confirmed = 0
+        for k in range(min(reached, len(goals))):
+            g = np.asarray(goals[k], dtype=float)
+            last = k == len(goals) - 1
+            d = float(np.linalg.norm(truth[-1] - g)) if last and len(truth) else (
+                float(np.min(np.linalg.norm(truth - g, axis=1))) if len(truth) else math.inf)
+            errors.append(d)
+            if d <= tolerance_m and confirmed == k:
+                confirmed += 1
+        est_err = float(np.linalg.norm(est[-1] - truth[-1])) if len(truth) else None
+        return {"goal_errors_truth_m": errors,
+                "goal_error_truth_m": errors[-1] if errors else None,
+                "estimate_error_at_goal_m": est_err, "reached_by_truth": confirmed,
+                "goal_tolerance_m": float(tolerance_m)}
 
     def trace(self) -> dict[str, Any]:
         """Arrays for figures (see server/campaign/mission_figures.py)."""

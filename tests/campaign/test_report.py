@@ -231,4 +231,21 @@ def test_goal_redraws_are_counted_in_the_report() -> None:
     assert "**3 drawn goal sets were rejected and redrawn** (2 trials" in _redraws_line(rows)
     assert "no trial recorded a checked goal draw" in _redraws_line([fixed])
     table = _trials_markdown([rows[1], fixed]).splitlines()
-    assert table[2].rstrip().endswith("| 2 |") and table[3].rstrip().endswith("| - |")
+    assert table[2].split("|")[12].strip() == "2" and table[3].split("|")[12].strip() == "-"
+
+
+def test_the_trials_table_shows_the_traverse_rmse_and_the_truth_at_the_goal() -> None:
+    from server.campaign.aggregate import cell_stats, trial_row
+    from server.campaign.report import _trials_markdown
+    from server.campaign.trials import TrialRecord, expand_trials
+
+    t = expand_trials(SPEC)[0]
+    result = {"status": "completed", "distance_m": 9.0, "rot_distance_m": 1.0, "failures": 0,
+              "energy_kj_per_m": 20.0, "events": [], "rmse_wheel_contact_m": 0.04,
+              "rmse_wheel_contact_traverse_m": 0.11, "goal_error_truth_m": 0.21,
+              "estimate_error_at_goal_m": 0.07}
+    row = trial_row(TrialRecord(t, "done", result, None, "", 1.0, "pool"))
+    cells = _trials_markdown([row]).splitlines()[2].split("|")
+    assert [c.strip() for c in cells[10:11] + cells[13:16]] == ["0.040", "0.110", "0.21", "0.07"]
+    s = cell_stats([row])
+    assert s.rmse_traverse_m == pytest.approx(0.11) and s.rmse_wheel_contact_m == pytest.approx(0.04)

@@ -49,7 +49,15 @@ def test_short_mission_completes_with_metrics(mission) -> None:
     assert len(res.plans) >= 1 and res.plans[0].status == "exact"
     g = cfg.goals[0]
     end = res.track[-1]
-    assert math.hypot(end.x - g[0], end.y - g[1]) <= 0.5
+    # completed on the truth: the true pose ended within the goal tolerance
+    assert math.hypot(end.x - g[0], end.y - g[1]) <= m["goal_tolerance_m"] == 0.35
+    assert m["goal_error_truth_m"] == pytest.approx(math.hypot(end.x - g[0], end.y - g[1]))
+    assert m["reached_by_truth"] == 1 and m["completed_by_estimate"] is True
+    # truth localizer: its estimate is the truth of the tick before (~1 mm behind)
+    assert m["estimate_error_at_goal_m"] == pytest.approx(0.0, abs=0.01)
+    # the traverse RMSE covers every tick since the first plan (the stops too)
+    assert m["rmse_wheel_contact_tracking_m"] == m["rmse_wheel_contact_m"]
+    assert 0.0 < m["rmse_wheel_contact_traverse_m"] <= 0.11
     # Telemetry ~2 Hz of sim time, the first plan attached once.
     assert len(tele) >= m["loop_sim_s"] / 0.5 - 2
     assert sum(t.new_plan is not None for t in tele) == len(res.plans)

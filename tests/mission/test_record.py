@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -43,3 +44,51 @@ def test_a_long_record_costs_the_bytes_of_its_numbers() -> None:
     assert len(rec) == 20_000 and rec.contacts.shape == (20_000, 4, 3)
     assert rec.track[123] == poses[123] and rec.contacts[7, 2, 1] == 7.0
     assert np.isnan(rec.planned_wheel4_z).all() and (rec.plan_index == -1).all()
+
+
+def _pose_track(xs: list[float], y: float = 0.0) -> list[GroundTruth]:
+    return [GroundTruth(0.05 * k, Pose(x, y, 0.7), np.array([[x, y + dy, 0.0] for dy in
+                                                               (-0.5, 0.5, -0.5, 0.5)]),
+                        np.ones(4, bool)) for k, x in enumerate(xs)]
+
+
+def _plan(xs: list[float]):
+    from server.autonomy.path import PathPose, PlannedPath
+    from server.autonomy.settle_types import Mode
+
+    poses = [PathPose(Pose(x, 0.0, 0.7), Mode.ACTIVE, 0.5, 0.9,
+                      np.array([[x, dy, 0.0] for dy in (-0.5, 0.5, -0.5, 0.5)])) for x in xs]
+    return PlannedPath(poses, "exact", "abitstar", 1.0, 1.0, 0.1, 0.1)
+
+
+def test_the_traverse_rmse_counts_the_ticks_off_the_plan_the_tracking_rmse_leaves_out() -> None:
+    plans = [_plan([0.0, 1.0, 2.0])]
+    rec = MissionRecord()
+    for t in _pose_track([0.0, 0.5, 1.0]):  # on the plan, tracking
+        rec.add(t, t.world_from_rover, "drive", plans, 0)
+    for t in _pose_track([1.0, 1.0], y=0.3):  # shoved 0.3 m sideways, recovering
+        rec.add(t, t.world_from_rover, "recover", plans, 0)
+    assert rec.contact_rmse(plans) == 0.0  # tracking-only: blind to the 0.3 m
+    # 2 of 5 ticks 0.3 m off, all four wheels: sqrt(2 * 0.09 / 5)
+    assert rec.contact_rmse(plans, traverse=True) == pytest.approx(np.sqrt(2 * 0.09 / 5))
+
+
+def test_completion_is_judged_on_the_true_pose() -> None:
+    from server.mission.record import GOAL_MISSED, truth_verdict
+
+    rec = MissionRecord()
+    for t in _pose_track([0.0, 1.0, 2.0, 3.0]):
+        est = Pose(t.world_from_rover.x + 0.5, 0.0, 0.7)  # the estimate runs 0.5 m ahead
+        rec.add(t, est, "drive", [], -1)
+    arrival = rec.goal_check([(1.0, 0.0), (3.45, 0.0)], 0.35, reached=2)
+    assert arrival["goal_errors_truth_m"] == pytest.approx([0.0, 0.45])
+    assert arrival["reached_by_truth"] == 1 and arrival["estimate_error_at_goal_m"] == 0.5
+    status, failures, cls, msg = truth_verdict("completed", arrival, 2, 0, None, "")
+    assert (status, failures, cls) == ("failed", 1, GOAL_MISSED)
+    assert "goal 2 of 2" in msg and "0.45 m" in msg and arrival["completed_by_estimate"]
+    ok = rec.goal_check([(1.0, 0.0), (3.2, 0.0)], 0.35, reached=2)
+    assert truth_verdict("completed", ok, 2, 0, None, "") == ("completed", 0, None, "")
+    failed = rec.goal_check([(1.0, 0.0), (9.0, 0.0)], 0.35, reached=1)
+    assert truth_verdict("failed", failed, 2, 1, "hub_snag", "snag") == (
+        "failed", 1, "hub_snag", "snag")
+    assert not failed["completed_by_estimate"]
