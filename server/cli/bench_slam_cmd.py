@@ -1,7 +1,8 @@
 """``rover bench slam``: LiDAR localization accuracy and speed on a generated site (JSON).
 
 Prints ate_rmse_m (SLAM with the global map), odometry_drift_pct (odometry alone, % of the
-distance), mean_scan_ms, start-up relocalization checks and more; see server/sim/slam_bench.py.
+distance), mean/median/p95_scan_ms (on the PyBullet drive by default, ``--drive kinematic``
+for the kinematic one), start-up relocalization checks and more; see server/sim/slam_bench.py.
 ``rover bench slam-libs``: the odometry libraries compared on one drive
 (server/sim/slam_lib_compare.py).
 """
@@ -29,6 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--guess-deg", type=float, default=10.0, help="start-up guess error (deg)")
     p.add_argument("--map-resolution", type=float, default=0.05,
                    help="voxel size of the global survey map (m)")
+    p.add_argument("--drive", default="pybullet",
+                   help="pybullet: the rover as missions run it (slip, active suspension); "
+                        "kinematic: poses on the terrain, no slip (server/sim/slam_bench.DRIVES)")
     p.add_argument("--json", action="store_true", help="(output is always JSON)")
     p.set_defaults(func=_run)
     q = group.add_parser("slam-libs", help="odometry libraries on the same drive (JSON)")
@@ -44,13 +48,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     # the simulator (open3d, trimesh) and the SLAM libraries (small_gicp): only for this
+    from server.autonomy.errors import InvalidInput
     from server.sim.site_map import load_or_build_site_map
     from server.sim.sites import generate_site
-    from server.sim.slam_bench import SlamBenchConfig, run_slam_bench
+    from server.sim.slam_bench import DRIVES, SlamBenchConfig, run_slam_bench
 
+    if args.drive not in DRIVES:
+        raise InvalidInput(f"drive must be one of {DRIVES}, got {args.drive!r}")
     cfg = SlamBenchConfig(site_id=args.site, seed=args.seed, size_m=args.size,
                           seconds=args.seconds, length_m=args.length, speed_mps=args.speed,
-                          guess_m=args.guess_m, guess_deg=args.guess_deg)
+                          guess_m=args.guess_m, guess_deg=args.guess_deg, drive=args.drive)
     t0 = time.perf_counter()
     site = generate_site(args.site, args.seed, args.size)
     gmap = load_or_build_site_map(args.site, args.seed, args.size, args.map_resolution)

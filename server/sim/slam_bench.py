@@ -1,8 +1,11 @@
 """LiDAR-localization benchmark on a generated site against the simulator's ground truth.
 
-The rover is driven kinematically (server/sim/kinematic_drive.py: poses along an S-curve,
-z/roll/pitch from the terrain under the wheels; the LiDAR and gyro are simulated from the
-true poses). Two localizers see the same frames: SLAM with the site's global survey map
+The rover drives an S-curve. By default it is the PyBullet rover as missions run it
+(server/sim/pybullet_path_drive.py: wheel slip, active suspension, 20 Hz frames with a
+10 Hz LiDAR; steered on the true pose); ``drive="kinematic"`` drives it kinematically
+instead (server/sim/kinematic_drive.py: poses along the curve, z/roll/pitch from the
+terrain under the wheels, no slip; the LiDAR and gyro are simulated from the true poses).
+Times and errors are taken at the sweeps. Two localizers see the same frames: SLAM with the site's global survey map
 (started from an initial guess ``guess_m`` / ``guess_deg`` off), and odometry only (no global
 map, started at the true pose) for the drift figure. Start-up relocalization is also tried
 from 1 m / 10 deg (must succeed) and 5 m / 90 deg (must report failure) on the first scan.
@@ -13,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,10 +30,12 @@ from server.autonomy.localization.slam import SlamLocalizer
 from server.autonomy.localization.state import LocalizerHealth
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.transforms import Pose, rpy_to_matrix
-from server.sim.kinematic_drive import KinematicDrive, s_curve_path
+from server.sim.kinematic_drive import DriveSample, KinematicDrive, s_curve_path
+from server.sim.pybullet_path_drive import pybullet_path_drive
 from server.sim.site import Site
 
 EDGE_MARGIN_M = 2.0
+DRIVES = ("pybullet", "kinematic")
 
 
 @dataclass(frozen=True)
@@ -44,6 +50,7 @@ class SlamBenchConfig:
     speed_mps: float | None = None  # None: spec.drive_speed_nominal_mps
     guess_m: float = 1.0
     guess_deg: float = 10.0
+    drive: str = "pybullet"
 
 
 def offset_pose(pose: np.ndarray, dist_m: float, bearing_rad: float, yaw_rad: float) -> np.ndarray:
@@ -105,9 +112,17 @@ def run_slam_bench(cfg: SlamBenchConfig, site: Site, global_map: Any,
         global_map: Its TerrainMap from the survey (``surface_points`` are used).
         spec: Rover spec.
     """
+    if cfg.drive not in DRIVES:
+        raise InvalidInput(f"drive must be one of {DRIVES}, got {cfg.drive!r}")
     slam_cfg = SlamConfig()
-    drive = KinematicDrive(spec, site.vertices, site.triangles, seed=cfg.seed)
     path = bench_path(site, cfg.length_m)
+    if cfg.drive == "kinematic":
+        samples: Iterator[DriveSample] = KinematicDrive(
+            spec, site.vertices, site.triangles, seed=cfg.seed).drive(
+                path, speed_mps=cfg.speed_mps, max_seconds=cfg.seconds)
+    else:
+        samples = pybullet_path_drive(site, spec, path, cfg.seed, speed_mps=cfg.speed_mps,
+                                      max_seconds=cfg.seconds)
     slam: SlamLocalizer | None = None
     odom: SlamLocalizer | None = None
     slam_err: list[float] = []
@@ -115,11 +130,15 @@ def run_slam_bench(cfg: SlamBenchConfig, site: Site, global_map: Any,
     health: dict[str, int] = {h.value: 0 for h in LocalizerHealth}
     slam_ms: list[float] = []
     odom_ms: list[float] = []
+    frame_ms: list[float] = []  # updates without a sweep (gyro, encoders)
+    slam_thread_ms: list[float] = []  # this thread's CPU: the LiDAR worker and other jobs apart
     reloc: dict[str, Any] = {}
     distance = 0.0
     wall0 = time.perf_counter()
-    for s in drive.drive(path, speed_mps=cfg.speed_mps, max_seconds=cfg.seconds):
+    for s in samples:
         truth = s.world_from_rover
+        if slam is None and s.frame.lidar is None:
+            continue  # start both localizers on the first sweep
         if slam is None:
             guess = offset_pose(truth, cfg.guess_m, 2.0, math.radians(cfg.guess_deg))
             t0 = time.perf_counter()
@@ -131,23 +150,27 @@ def run_slam_bench(cfg: SlamBenchConfig, site: Site, global_map: Any,
             reloc = relocalization_checks(slam._registrar, spec, slam_cfg,
                                           s.frame.lidar.points_sensor, truth)
         assert odom is not None
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         st = slam.update(s.frame)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         so = odom.update(s.frame)
         t2 = time.perf_counter()
+        distance = s.distance_m
+        if s.frame.lidar is None:
+            frame_ms.append((t1 - t0) * 1e3)
+            continue
         slam_ms.append((t1 - t0) * 1e3)
+        slam_thread_ms.append((c1 - c0) * 1e3)
         odom_ms.append((t2 - t1) * 1e3)
         health[st.health.value] += 1
         slam_err.append(_trans_err(st.world_from_rover.matrix(), truth))
         odom_err.append(_trans_err(so.world_from_rover.matrix(), truth))
-        distance = s.distance_m
     if slam is None or distance <= 0.0:
         raise InvalidInput("the drive produced no motion; give --seconds > 0")
     se, oe = np.array(slam_err), np.array(odom_err)
     # The first scan includes start-up relocalization: report it apart from tracking.
     return {
-        "site": cfg.site_id, "seed": cfg.seed, "size_m": cfg.size_m, "drive": "kinematic",
+        "site": cfg.site_id, "seed": cfg.seed, "size_m": cfg.size_m, "drive": cfg.drive,
         "distance_m": distance, "scans": len(se), "seconds": len(se) / spec.lidar.rate_hz,
         "initial_guess_error": {"m": cfg.guess_m, "deg": cfg.guess_deg},
         "ate_rmse_m": float(np.sqrt(np.mean(se**2))),
@@ -160,6 +183,10 @@ def run_slam_bench(cfg: SlamBenchConfig, site: Site, global_map: Any,
         "median_scan_ms": float(np.median(slam_ms[1:])) if len(slam_ms) > 1 else slam_ms[0],
         "p95_scan_ms": float(np.percentile(slam_ms, 95)),
         "startup_ms": slam_ms[0], "setup_s": setup_s,
+        "median_scan_thread_cpu_ms": float(np.median(slam_thread_ms[1:] or slam_thread_ms)),
+        "p95_scan_thread_cpu_ms": float(np.percentile(slam_thread_ms, 95)),
+        "mean_frame_ms": float(np.mean(frame_ms)) if frame_ms else 0.0,
+        "frames_without_sweep": len(frame_ms),
         "odometry_mean_scan_ms": float(np.mean(odom_ms)),
         "health_counts": health, "final_health": st.health.value,
         "final_fitness": st.fitness, "final_inlier_rmse_m": st.inlier_rmse_m,
