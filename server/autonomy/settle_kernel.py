@@ -179,28 +179,28 @@ def ground_seen(state: Any, shape: Any, strides: Any, p: Any, cx: float, cy: flo
 
 
 @numba.njit(**_JIT)
+def _cover_clearance(sdf: Any, shape: Any, strides: Any, p: Any, centres: Any, radius: float,
+                     x: float, y: float, rot: Any, h: float) -> float:
+    """Smallest ESDF clearance (m) of spheres at ``centres`` (M, 3) in R, R at (x, y, h)."""
+    best = np.inf
+    for m in range(centres.shape[0]):
+        cx, cy, cz = centres[m, 0], centres[m, 1], centres[m, 2]
+        px = cx * rot[0, 0] + cy * rot[0, 1] + cz * rot[0, 2] + x
+        py = cx * rot[1, 0] + cy * rot[1, 1] + cz * rot[1, 2] + y
+        pz = cx * rot[2, 0] + cy * rot[2, 1] + cz * rot[2, 2] + h
+        best = min(best, distance(sdf, shape, strides, p, px, py, pz) - radius)
+    return best
+
+
+@numba.njit(**_JIT)
 def body_clearance(sdf: Any, shape: Any, strides: Any, coarse: Any, fine: Any, p: Any,
                    x: float, y: float, rot: Any, h: float) -> float:
-    """Smallest chassis sphere clearance (m) at body height h, as ``Settler.body_clearance``."""
-    best = np.inf
-    for m in range(coarse.shape[0]):
-        cx, cy, cz = coarse[m, 0], coarse[m, 1], coarse[m, 2]
-        px = cx * rot[0, 0] + cy * rot[0, 1] + cz * rot[0, 2] + x
-        py = cx * rot[1, 0] + cy * rot[1, 1] + cz * rot[1, 2] + y
-        pz = cx * rot[2, 0] + cy * rot[2, 1] + cz * rot[2, 2] + h
-        d = distance(sdf, shape, strides, p, px, py, pz) - p[P_COARSE_R]
-        best = min(best, d)
+    """Smallest chassis sphere clearance (m) at body height h, as ``Settler.body_clearance``:
+    the two coarse spheres, then the fine cover where they are not clear."""
+    best = _cover_clearance(sdf, shape, strides, p, coarse, p[P_COARSE_R], x, y, rot, h)
     if best >= 0.0:
         return best
-    best = np.inf
-    for m in range(fine.shape[0]):
-        cx, cy, cz = fine[m, 0], fine[m, 1], fine[m, 2]
-        px = cx * rot[0, 0] + cy * rot[0, 1] + cz * rot[0, 2] + x
-        py = cx * rot[1, 0] + cy * rot[1, 1] + cz * rot[1, 2] + y
-        pz = cx * rot[2, 0] + cy * rot[2, 1] + cz * rot[2, 2] + h
-        d = distance(sdf, shape, strides, p, px, py, pz) - p[P_BODY_R]
-        best = min(best, d)
-    return best
+    return _cover_clearance(sdf, shape, strides, p, fine, p[P_BODY_R], x, y, rot, h)
 
 
 @numba.njit(**_JIT)
