@@ -37,7 +37,7 @@ from server.autonomy.settle import Settler
 from server.autonomy.settle_types import SettleReason
 
 LAYER_FILE = "stand_layer.npz"
-LAYER_VERSION = 1
+LAYER_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -49,11 +49,18 @@ class StandLayerConfig:
 
 
 def map_key(settler: Settler, config: StandLayerConfig) -> str:
-    """Fingerprint of the map's grids, the rover and settle numbers and the layer grid."""
+    """Fingerprint of the map's grids, the rover and settle numbers and the layer grid.
+
+    The voxel states are hashed whole, the signed distances every 7th value (a rebuilt map
+    changes both over whole regions; hashing all 4-byte distances of a 40 m map costs
+    about a second under load, the states and the sample a fifth of that)."""
     h = hashlib.blake2b(digest_size=16)
     tmap = settler.map
-    for arr in (tmap.sdf, tmap.state, np.asarray(tmap.origin, dtype=float)):
-        h.update(np.ascontiguousarray(arr).data)
+    sdf = np.asarray(tmap.sdf)
+    h.update(repr(sdf.shape).encode())
+    for arr in (np.ascontiguousarray(tmap.state), np.ascontiguousarray(sdf.reshape(-1)[::7]),
+                np.asarray(tmap.origin, dtype=float)):
+        h.update(arr.data)
     h.update(repr((float(tmap.resolution_m), float(tmap.truncation_m), asdict(settler.spec),
                    asdict(settler.config), asdict(config), LAYER_VERSION)).encode())
     return h.hexdigest()
