@@ -538,6 +538,29 @@ class Navigator:
                                                     self.params.control_dt_s))
             self.rover.step(self.params.control_dt_s)
 
+    def resume(self, localizer: LocalizerLike | None = None) -> None:
+        """Go on after a failed end, toward the same goal, as after an operator freed the
+        rover (``server.mission.intervention``): status, phase, tracker, recovery episode,
+        plan progress and failure monitor start afresh; ``failures``, ``events``, ``plans``,
+        ``keep_outs`` and the goal index are kept. ``localizer`` replaces the old one (one
+        re-initialised where the rover was set down). No effect unless the mission failed.
+        """
+        if self.status != "failed":
+            return
+        if localizer is not None:
+            self.localizer = localizer
+        self.status, self.failure_class, self.message = None, None, ""
+        self.phase = NavPhase.WAIT_MAP if self.params.map_kind == "local" else NavPhase.PLAN
+        self._plan_reason = PlanReason.START
+        self.tracker.clear()
+        self.episode = None
+        self._progress = _PlanProgress()
+        self._lost_since = None
+        self._on_approved = False
+        self._last_cmd = (0.0, 0.0, Mode.PASSIVE)
+        if self.monitor is not None and hasattr(self.monitor, "reset"):
+            self.monitor.reset()
+
     def cancel(self) -> None:
         """End the mission now (the caller then calls stop_rover)."""
         if self.status is None:

@@ -53,6 +53,9 @@ class MissionConfig:
             adds the figures.
         plan_stop_at_first: End each plan at the planner's first solution. False uses
             the whole budget (better paths).
+        operator_interventions: At a failure an operator could clear, simulate the field
+            team's intervention and go on (``server.mission.intervention``; the paper's
+            semantics, used with ``recovery`` off), instead of ending the mission.
     """
 
     site_id: int
@@ -70,6 +73,7 @@ class MissionConfig:
     out_dir: Path | None = None
     plan_stop_at_first: bool = True
     plan_budget: str = "motions"
+    operator_interventions: bool = False
 
     def validate(self) -> None:
         """Raise InvalidInput naming the bad field and its allowed values."""
@@ -110,4 +114,5 @@ class MissionConfig:
             "plan_time_s": self.plan_time_s, "max_sim_s": self.max_sim_s,
             "out_dir": None if self.out_dir is None else str(self.out_dir),
             "plan_stop_at_first": self.plan_stop_at_first, "plan_budget": self.plan_budget,
+            "operator_interventions": self.operator_interventions,
         }

@@ -32,6 +32,7 @@ from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.transforms import Pose
 from server.mission.config import MissionConfig
 from server.mission.control import MissionControl
+from server.mission.intervention import Operator, OperatorReset
 from server.mission.messages import MissionResult, Telemetry
 from server.mission.plan_fn import make_plan_fn
 from server.mission.record import MissionRecord, truth_verdict
@@ -96,13 +97,24 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         global_map = world.global_map
         truth0 = world.truth().world_from_rover
         localizer: Any
+        make_slam: Callable[[Pose], Any] | None = None
         if config.localizer == "truth":
             localizer = TruthLocalizer(world.truth)
         else:
             # SLAM loads small_gicp and open3d: only a SLAM mission pays for them.
             from server.autonomy.localization.slam import SlamLocalizer
-            localizer = SlamLocalizer(spec, global_map if config.map_kind == "global" else None,
-                                      truth0, seed=config.seed)
+
+            def make_slam(pose: Pose) -> Any:
+                return SlamLocalizer(spec, global_map if config.map_kind == "global" else None,
+                                     pose, seed=config.seed)
+
+            localizer = make_slam(truth0)
+        operator = None
+        if config.operator_interventions:
+            if not isinstance(world, OperatorReset):
+                raise InvalidInput("operator_interventions needs a world an operator can reset "
+                                   "(the simulator's); this world has no operator_reset")
+            operator = Operator(world, make_slam, config.max_sim_s)
         params = NavigatorParams(map_kind=config.map_kind,
                                  recovery=RecoveryParams(enabled=config.recovery))
         nav = Navigator(spec, world.rover, localizer, make_plan_fn(spec, config),
@@ -114,7 +126,7 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         if config.out_dir is not None:
             log = RunLog(config.out_dir / "run.mcap", seed=config.seed)
         loop0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
-        status = _loop(config, control, on_telemetry, world, nav, energy, rec, log)
+        status = _loop(config, control, on_telemetry, world, nav, energy, rec, log, operator)
         loop_wall_s = time.perf_counter() - loop0
         loop_cpu_s = time.process_time() - cpu0
         loop_main_cpu_s = time.thread_time() - main0
@@ -137,6 +149,8 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
     m["rmse_wheel_contact_tracking_m"] = m["rmse_wheel_contact_m"]
     m["rmse_wheel_contact_traverse_m"] = rec.contact_rmse(nav.plans, traverse=True)
     m.update(arrival)
+    if operator is not None:
+        m.update(operator.summary())
     m.update({"wall_s": time.perf_counter() - wall0, "sim_s": float(rec.t_s[-1]) if len(rec) else 0.0,
               "goals_reached": nav.goal_index, "n_plans": len(nav.plans),
               "keep_outs": [k.to_dict() for k in nav.keep_outs],
@@ -177,7 +191,8 @@ def _goals(config: MissionConfig, world: MissionWorld) -> list[tuple[float, floa
 
 def _loop(config: MissionConfig, control: MissionControl,
           on_telemetry: Callable[[Telemetry], None] | None, world: MissionWorld, nav: Navigator,
-          energy: Any, rec: MissionRecord, log: RunLog | None) -> str:
+          energy: Any, rec: MissionRecord, log: RunLog | None,
+          operator: Operator | None = None) -> str:
     dt = nav.params.control_dt_s
     next_tele = next_scan = 0.0
     plan_since_tele: PlannedPath | None = None
@@ -221,6 +236,10 @@ def _loop(config: MissionConfig, control: MissionControl,
                 log.telemetry(tick.t_s, tele.to_dict())
             if on_telemetry is not None:
                 on_telemetry(tele)
-        if tick.t_s >= config.max_sim_s and nav.status is None:
+        if operator is not None and operator.maybe_intervene(nav, rec, pose, tick.t_s):
+            last_xyz = None
+            continue
+        elapsed = tick.t_s + (0.0 if operator is None else operator.time_s)
+        if elapsed >= config.max_sim_s and nav.status is None:
             nav.fail("timeout", f"mission exceeded max_sim_s = {config.max_sim_s} s")
     return nav.status or "cancelled"

@@ -24,7 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from server.autonomy.metrics import TrialMetrics, compute_trial_metrics, point_to_polyline_distance
+from server.autonomy.metrics import (
+    TrialMetrics,
+    compute_trial_metrics,
+    disengagement_rate_per_10m,
+    energy_efficiency_kj_per_m,
+    point_to_polyline_distance,
+    rotational_distance,
+    translational_distance,
+)
 from server.autonomy.path import PlannedPath
 from server.autonomy.rover_io import GroundTruth
 from server.autonomy.rover_spec import RoverSpec
@@ -73,6 +81,7 @@ class MissionRecord:
                               "contacts": ((4, 3), f8), "plan_index": ((), np.int64),
                               "plan_latest": ((), np.int64), "planned_wheel4_z": ((), f8)})
         self._distance_m = 0.0  # running sum of the truth track's steps (m)
+        self._segments = [0]  # first tick of each driven segment (an intervention starts one)
 
     def __len__(self) -> int:
         return len(self._cols)
@@ -82,7 +91,7 @@ class MissionRecord:
         """Record one tick; returns the planned wheel-4 contact z at the nearest path pose."""
         pose = truth.world_from_rover
         xyz = pose.position
-        if len(self._cols):
+        if len(self._cols) and self._segments[-1] != len(self._cols):
             self._distance_m += float(np.linalg.norm(xyz - self._cols.last("truth_xyz")))
         tracking = phase in TRACKING_PHASES and len(plans) > 0
         z4 = None
@@ -134,6 +143,12 @@ class MissionRecord:
         xyz, q = self._cols.view("truth_xyz"), self._cols.view("truth_q")
         return [Pose(*map(float, p), *map(float, r)) for p, r in zip(xyz, q, strict=True)]
 
+    def break_track(self) -> None:
+        """The rover was lifted and set down (an operator's intervention): the next tick
+        starts a new driven segment, and the jump is not driven distance or turning."""
+        if len(self._cols) and self._segments[-1] != len(self._cols):
+            self._segments.append(len(self._cols))
+
     def distance_m(self) -> float:
         """Distance driven so far along the truth track (m), kept as a running sum: the
         telemetry asks for it twice a second, and re-summing the whole track made each
@@ -167,6 +182,15 @@ class MissionRecord:
             spec, self.t_s, self.truth_xyz, self.truth_yaw, None, None, energy_j, failures, recoveries,
             raw_events, plan_time_s, completed)
         m.rmse_wheel_contact_m = self.contact_rmse(plans)
+        if len(self._segments) > 1:  # sum the driven segments, not the operator's lifts
+            cuts = [*self._segments, len(self)]
+            parts = [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
+            m.distance_m = sum(translational_distance(self.truth_xyz[sl]) for sl in parts)
+            m.rot_distance_m = sum(rotational_distance(self.truth_yaw[sl], spec.footprint_array[0])
+                                   for sl in parts)
+            m.energy_kj_per_m = energy_efficiency_kj_per_m(energy_j, m.distance_m)
+            m.disengagement_rate_per_10m = disengagement_rate_per_10m(failures, m.distance_m) \
+                if (failures == 0 or m.distance_m > 0) else None
         return m
 
     def goal_check(self, goals: list[tuple[float, float]], tolerance_m: float,

@@ -45,6 +45,11 @@ class SimWorld:
             {"t_s": float(c.t_s), "patch": int(c.patch_index), "x": float(c.x),
              "y": float(c.y), "load_n": float(c.load_n)} for c in self.rover.collapses]}
 
+    def operator_reset(self, x: float, y: float, yaw: float) -> None:
+        """The operator's hook (``server.mission.intervention.OperatorReset``): lift the
+        rover, set it down at (x, y, yaw) in G and let it settle."""
+        self.rover.place(x, y, yaw)
+
     def close(self) -> None:
         self.rover.close()
 

@@ -210,6 +210,16 @@ class SimRover:
         self._settling = False
         self._next_lidar_t = self.t_s + self.dt_phys
 
+    def place(self, x: float, y: float, yaw: float, duration_s: float = SETTLE_S) -> None:
+        """Lift the rover and set it down at (x, y) in G (m) heading ``yaw`` (rad), level and
+        limbs nominal, and let it settle for ``duration_s`` of sim time (an operator's
+        intervention; ``server.mission.intervention``). Raises InvalidInput off the site."""
+        if not (all(math.isfinite(v) for v in (x, y, yaw)) and 0.0 <= x <= self.site.size_m
+                and 0.0 <= y <= self.site.size_m):
+            raise InvalidInput(f"set-down pose ({x}, {y}, {yaw}) must be finite and on the site")
+        self.start = (float(x), float(y), float(yaw))
+        self.settle_start(duration_s)
+
     # ----------------------------------------------------------------------------- RoverIO
     def command(self, cmd: JointCommand) -> None:
         """Set joint targets; they hold until the next command."""

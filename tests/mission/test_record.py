@@ -92,3 +92,20 @@ def test_completion_is_judged_on_the_true_pose() -> None:
     assert truth_verdict("failed", failed, 2, 1, "hub_snag", "snag") == (
         "failed", 1, "hub_snag", "snag")
     assert not failed["completed_by_estimate"]
+
+
+def test_a_lift_is_not_driven_distance_or_turning() -> None:
+    from server.autonomy.rover_spec import DEFAULT_SPEC
+
+    rec = MissionRecord()
+    for t in _pose_track([0.0, 0.5, 1.0]):
+        rec.add(t, t.world_from_rover, "drive", [], -1)
+    rec.break_track()  # the operator lifts the rover 3 m ahead and turns it
+    for k, x in enumerate([4.0, 4.5]):
+        g = GroundTruth(1.0 + 0.05 * k, Pose.from_xyz_rpy(x, 0.0, 0.7, 0.0, 0.0, 1.0),
+                        np.zeros((4, 3)), np.ones(4, bool))
+        rec.add(g, g.world_from_rover, "drive", [], -1)
+    assert rec.distance_m() == pytest.approx(1.5)
+    m = rec.metrics(DEFAULT_SPEC, [], 3000.0, 1, 0, 1, 0.0, True)
+    assert m.distance_m == pytest.approx(1.5) and m.rot_distance_m == pytest.approx(0.0)
+    assert m.energy_kj_per_m == pytest.approx(2.0) and m.disengagement_rate_per_10m == pytest.approx(10 / 1.5)
