@@ -5,8 +5,8 @@ The mission reader thread hands each telemetry message to :meth:`Recorder.teleme
 flusher thread commits what has arrived every ``flush_s / 2`` in one transaction, so a
 ``kill -9`` of the server loses less than ``flush_s`` (``ROVER_RECORD_FLUSH_S``, at most 1 s)
 of a run. Events are read off the telemetry: a disengagement or a recovery (their counters
-went up), a new plan, a change of localization health. The final report, when the mission
-ends, adds the engine's own event list.
+went up), a new plan (``plan``: the first and every re-plan), a change of localization
+health. The final report, when the mission ends, adds the engine's own event list.
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ class Recorder:
                            {**where, "health": health, "was": prev["localization_health"]}))
         plan = tel.get("new_plan")
         if plan is not None:
-            events.append((mission_id, now, "replan",
+            events.append((mission_id, now, "plan",
                            {**where, "status": plan.get("status"),
                             "length_m": plan.get("length_m")}))
         with self._lock:

@@ -26,6 +26,8 @@ ESTIMATE_COLOR = (250, 210, 40)
 KEEP_OUT_COLOR = (255, 90, 30)
 HISTORY_ROWS = 8
 FOLLOW_BACK_M, FOLLOW_UP_M = 6.0, 4.0  # follow camera: behind and above R (m)
+SECONDS_AXIS: dict[str, viser.uplot.Scale] = {"x": {"time": False}}  # type: ignore[typeddict-item]
+"""uPlot scales for plots over seconds (uPlot's default x axis reads UNIX dates)."""
 
 
 @dataclass(frozen=True)
@@ -147,7 +149,7 @@ class Overlays:
                 (np.array([0.0, 1.0]), np.zeros(2)),
                 (viser.uplot.Series(label="t (s)"),
                  viser.uplot.Series(label="best cost", stroke="teal", width=2)),
-                title="best cost while planning", aspect=2.0)
+                title="best cost while planning", aspect=2.0, scales=SECONDS_AXIS)
         with server.gui.add_folder("History"):
             self.history = server.gui.add_markdown("_no missions yet_")
         server.on_client_connect(self._add_follow_toggle)

@@ -16,6 +16,7 @@ import viser.uplot
 
 from server.api.mission_manager import MissionOptionsSpec
 from server.console._colors import legend_markdown
+from server.console._overlays import SECONDS_AXIS
 
 PLANNERS = ("abitstar", "bitstar", "aitstar", "eitstar", "rrtstar", "rrtconnect")
 
@@ -63,18 +64,18 @@ class ControlPanel:
                 (viser.uplot.Series(label="t (s)"),
                  viser.uplot.Series(label="planned z (m)", stroke="blue", width=2),
                  viser.uplot.Series(label="executed z (m)", stroke="green", width=2)),
-                title="wheel 4 contact height", aspect=1.6)
+                title="wheel 4 contact height", aspect=1.6, scales=SECONDS_AXIS)
             self.speed_plot = gui.add_uplot(
                 (np.array([0.0, 1.0]), z),
                 (viser.uplot.Series(label="t (s)"),
                  viser.uplot.Series(label="speed (m/s)", stroke="purple", width=2)),
-                title="speed", aspect=2.0)
+                title="speed", aspect=2.0, scales=SECONDS_AXIS)
             self.current_plot = gui.add_uplot(
                 (np.array([0.0, 1.0]), z, z),
                 (viser.uplot.Series(label="t (s)"),
                  viser.uplot.Series(label="max |I| (A)", stroke="red", width=2),
                  viser.uplot.Series(label="mean |I| (A)", stroke="orange", width=2)),
-                title="motor currents", aspect=2.0)
+                title="motor currents", aspect=2.0, scales=SECONDS_AXIS)
 
     # ---- actions (all through the manager) ----------------------------------------------
     def _options(self) -> MissionOptionsSpec:

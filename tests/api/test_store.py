@@ -156,7 +156,7 @@ def test_live_record_survives_as_a_partial_interrupted_mission(tmp_path: Path) -
     assert m["metrics"]["sim_s"] == pytest.approx(1.5) and m["metrics"]["failures"] == 1.0
     assert [p["x"] for p in s2.track(mid)] == [1.0, 1.5, 2.0]
     kinds = [e["kind"] for e in s2.events(mid)]
-    assert kinds == ["created", "running", "replan", "disengagement", "interrupted"], kinds
+    assert kinds == ["created", "running", "plan", "disengagement", "interrupted"], kinds
     s2.close()
 
 

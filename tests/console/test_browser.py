@@ -119,5 +119,9 @@ def test_click_terrain_then_plan_in_chromium(served, tmp_path: Path) -> None:  #
             assert len(state["plan"]["poses"]) >= 2
             time.sleep(2.0)
             page.screenshot(path=str(ARTIFACTS / "console.png"))
+            plot = page.get_by_text("best cost while planning").first
+            plot.scroll_into_view_if_needed()
+            time.sleep(1.0)
+            page.screenshot(path=str(ARTIFACTS / "console-planner.png"))
         finally:
             browser.close()
