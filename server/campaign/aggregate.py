@@ -75,6 +75,8 @@ class TrialRow:
     goal_redraws: int | None = None
     """Drawn goal sets rejected before the trial's (they did not connect to the start;
     ``goal_check``); None for fixed goals or results from before the check."""
+    event_kinds: tuple[str, ...] = ()
+    """The failure monitor's kind of every raw failure event, in order."""
     interventions: int | None = None
     """Simulated operator interventions (recovery OFF with the paper's semantics: the
     rover set down past each failure and driven on); None in results from before them."""
@@ -123,6 +125,7 @@ def trial_row(rec: TrialRecord) -> TrialRow:
         wall_s=rec.wall_s, sim_s=_num(r, "sim_s"), error=(error or "").strip(),
         failure_kind=str(r.get("failure_class") or "") if failures else "",
         interventions=None if r.get("interventions") is None else int(r["interventions"]),
+        event_kinds=tuple(str(e.get("kind") or "") for e in events),
         goal_redraws=None if r.get("goal_redraws") is None else int(r["goal_redraws"]),
         rmse_traverse_m=_num(r, "rmse_wheel_contact_traverse_m"),
         goal_error_truth_m=_num(r, "goal_error_truth_m"),

@@ -2,7 +2,8 @@
 
 Trial k of every cell on a site shares its seed, so a cell run with ``recovery: [true,
 false]`` gives pairs: the same site, goals and configuration, once with each setting. A pair
-counts for recovery when its no-recovery run ended on a snag (``SNAG_KINDS``: a hub or wheel
+counts for recovery when its no-recovery run disengaged on a snag (ended on one, or needed
+an operator's intervention for one; ``SNAG_KINDS``: a hub or wheel
 stuck, the events recovery backs away from); it is saved when the recovery run of the same
 seed completed. Collapse-ended pairs are counted apart: recovery handles a wheel through the
 crust too, but the must-show is about snags.
@@ -30,8 +31,12 @@ class RecoveryPair:
 
     @property
     def snag_ended(self) -> bool:
-        """The no-recovery run failed on a snag kind."""
-        return self.off.status == "failed" and self.off.failure_kind in SNAG_KINDS
+        """The no-recovery run disengaged on a snag kind: it ended on one or, with the
+        simulated interventions (``server.mission.intervention``), an operator freed it
+        from one (any of its failure events is a snag)."""
+        if self.off.status == "failed" and self.off.failure_kind in SNAG_KINDS:
+            return True
+        return bool(self.off.interventions) and any(k in SNAG_KINDS for k in self.off.event_kinds)
 
     @property
     def collapse_ended(self) -> bool:
@@ -76,7 +81,8 @@ def pairs_markdown(pairs: Sequence[RecoveryPair]) -> str:
     s = pairs_summary(pairs)
     frac = f" ({s['snag_saved_on'] / s['snag_ended_off']:.0%})" if s["snag_ended_off"] else ""
     lines = [
-        f"{s['pairs']} pairs. Without recovery {s['snag_ended_off']} ended on a snag (hub snag, "
+        f"{s['pairs']} pairs. Without recovery {s['snag_ended_off']} ended on a snag or "
+        f"needed an operator for one (hub snag, "
         f"stuck wheel, no progress, limb saturation); with recovery **{s['snag_saved_on']} of "
         f"them completed**{frac}. {s['collapse_ended_off']} ended on a collapse; "
         f"{s['collapse_saved_on']} of those completed with recovery.", "",

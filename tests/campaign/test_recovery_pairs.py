@@ -74,3 +74,21 @@ def test_the_recovery_campaign_pairs_table1s_site3_trials() -> None:
     assert sorted(t.seed for t in rec if not t.recovery) == sorted(t.seed for t in table1)
     assert {(t.localizer, t.leg_m) for t in rec} == {("truth", (6.0, 12.0))}
     json.dumps([t.to_dict() for t in rec])  # storable
+
+
+def test_an_off_run_freed_from_a_snag_by_an_operator_counts_as_snag_ended() -> None:
+    from server.campaign.recovery_pairs import RecoveryPair
+
+    t_off, t_on = [t for t in expand_trials(SPEC) if t.replicate == 3 and t.modes == 1]
+    freed = {**_result("completed", None), "failures": 1, "interventions": 1,
+             "events": [{"kind": "hub_snag"}]}
+    off = trial_row(TrialRecord(t_off if not t_off.recovery else t_on, "done", freed, None, "",
+                                1.0, "pool"))
+    on = trial_row(TrialRecord(t_on if t_on.recovery else t_off, "done",
+                               _result("completed", None), None, "", 1.0, "pool"))
+    pair = RecoveryPair("s3", "x", off.seed, off, on)
+    assert off.event_kinds == ("hub_snag",) and pair.snag_ended and pair.saved
+    overheated = trial_row(TrialRecord(off_t := (t_off if not t_off.recovery else t_on), "done",
+                                       {**freed, "events": [{"kind": "overheating"}]}, None, "",
+                                       1.0, "pool"))
+    assert not RecoveryPair("s3", "x", off_t.seed, overheated, on).snag_ended
