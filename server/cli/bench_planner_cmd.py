@@ -21,7 +21,9 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.autonomy.seeds import seeds_kind
 from server.autonomy.settle import Settler
+from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 
 
@@ -118,6 +120,8 @@ def _planner(args: argparse.Namespace) -> int:
         "min_dist_m": args.min_dist, "max_dist_m": args.max_dist,
         "query_pick_s": pick_s, "planners": summary, "wall_s": time.perf_counter() - t0,
         **quality_and_pairs(rows, names),
+        "seeds_kind": seeds_kind([args.seed]),
+        "provenance": provenance(getattr(args, "command_line", None)),
     }
     if args.rows:
         result["rows"] = rows
@@ -161,5 +165,7 @@ def _settle(args: argparse.Namespace) -> int:
         "poses_per_s_batches_of_100": statistics.median(small),
         "poses_per_s_batches_of_20": statistics.median(tiny),
         "ok_fraction": ok_frac, "runs_poses_per_s": big,
+        "seeds_kind": seeds_kind([args.seed]),
+        "provenance": provenance(getattr(args, "command_line", None)),
     }, indent=2))
     return 0
