@@ -31,7 +31,8 @@ only. A dotted name is one submodule (``scipy.spatial``: 0.5 s beyond the scipy 
 loads)."""
 
 LAYERS = ("childproc", "autonomy", "mission", "sim", "campaign", "api", "console", "cli")
-"""``server`` packages, each importing only from the ones before it (docs/architecture)."""
+"""``server`` packages, each importing only from the ones before it: the architecture's layers,
+with ``childproc`` (standard library only) below the engine and the CLI on top."""
 
 CYCLE_BREAKS: dict[tuple[str, str], str] = {}
 """(importer, imported) function-level imports kept to break an unavoidable cycle -> why."""

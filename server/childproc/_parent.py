@@ -30,8 +30,9 @@ from server.childproc._messages import Command, Event, Failure, Ready, Result, S
 
 START_METHODS = ("spawn", "forkserver")
 """Process start methods a child may use ("fork" is refused, see the module docstring)."""
-DEFAULT_START_TIMEOUT_S = 60.0
-"""Seconds a child may take from ``start()`` to :class:`Ready` (interpreter + target imports)."""
+DEFAULT_START_TIMEOUT_S = 120.0
+"""Seconds a child may take from ``start()`` to :class:`Ready` (interpreter + target imports,
+slow on a loaded machine: the mission module loads numpy, scipy and numba first)."""
 DEFAULT_GRACE_S = 5.0
 """Seconds a child may take to end after it answered or was told to stop, before it is killed."""
 _KILL_JOIN_S = 5.0
