@@ -22,7 +22,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+import psutil
+from mcap.reader import make_reader
+
+from server.autonomy.errors import InvalidInput
+from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
+from server.mission import MissionConfig, run_mission
 
 PEAK_TARGET_MB = 1500.0
 GROWTH_TARGET_PCT = 10.0
@@ -65,11 +71,7 @@ def rss_growth(samples: list[dict[str, float]], from_s: float = GROWTH_FROM_S) -
 
 
 def _run(args: argparse.Namespace) -> int:
-    import psutil
-
-    from server.autonomy.errors import InvalidInput
-    from server.campaign.provenance import provenance
-    from server.mission import MissionConfig, run_mission
+    # the simulated world and site generator (pybullet, open3d, trimesh): only for this
     from server.sim.mission_world import open_sim_world
     from server.sim.sites import generate_site
 
@@ -128,8 +130,6 @@ def _run(args: argparse.Namespace) -> int:
 def log_counts(path: Path, telemetry_expected: int) -> dict[str, Any]:
     """Messages per topic in an MCAP log (from its summary) and whether /telemetry holds one
     message per telemetry callback."""
-    from mcap.reader import make_reader
-
     with open(path, "rb") as fh:
         summary = make_reader(fh).get_summary()
     if summary is None or summary.statistics is None:

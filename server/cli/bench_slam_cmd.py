@@ -13,6 +13,7 @@ import argparse
 import json
 import time
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.cli.bench import bench_subparsers
 
@@ -48,7 +49,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     # the simulator (open3d, trimesh) and the SLAM libraries (small_gicp): only for this
-    from server.autonomy.errors import InvalidInput
     from server.sim.site_map import load_or_build_site_map
     from server.sim.sites import generate_site
     from server.sim.slam_bench import DRIVES, SlamBenchConfig, run_slam_bench
