@@ -25,16 +25,22 @@ from server.api.site_maps import SiteMaps
 from server.api.store import Store, json_safe
 from server.autonomy.errors import InvalidInput
 from server.mission.config import MissionConfig
+from server.mission.plan_options import PlanOptions
 
 log = logging.getLogger(__name__)
 TRACK_KEEP = 5000  # live track points kept in memory for the console
 
 
-@dataclass
+START_TOLERANCE_M = 0.05
+"""An approved plan must start this close (xy) to where the mission's rover starts (m)."""
+
+
+@dataclass(frozen=True)
 class MissionOptionsSpec:
     """Engine-side mission options (the API's MissionOptions without pydantic).
 
-    Defaults are the navigator's own (:class:`MissionConfig`), so they live in one place.
+    Defaults are the mission model's own (:class:`MissionConfig`, :class:`PlanOptions`), so
+    they live in one place.
     """
 
     modes: int = MissionConfig.modes
@@ -44,8 +50,31 @@ class MissionOptionsSpec:
     recovery: bool = MissionConfig.recovery
     planner: str = MissionConfig.planner
     plan_time_s: float = MissionConfig.plan_time_s
+    plan_budget: str = MissionConfig.plan_budget
+    stop_at_first: bool = MissionConfig.plan_stop_at_first
     max_sim_s: float = MissionConfig.max_sim_s
     seed: int | None = None
+
+    def plan_options(self) -> PlanOptions:
+        return PlanOptions(planner=self.planner, plan_time_s=self.plan_time_s,
+                           plan_budget=self.plan_budget, modes=self.modes,
+                           single_mode=self.single_mode, stop_at_first=self.stop_at_first)
+
+
+@dataclass(frozen=True)
+class TerrainView:
+    """What a client draws and picks goals on: the site's surface and the rover's start.
+
+    Attributes:
+        vertices: (N, 3) surface mesh vertices in G (m); triangles: (M, 3) vertex indices.
+        size_m: Side of the square site (m).
+        start: (x m, y m, yaw rad) where a mission's rover starts.
+    """
+
+    vertices: Any
+    triangles: Any
+    size_m: float
+    start: tuple[float, float, float]
 
 
 @dataclass
@@ -56,6 +85,10 @@ class Snapshot:
         goals, goals_version: The shared goal list and its change counter.
         plan: The current planned path (PlannedPath.to_dict()) or None.
         plan_version: Bumped on every new plan (operator plan or a mission's re-plan).
+        plan_id: The stored id of the current plan when it is the operator's (what the
+            console's Execute runs), else None (a mission's own plan, or none).
+        plan_events: The running (or last) mission's plans so far, each with its reason
+            (``MissionResult.plan_events`` form), newest last.
         running_id: Id of the running mission, or None.
         queued_ids: Missions waiting, in order.
         telemetry: Latest telemetry dict of the running (or last) mission, or None.
@@ -74,6 +107,8 @@ class Snapshot:
     telemetry_seq: int
     track: list[tuple[float, float, float]] = field(default_factory=list)
     last_mission_id: int | None = None
+    plan_id: int | None = None
+    plan_events: list[dict[str, Any]] = field(default_factory=list)
 
 
 class MissionManager:
@@ -101,6 +136,8 @@ class MissionManager:
         self._cancel_requested: set[int] = set()
         self._plan: dict[str, Any] | None = None
         self._plan_version = 0
+        self._plan_id: int | None = None
+        self._plan_events: list[dict[str, Any]] = []
         self._telemetry: dict[str, Any] | None = None
         self._telemetry_seq = 0
         self._track: deque[tuple[float, float, float]] = deque(maxlen=TRACK_KEEP)
@@ -123,7 +160,8 @@ class MissionManager:
                 queued_ids=[mid for mid, _ in self._queue], telemetry=self._telemetry,
                 telemetry_seq=self._telemetry_seq,
                 track=list(self._track) if with_track else [],
-                last_mission_id=self._last_mission_id,
+                last_mission_id=self._last_mission_id, plan_id=self._plan_id,
+                plan_events=list(self._plan_events),
             )
 
     def mission(self, mission_id: int) -> dict[str, Any]:
@@ -155,18 +193,51 @@ class MissionManager:
             raise InvalidInput(f"plan_time_s {plan_time_s} s is outside the allowed range "
                                f"[{lo}, {hi}] s; pick a value within it")
 
+    def terrain_view(self) -> TerrainView:
+        """The server's site for display and goal picking (the console's terrain)."""
+        site_id = self.settings.site
+        site = self.site_maps.site(site_id)
+        c = site.size_m / 2.0
+        start = self.site_maps.suggested_start(site_id) if site.mission is not None else \
+            (c, c, 0.0)
+        return TerrainView(site.vertices, site.triangles, float(site.size_m), start)
+
+    # ---- the goal list (REST's /goals and the console's clicks and edits) ------------------
+    def add_goal(self, x: float, y: float, yaw_rad: float | None = None) -> int:
+        """Append a goal once it is checked: on the map, and the rover settles there.
+
+        Returns the list's new version. Raises InvalidInput (bad number, list full),
+        OutsideMap or GoalNotTraversable (the reason and the nearest settleable pose).
+        """
+        goal = Goal(x, y, yaw_rad)
+        self.site_maps.check_goals(self.settings.site, [goal])
+        return self.goals.add(goal)
+
+    def replace_goals(self, goals: list[Goal]) -> int:
+        """Replace the whole list, each goal checked as in :meth:`add_goal`."""
+        if len(goals) > self.settings.max_goals:
+            raise InvalidInput(f"{len(goals)} goals given; at most {self.settings.max_goals} "
+                               "are allowed (ROVER_MAX_GOALS)")
+        self.site_maps.check_goals(self.settings.site, goals)
+        return self.goals.replace(goals)
+
+    def remove_goal(self, index: int) -> int:
+        return self.goals.remove(index)
+
+    def reorder_goals(self, order: list[int]) -> int:
+        return self.goals.reorder(order)
+
+    def clear_goals(self) -> int:
+        return self.goals.clear()
+
     # ---- planning -------------------------------------------------------------------------
     def plan(
         self,
         goals: list[Goal],
         site_id: int | None = None,
         start: tuple[float, float, float] | None = None,
-        planner: str = "abitstar",
-        plan_time_s: float = 2.0,
-        modes: int = 2,
-        stop_at_first: bool = False,
+        options: PlanOptions | None = None,
         seed: int = 0,
-        single_mode: str = MissionConfig.single_mode,
     ) -> tuple[int, dict[str, Any]]:
         """Plan start -> goals in the worker (blocking: call off the event loop).
 
@@ -176,20 +247,21 @@ class MissionManager:
             InvalidInput / OutsideMap / GoalNotTraversable: bad request (422).
             Unavailable: the map is still building or the worker died (503).
         """
+        options = options or PlanOptions()
+        options.validate()
         site_id = self._check_site(site_id)
         if not goals:
             raise InvalidInput("no goals to plan to: add at least one goal")
-        self._check_plan_time(plan_time_s)
-        self._check_goals(site_id, goals, modes, single_mode)
+        self._check_plan_time(options.plan_time_s)
+        self._check_goals(site_id, goals, options.modes, options.single_mode)
         if start is None:
             start = self.site_maps.suggested_start(site_id)
-        self.site_maps.check_goals(site_id, [Goal(*start)], what="start", modes=modes,
-                                   single_mode=single_mode)
+        self.site_maps.check_goals(site_id, [Goal(*start)], what="start", modes=options.modes,
+                                   single_mode=options.single_mode)
         job = PlanJob(
             site_id=site_id, seed=self.settings.seed, size_m=self.settings.site_size_m,
-            start=start, goals=tuple(g.as_tuple() for g in goals), planner=planner,
-            time_s=plan_time_s, modes=modes, stop_at_first=stop_at_first, plan_seed=seed,
-            single_mode=single_mode,
+            start=start, goals=tuple(g.as_tuple() for g in goals), options=options,
+            plan_seed=seed,
         )
         with self._lock:
             self._progress, self._planning = [], True
@@ -200,14 +272,15 @@ class MissionManager:
             with self._lock:
                 self._planning = False
                 self._progress_version += 1
-        request = {"site_id": site_id, "start": list(start), "goals": [list(g.as_tuple())
-                   for g in goals], "planner": planner, "plan_time_s": plan_time_s,
-                   "modes": modes, "single_mode": single_mode, "stop_at_first": stop_at_first,
+        request = {"site_id": site_id, "map_seed": self.settings.seed,
+                   "size_m": self.settings.site_size_m, "start": list(start),
+                   "goals": [list(g.as_tuple()) for g in goals], **options.to_dict(),
                    "seed": seed}
         plan_id = self.store.save_plan(request, path)
         with self._lock:
             self._plan = path
             self._plan_version += 1
+            self._plan_id = plan_id
         return plan_id, path
 
     def _on_plan_progress(self, point: dict[str, Any]) -> None:
@@ -220,38 +293,94 @@ class MissionManager:
         with self._lock:
             return self._progress_version, self._planning, list(self._progress)
 
-    def plan_goal_list(self, planner: str = "abitstar", plan_time_s: float = 2.0,
-                       modes: int = 2) -> tuple[int, dict[str, Any]]:
+    def plan_goal_list(self, options: PlanOptions | None = None) -> tuple[int, dict[str, Any]]:
         """Plan through the shared goal list (the console's Plan button)."""
         goals, _ = self.goals.snapshot()
-        return self.plan(goals, planner=planner, plan_time_s=plan_time_s, modes=modes,
-                         seed=self.settings.seed)
+        return self.plan(goals, options=options, seed=self.settings.seed)
+
+    def approved_plan(self, plan_id: int, site_id: int, seed: int,
+                      goals: list[Goal] | None, options: PlanOptions) -> tuple[list[Goal], dict[str, Any]]:
+        """The stored plan ``plan_id``, checked to be the one this mission would drive.
+
+        Returns:
+            (the plan's goals, its PlannedPath.to_dict()).
+        Raises:
+            NotFound: no such plan (404).
+            Conflict: "plan again": the goals, site, map or plan options differ from the
+                plan's, it starts away from the rover, or it does not reach every goal (409).
+        """
+        row = self.store.get_plan(plan_id)
+        if row is None:
+            raise NotFound(f"no plan {plan_id}: POST /api/v1/plans (or the console's Plan) "
+                           "makes one, and its answer carries the id")
+        req, path = row["request"], row["path"]
+        if "map_seed" not in req:
+            raise Conflict(f"plan {plan_id} was stored by an older server without its map; "
+                           "plan again")
+        why: list[str] = []
+        if req["site_id"] != site_id or req["map_seed"] != seed or \
+                req.get("size_m") != self.settings.site_size_m:
+            why.append(f"it was made on site {req['site_id']} (seed {req['map_seed']}), the "
+                       f"mission runs on site {site_id} (seed {seed})")
+        plan_goals = [Goal(*g) for g in req["goals"]]
+        if goals is not None and [g.as_tuple() for g in goals] != \
+                [g.as_tuple() for g in plan_goals]:
+            why.append("the goals changed since the plan was made")
+        made = PlanOptions(**{k: req[k] for k in PlanOptions().to_dict()})
+        if made != options:
+            why.append("the plan options changed (" + "; ".join(made.differences(options)) +
+                       ")")
+        start = self.site_maps.suggested_start(site_id)
+        if abs(req["start"][0] - start[0]) > START_TOLERANCE_M or \
+                abs(req["start"][1] - start[1]) > START_TOLERANCE_M:
+            why.append(f"it starts at ({req['start'][0]:.2f}, {req['start'][1]:.2f}) m, the "
+                       f"rover at ({start[0]:.2f}, {start[1]:.2f}) m")
+        if path.get("status") != "exact":
+            why.append(f"it is {path.get('status')!r}: it does not reach every goal")
+        if why:
+            raise Conflict(f"plan {plan_id} is not the plan this mission would drive: "
+                           f"{'; '.join(why)}. Plan again")
+        return plan_goals, path
 
     # ---- missions -------------------------------------------------------------------------
     def submit(self, goals: list[Goal] | None, options: MissionOptionsSpec,
-               site_id: int | None = None, enqueue: bool = False) -> int:
+               site_id: int | None = None, enqueue: bool = False,
+               plan_id: int | None = None) -> int:
         """Create a mission; run it now, or queue it when ``enqueue`` and the rover is busy.
 
+        With ``plan_id`` the mission drives that stored plan (goals None: the plan's goals)
+        and re-plans only when it leaves it; without, it plans its first leg itself.
+
         Raises:
-            Conflict: the rover is busy and ``enqueue`` is False, or the queue is full (409).
+            Conflict: the rover is busy and ``enqueue`` is False, or the queue is full, or
+                the plan is not the one this mission would drive ("plan again") (409).
+            NotFound: no plan ``plan_id`` (404).
             InvalidInput / OutsideMap: bad goals or options (422).
         """
         site_id = self._check_site(site_id)
         self._check_plan_time(options.plan_time_s)
+        seed = self.settings.seed if options.seed is None else options.seed
+        approved: dict[str, Any] | None = None
+        if plan_id is not None:
+            if options.map_kind != "global":
+                raise InvalidInput("an approved plan runs on the global map only: use map_kind "
+                                   "'global', or drop plan_id to let a local-only mission plan")
+            goals, approved = self.approved_plan(plan_id, site_id, seed, goals,
+                                                 options.plan_options())
         if goals is not None:
             if not goals:
                 raise InvalidInput("goals is empty: give at least one goal, or null for the "
                                    "site's suggested goals")
             self._check_goals(site_id, goals, options.modes, options.single_mode)
         config: dict[str, Any] = {
-            "site_id": site_id, "seed": self.settings.seed if options.seed is None
-            else options.seed, "size_m": self.settings.site_size_m,
+            "site_id": site_id, "seed": seed, "size_m": self.settings.site_size_m,
             "goals": None if goals is None else [[g.x, g.y] for g in goals],
             "modes": options.modes, "single_mode": options.single_mode,
             "map_kind": options.map_kind,
             "localizer": options.localizer, "recovery": options.recovery,
             "planner": options.planner, "plan_time_s": options.plan_time_s,
-            "max_sim_s": options.max_sim_s,
+            "plan_budget": options.plan_budget, "plan_stop_at_first": options.stop_at_first,
+            "max_sim_s": options.max_sim_s, "plan_id": plan_id,
         }
         MissionConfig(**config).validate()  # the navigator's own checks, as 422s
         with self._lock:
@@ -267,16 +396,18 @@ class MissionManager:
                     raise Conflict(f"the mission queue is full ({len(self._queue)} waiting); "
                                    "retry after one finishes")
             mid = self.store.create_mission(site_id, config, status="queued")
-            self._queue.append((mid, config))
+            self._queue.append((mid, config if approved is None else
+                                {**config, "approved_plan": approved}))
             self._start_next_locked()
         return mid
 
-    def execute_goal_list(self, options: MissionOptionsSpec) -> int:
-        """Run a mission through the shared goal list (the console's Execute button)."""
+    def execute_goal_list(self, options: MissionOptionsSpec, plan_id: int | None = None) -> int:
+        """Run a mission through the shared goal list (the console's Execute button); with
+        ``plan_id`` it drives that approved plan (409 "plan again" if the list changed)."""
         goals, _ = self.goals.snapshot()
         if not goals:
             raise InvalidInput("the goal list is empty: add goals before executing")
-        return self.submit(goals, options)
+        return self.submit(goals, options, plan_id=plan_id)
 
     def cancel(self, mission_id: int) -> str:
         """Cancel a queued or running mission; returns its status after the request.
@@ -312,6 +443,7 @@ class MissionManager:
         self._last_mission_id = mid
         self._telemetry = None
         self._track.clear()
+        self._plan_events = []
         run.start()
         threading.Thread(target=self._follow, args=(mid, run), name=f"mission-{mid}",
                          daemon=True).start()
@@ -344,9 +476,14 @@ class MissionManager:
             pose = tel.get("world_from_rover") or {}
             if all(isinstance(pose.get(k), float | int) for k in ("x", "y", "z")):
                 self._track.append((float(pose["x"]), float(pose["y"]), float(pose["z"])))
+            reason = tel.get("plan_reason")
             if new_plan is not None:
                 self._plan = new_plan
                 self._plan_version += 1
+                if reason != "approved":
+                    self._plan_id = None  # the mission's own plan: no stored id
+                self._plan_events.append({"t_s": tel.get("t_s"), "reason": reason,
+                                          "goal_index": tel.get("goal_index")})
 
     def _record(self, mid: int, outcome: tuple[str, Any] | None, code: int | None) -> None:
         if outcome is None:
@@ -367,7 +504,10 @@ class MissionManager:
             status = "error"
         self.store.finish_mission(
             mid, status, str(report.get("message", "")), dict(report.get("metrics", {})),
-            list(report.get("events", [])), list(report.get("plans", [])), report,
+            # Failure events, then each plan with its reason (kind "plan"), in time order.
+            sorted(list(report.get("events", [])) + list(report.get("plan_events", [])),
+                   key=lambda e: float(e.get("t_s") or 0.0)),
+            list(report.get("plans", [])), report,
             failure_class=report.get("failure_class"),
         )
 

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from server.api.store import json_safe
+from server.autonomy.path import PlannedPath
 from server.childproc import Channel, Child, ChildCrashed, ChildError, Event
 from server.mission import MissionConfig, MissionControl, run_mission
 
@@ -61,12 +62,15 @@ def mission_child(channel: Channel, config: dict[str, Any]) -> dict[str, Any]:
         control.cancel()  # told to stop, or the parent is gone: stop the rover
 
     threading.Thread(target=listen, name="mission-control", daemon=True).start()
-    cfg = MissionConfig(**{k: v for k, v in config.items() if k != "out_dir"})
+    approved = config.get("approved_plan")
+    cfg = MissionConfig(**{k: v for k, v in config.items() if k not in ("out_dir", "approved_plan")})
     if config.get("out_dir"):
         cfg.out_dir = Path(config["out_dir"])
     if config.get("goals") is not None:
         cfg.goals = [(float(g[0]), float(g[1])) for g in config["goals"]]
-    result = run_mission(cfg, open_sim_world, control, on_telemetry=lambda t: channel.emit(json_safe(t.to_dict())))
+    result = run_mission(cfg, open_sim_world, control,
+                         on_telemetry=lambda t: channel.emit(json_safe(t.to_dict())),
+                         approved_plan=None if approved is None else PlannedPath.from_dict(approved))
     return _report(result)
 
 

@@ -18,6 +18,7 @@ from server.api.errors import Unavailable
 from server.autonomy.errors import EuropaNavError
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.childproc import Channel, Child, ChildCrashed, ChildTimeout, describe_exit, serve
+from server.mission.plan_options import PlanOptions
 
 # Seconds a worker may take beyond the plan's own time budget (map loading, settling).
 PLAN_SLACK_S = 120.0
@@ -34,7 +35,9 @@ class PlanJob:
             (``server.sim.site_map.load_or_build_site_map``).
         start: (x m, y m, yaw rad) in G.
         goals: (x, y) or (x, y, yaw) per goal, in order.
-        planner, time_s, modes, stop_at_first, seed, single_mode: ``Planner.plan`` arguments.
+        options: How to plan (planner, budget, modes); the budget means what it means in a
+            mission (``PlanOptions.budget``).
+        plan_seed: The planner's seed.
     """
 
     site_id: int
@@ -42,12 +45,13 @@ class PlanJob:
     size_m: float
     start: tuple[float, float, float]
     goals: tuple[tuple[float, ...], ...]
-    planner: str
-    time_s: float
-    modes: int
-    stop_at_first: bool
+    options: PlanOptions
     plan_seed: int
-    single_mode: str = "active"
+
+    @property
+    def time_s(self) -> float:
+        """The plan's wall-clock limit per leg (s)."""
+        return self.options.budget()[0]
 
 
 def _serve_plans(channel: Channel) -> None:
@@ -64,14 +68,16 @@ def _serve_plans(channel: Channel) -> None:
         if key not in maps:
             maps.clear()  # keep one map in memory
             maps[key] = load_or_build_site_map(job.site_id, job.seed, job.size_m)
+        o = job.options
+        time_s, max_motions = o.budget()
         planner = Planner(maps[key], DEFAULT_SPEC)
         t0 = time.perf_counter()
         planner.on_progress = lambda leg, cost: channel.emit(
             {"leg": leg, "cost": cost, "t_s": time.perf_counter() - t0})
         path = planner.plan(
-            start=job.start, goals=list(job.goals), planner=job.planner,
-            time_s=job.time_s, modes=job.modes, stop_at_first=job.stop_at_first,
-            seed=job.plan_seed, single_mode=job.single_mode, lattice_fallback=True,
+            start=job.start, goals=list(job.goals), planner=o.planner, time_s=time_s,
+            modes=o.modes, stop_at_first=o.stop_at_first, seed=job.plan_seed,
+            single_mode=o.single_mode, lattice_fallback=True, max_motions=max_motions,
         )
         return path.to_dict()
 
@@ -112,7 +118,7 @@ class PlanWorker:
             ChildFailed: any other exception of the planner (its traceback is logged).
             Unavailable: the worker crashed or timed out (it is restarted next time).
         """
-        limit_s = job.time_s + PLAN_SLACK_S
+        limit_s = job.time_s * len(job.goals) + PLAN_SLACK_S
         with self._lock:
             child = self._ensure()
             try:

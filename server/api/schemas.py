@@ -2,21 +2,39 @@
 
 Poses are named fields ``x, y, z, qw, qx, qy, qz`` (m; unit quaternion w, x, y, z) in the
 world frame G (z up). Every float a client sends must be finite: NaN and inf get a 422.
+The plan and mission options derive from the mission model (``server.mission``): one base,
+:class:`PlanOptionsModel`, takes every default and choice from ``PlanOptions`` and
+``MissionConfig``; :class:`PlanRequest`, :class:`MissionOptions` and the goal list's Plan
+extend it (the template's ``ItemBase`` -> ``ItemCreate``).
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+
+from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
+from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES, PlanOptions
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1.0e4, le=1.0e4)]
 Angle = Annotated[float, Field(allow_inf_nan=False, ge=-100.0, le=100.0)]
 Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
-PlannerName = Literal["abitstar", "bitstar", "aitstar", "eitstar", "rrtstar", "rrtconnect"]
-Modes = Literal[1, 2]
-SingleMode = Literal["active", "passive"]
+if TYPE_CHECKING:  # the choices are the model's tuples; type checkers see their base types
+    PlannerName = str
+    Modes = int
+    SingleMode = str
+    PlanBudget = str
+    MapKind = str
+    LocalizerName = str
+else:
+    PlannerName = Literal[PLANNERS]
+    Modes = Literal[MODES]
+    SingleMode = Literal[SINGLE_MODES]
+    PlanBudget = Literal[PLAN_BUDGETS]
+    MapKind = Literal[MAP_KINDS]
+    LocalizerName = Literal[LOCALIZERS]
 
 
 class _Strict(BaseModel):
@@ -57,18 +75,34 @@ class GoalModel(_Strict):
     yaw_rad: Angle | None = None
 
 
-class PlanRequest(_Strict):
+class PlanOptionsModel(_Strict):
+    """How a plan is made; the same options, defaults and meaning in Plan and Execute."""
+
+    planner: PlannerName = PlanOptions.planner
+    plan_time_s: Finite = Field(
+        default=PlanOptions.plan_time_s,
+        description="budget per leg (s), within the server's range; counted as plan_budget says")
+    plan_budget: PlanBudget = Field(
+        default=PlanOptions.plan_budget,
+        description="'motions': plan_time_s x 200 motion checks (same seed, same path on any "
+                    "machine; a wall-clock cap of 10 x plan_time_s); 'time': wall-clock seconds")
+    modes: Modes = PlanOptions.modes
+    single_mode: SingleMode = Field(default=PlanOptions.single_mode,
+                                    description="the mode of a modes=1 plan: active suspension "
+                                    "throughout, or locked limbs only")
+    stop_at_first: bool = Field(default=PlanOptions.stop_at_first,
+                                description="end each leg at its first solution")
+
+    def plan_options(self) -> PlanOptions:
+        return PlanOptions(**{k: getattr(self, k) for k in PlanOptionsModel.model_fields})
+
+
+class PlanRequest(PlanOptionsModel):
     """Plan from a start through goals, in order, on a site's map."""
 
     site_id: int | None = Field(default=None, description="site; default: the server's site")
     start: StartModel | None = Field(default=None, description="default: the site's suggested start")
     goals: list[GoalModel] = Field(..., min_length=1)
-    planner: PlannerName = "abitstar"
-    plan_time_s: Finite = Field(default=2.0, description="planner time budget (s), within the server's range")
-    modes: Modes = 2
-    single_mode: SingleMode = Field(default="active", description="the mode of a modes=1 plan: "
-                                    "active suspension throughout, or locked limbs only")
-    stop_at_first: bool = False
     seed: Seed = 0
 
 
@@ -100,18 +134,23 @@ class PlannedPathModel(BaseModel):
     poses: list[PathPoseModel]
 
 
-class MissionOptions(_Strict):
+class MissionOptions(PlanOptionsModel):
     """Autonomy options of a mission (the paper's Table I columns)."""
 
-    modes: Modes = 2
-    single_mode: SingleMode = "active"
-    map_kind: Literal["global", "local"] = "global"
-    localizer: Literal["slam", "truth"] = "slam"
-    recovery: bool = True
-    planner: PlannerName = "abitstar"
-    plan_time_s: Finite = 5.0
-    max_sim_s: Annotated[float, Field(allow_inf_nan=False, gt=0.0, le=7200.0)] = 1200.0
+    map_kind: MapKind = MissionConfig.map_kind
+    localizer: LocalizerName = MissionConfig.localizer
+    recovery: bool = MissionConfig.recovery
+    max_sim_s: Annotated[float, Field(allow_inf_nan=False, gt=0.0, le=7200.0)] = \
+        MissionConfig.max_sim_s
     seed: Seed | None = Field(default=None, description="default: the server's seed")
+
+
+class ExecuteOptions(MissionOptions):
+    """Execute the shared goal list: the mission's options and the approved plan."""
+
+    plan_id: int | None = Field(
+        default=None, ge=1, description="the approved plan to drive (POST /goals/plan's id); "
+        "null: the mission plans its first leg itself")
 
 
 class MissionCreate(_Strict):
@@ -121,6 +160,9 @@ class MissionCreate(_Strict):
     goals: list[GoalModel] | None = Field(
         None, description="goals in order; null: the site's suggested goals")
     options: MissionOptions = Field(default_factory=lambda: MissionOptions())
+    plan_id: int | None = Field(
+        default=None, ge=1, description="the approved plan to drive (POST /plans's id): the "
+        "mission tracks its poses; 409 if the goals or plan options differ from the plan's")
     enqueue: bool = Field(
         False, description="queue behind a running mission instead of answering 409")
 

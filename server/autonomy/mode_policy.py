@@ -27,6 +27,13 @@ from server.autonomy.settle_types import MODE_ACTIVE
 
 SINGLE_MODES = ("passive", "active")
 """Allowed ``single_mode`` values: the one mode a ``modes=1`` plan uses."""
+DEFAULT_SINGLE_MODE = "active"
+"""The mode of a ``modes=1`` plan unless one is named: active suspension throughout, as the
+paper's single-mode trials drove. Every surface (Planner, API, CLI, console, campaigns)
+defaults to this one value."""
+MODE_COUNTS = (1, 2)
+"""Allowed ``modes``: 1 (one mode, ``single_mode``) or 2 (the planner picks per pose)."""
+DEFAULT_MODES = 2
 
 
 class ModePolicy(StrEnum):
@@ -37,7 +44,7 @@ class ModePolicy(StrEnum):
     ACTIVE_ONLY = "active"
 
     @classmethod
-    def from_modes(cls, modes: int, single_mode: str = "passive") -> ModePolicy:
+    def from_modes(cls, modes: int, single_mode: str = DEFAULT_SINGLE_MODE) -> ModePolicy:
         """The policy of ``modes`` (1 or 2) and, for ``modes=1``, ``single_mode``.
 
         Raises:

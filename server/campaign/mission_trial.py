@@ -81,6 +81,7 @@ def mission_config(trial: TrialConfig,
         goals=resolve_goals(trial) if goals is None else goals,
         modes=trial.modes, single_mode=trial.single_mode, map_kind=trial.map_kind,
         localizer=trial.localizer, recovery=trial.recovery, planner=trial.planner, plan_time_s=trial.plan_time_s,
+        plan_budget=trial.plan_budget,
         max_sim_s=trial.max_sim_s, out_dir=None,
         # recovery OFF is the paper's system: the field team's interventions, simulated
         operator_interventions=not trial.recovery,

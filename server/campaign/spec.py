@@ -23,14 +23,29 @@ Lengths are metres, times seconds (``max_sim_s`` simulated, ``wall_timeout_s`` w
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from server.autonomy.errors import InvalidCampaignSpec
 from server.autonomy.seeds import SeedKind
+from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
+from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES
 
-MapKind = Literal["global", "local"]
+if TYPE_CHECKING:  # the choices are the mission model's tuples
+    MapKind = str
+    LocalizerName = str
+    PlannerName = str
+    PlanBudget = str
+    SingleMode = str
+    Modes = int
+else:
+    Modes = Literal[MODES]
+    MapKind = Literal[MAP_KINDS]
+    LocalizerName = Literal[LOCALIZERS]
+    PlannerName = Literal[PLANNERS]
+    PlanBudget = Literal[PLAN_BUDGETS]
+    SingleMode = Literal[SINGLE_MODES]
 GoalCount = Literal["single", "multi"]
 
 
@@ -45,20 +60,22 @@ class TrialDefaults(_Strict):
         size_m: Side of the generated square site (m), 5..100.
         localizer: "slam" (LiDAR SLAM) or "truth" (simulator ground truth).
         planner: OMPL planner name (abitstar default).
-        plan_time_s: Planner time budget per plan (s).
+        plan_time_s: Planner budget per plan (s), counted as ``plan_budget`` says.
+        plan_budget: "motions" (deterministic) or "time" (wall clock), as in a mission.
         max_sim_s: Simulated-time limit of one trial (s); the mission fails past it.
         wall_timeout_s: Wall-clock limit of one trial (s); the trial process is killed past it
             and recorded as an error.
         recovery: Snag/stuck recovery on (True) or off.
     """
 
-    size_m: float = Field(40.0, ge=5.0, le=100.0)
-    localizer: Literal["slam", "truth"] = "slam"
-    planner: str = "abitstar"
-    plan_time_s: float = Field(5.0, gt=0.0, le=600.0)
-    max_sim_s: float = Field(1200.0, gt=0.0)
+    size_m: float = Field(MissionConfig.size_m, ge=5.0, le=100.0)
+    localizer: LocalizerName = MissionConfig.localizer
+    planner: PlannerName = MissionConfig.planner
+    plan_time_s: float = Field(MissionConfig.plan_time_s, gt=0.0, le=600.0)
+    plan_budget: PlanBudget = MissionConfig.plan_budget
+    max_sim_s: float = Field(MissionConfig.max_sim_s, gt=0.0)
     wall_timeout_s: float = Field(1800.0, gt=0.0)
-    recovery: bool = True
+    recovery: bool = MissionConfig.recovery
 
 
 class SiteSpec(_Strict):
@@ -112,6 +129,12 @@ class SiteSpec(_Strict):
         return v
 
 
+CELL_MODES = 1
+"""The one campaign default apart from the mission model's (``MissionConfig.modes`` is 2): a
+cell is a Table I column, and a cell that names no ``modes`` is the paper's single-mode
+configuration (the built-in specs name it anyway)."""
+
+
 class CellSpec(_Strict):
     """One configuration on one site, run ``trials`` times.
 
@@ -125,14 +148,14 @@ class CellSpec(_Strict):
 
     site: str
     name: str | None = Field(None, pattern=r"^[A-Za-z0-9_.-]+$")
-    map: MapKind = "global"
+    map: MapKind = MissionConfig.map_kind
     goals: GoalCount = "single"
-    modes: Literal[1, 2] = 1
-    single_mode: Literal["active", "passive"] = "active"
+    modes: Modes = CELL_MODES
+    single_mode: SingleMode = MissionConfig.single_mode
     recovery: bool | list[bool] | None = None
     trials: int = Field(ge=0, le=10_000)
-    localizer: Literal["slam", "truth"] | None = None
-    planner: str | None = None
+    localizer: LocalizerName | None = None
+    planner: PlannerName | None = None
     plan_time_s: float | None = Field(None, gt=0.0, le=600.0)
     max_sim_s: float | None = Field(None, gt=0.0)
     wall_timeout_s: float | None = Field(None, gt=0.0)

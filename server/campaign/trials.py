@@ -18,6 +18,7 @@ from typing import Any
 from server.autonomy.errors import InvalidCampaignSpec
 from server.autonomy.seeds import SeedKind, protocol_seed
 from server.campaign.spec import CampaignSpec, CellSpec, GoalCount, MapKind
+from server.mission.config import MissionConfig
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,7 @@ class TrialConfig:
             with suggested goals, the first ``mission_trial.MULTI_GOALS``).
         modes, map_kind, localizer, recovery, planner, plan_time_s, max_sim_s: As MissionConfig.
         single_mode: As MissionConfig (the mode of a ``modes=1`` trial).
+        plan_budget: As MissionConfig (how plan_time_s is counted; the defaults' plan_budget).
         leg_m: With ``goals`` None: [min, max] leg length (m) of goals drawn from the site's
             drivable ground (``mission_trial.resolve_goals``); None = the suggested goals.
         wall_timeout_s: Wall-clock limit (s) after which the runner kills the trial.
@@ -57,8 +59,9 @@ class TrialConfig:
     plan_time_s: float
     max_sim_s: float
     wall_timeout_s: float
-    single_mode: str = "active"
+    single_mode: str = MissionConfig.single_mode
     leg_m: tuple[float, float] | None = None
+    plan_budget: str = MissionConfig.plan_budget
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (goals as lists)."""
@@ -79,6 +82,8 @@ class TrialConfig:
         d.pop("wall_timeout_s")
         if d["leg_m"] is None:  # stores written before leg_m existed stay valid
             d.pop("leg_m")
+        if d["plan_budget"] == "motions":  # ... and before plan_budget was a trial field
+            d.pop("plan_budget")
         return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -148,6 +153,7 @@ def expand_trials(spec: CampaignSpec) -> list[TrialConfig]:
                         recovery=recovery,
                         planner=cell.planner or d.planner,
                         plan_time_s=cell.plan_time_s or d.plan_time_s,
+                        plan_budget=d.plan_budget,
                         max_sim_s=cell.max_sim_s or d.max_sim_s,
                         wall_timeout_s=cell.wall_timeout_s or d.wall_timeout_s,
                         leg_m=site.leg_m,

@@ -22,8 +22,8 @@ from server.autonomy.seeds import protocol_seeds, seeds_kind
 from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 from server.cli.mission_cmd import parse_goal
-from server.mission import MissionConfig, run_mission
-from server.mission.config import PLAN_BUDGETS
+from server.mission import run_mission
+from server.mission.config import LOCALIZERS, MAP_KINDS, PLAN_BUDGETS, MissionConfig
 
 SUMMARY_KEYS = ("status", "failure_class", "distance_m", "rot_distance_m",
                 "rmse_wheel_contact_m", "failures", "recoveries", "raw_events",
@@ -39,9 +39,9 @@ def _common(p: argparse.ArgumentParser, site: int) -> None:
     p.add_argument("--goal", action="append", default=None, metavar="X,Y")
     p.add_argument("--goals", dest="goal_count", default="all", choices=("all", "first"),
                    help="with no --goal: all of each seed's suggested goals, or the first only")
-    p.add_argument("--localizer", default="slam", choices=("slam", "truth"))
-    p.add_argument("--plan-time", type=float, default=5.0)
-    p.add_argument("--plan-budget", default="motions", choices=PLAN_BUDGETS,
+    p.add_argument("--localizer", default=MissionConfig.localizer, choices=LOCALIZERS)
+    p.add_argument("--plan-time", type=float, default=MissionConfig.plan_time_s)
+    p.add_argument("--plan-budget", default=MissionConfig.plan_budget, choices=PLAN_BUDGETS,
                    help="count --plan-time in motion checks (deterministic) or in seconds")
     p.add_argument("--max-sim", type=float, default=900.0)
     p.add_argument("--json", action="store_true", help="(output is always JSON)")
@@ -52,7 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = group.add_parser("mission", help="real-time factor of the whole mission loop")
     _common(p, 1)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--map", dest="map_kind", default="global", choices=("global", "local"))
+    p.add_argument("--map", dest="map_kind", default=MissionConfig.map_kind, choices=MAP_KINDS)
     p.add_argument("--repeat", type=int, default=3)
     p.set_defaults(func=_speed)
     p = group.add_parser("mission-recovery", help="same seeds with and without recovery")

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from server.autonomy.errors import InvalidInput
 from server.mission import run_mission
-from server.mission.config import PLAN_BUDGETS, MissionConfig
+from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
+from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES
 
 JSON_KEYS = ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
              "recoveries", "energy_kj_per_m", "wall_s")
@@ -37,26 +38,40 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = p.add_subparsers(dest="mission_command", required=True)
     r = sub.add_parser("run", help="run one mission on a generated site")
     r.add_argument("--site", type=int, required=True, choices=(1, 2, 3))
-    r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--size", type=float, default=40.0, help="site side (m)")
+    r.add_argument("--seed", type=int, default=MissionConfig.seed)
+    r.add_argument("--size", type=float, default=MissionConfig.size_m, help="site side (m)")
     r.add_argument("--goal", action="append", default=None, metavar="X,Y",
                    help="goal in metres; repeat for several (default: the site's goals)")
-    r.add_argument("--modes", type=int, default=2, choices=(1, 2))
-    r.add_argument("--single-mode", default="active", choices=("active", "passive"),
-                   help="the mode of a --modes 1 mission: active suspension throughout "
-                        "(the paper's single-mode trials) or locked limbs only")
-    r.add_argument("--map", dest="map_kind", default="global", choices=("global", "local"))
-    r.add_argument("--localizer", default="slam", choices=("slam", "truth"))
-    r.add_argument("--recovery", action=argparse.BooleanOptionalAction, default=True)
-    r.add_argument("--planner", default="abitstar")
-    r.add_argument("--plan-time", type=float, default=5.0, help="planner budget per plan (s)")
-    r.add_argument("--plan-budget", default="motions", choices=PLAN_BUDGETS,
-                   help="count --plan-time in motion checks (200 per s: same seed, same run "
-                        "on any machine) or in wall-clock seconds")
-    r.add_argument("--max-sim", type=float, default=1200.0, help="sim-time limit (s)")
+    add_plan_options(r, time_flag="--plan-time")
+    r.add_argument("--map", dest="map_kind", default=MissionConfig.map_kind, choices=MAP_KINDS)
+    r.add_argument("--localizer", default=MissionConfig.localizer, choices=LOCALIZERS)
+    r.add_argument("--recovery", action=argparse.BooleanOptionalAction,
+                   default=MissionConfig.recovery)
+    r.add_argument("--max-sim", type=float, default=MissionConfig.max_sim_s,
+                   help="sim-time limit (s)")
     r.add_argument("--out", type=Path, default=None, help="folder for log, summary, figures")
     r.add_argument("--json", action="store_true", help="print the full JSON result")
     r.set_defaults(func=_run)
+
+
+def add_plan_options(p: argparse.ArgumentParser, time_flag: str) -> None:
+    """The plan options (``PlanOptions``: defaults and choices) as CLI flags."""
+    d = MissionConfig
+    p.add_argument("--modes", type=int, default=d.modes, choices=MODES,
+                   help="1 one mode (--single-mode), 2 both (the planner picks per pose)")
+    p.add_argument("--single-mode", default=d.single_mode, choices=SINGLE_MODES,
+                   help="the mode of a --modes 1 plan: active suspension throughout "
+                        "(the paper's single-mode trials) or locked limbs only")
+    p.add_argument("--planner", default=d.planner, choices=PLANNERS)
+    p.add_argument(time_flag, dest="plan_time", type=float, default=d.plan_time_s,
+                   help=f"planner budget per leg (s, default {d.plan_time_s:g})")
+    p.add_argument("--plan-budget", default=d.plan_budget, choices=PLAN_BUDGETS,
+                   help="count the budget in motion checks (200 per s: same seed, same path "
+                        "on any machine) or in wall-clock seconds")
+    p.add_argument("--stop-at-first", action=argparse.BooleanOptionalAction,
+                   default=d.plan_stop_at_first,
+                   help="end each leg at its first solution (--no-stop-at-first: use the "
+                        "whole budget to improve it)")
 
 
 def config_from_args(args: argparse.Namespace) -> MissionConfig:
@@ -65,6 +80,7 @@ def config_from_args(args: argparse.Namespace) -> MissionConfig:
                          modes=args.modes, single_mode=args.single_mode, map_kind=args.map_kind, localizer=args.localizer,
                          recovery=args.recovery, planner=args.planner,
                          plan_time_s=args.plan_time, plan_budget=args.plan_budget,
+                         plan_stop_at_first=args.stop_at_first,
                          max_sim_s=args.max_sim, out_dir=args.out)
 
 

@@ -18,6 +18,8 @@ from typing import Any
 from server.autonomy.errors import InvalidInput
 from server.autonomy.terrain_map import TerrainMap
 from server.campaign.plan_figure import save_plan_figure
+from server.cli.mission_cmd import add_plan_options
+from server.mission.plan_options import planner_budget
 
 
 def parse_pose(text: str, what: str, need_yaw: bool) -> tuple[float, ...]:
@@ -33,9 +35,6 @@ def parse_pose(text: str, what: str, need_yaw: bool) -> tuple[float, ...]:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    # ompl: the planner package, its names included, loads only for this command
-    from server.autonomy.planner import PLANNER_NAMES
-
     p = subparsers.add_parser("plan", help="plan a rover path (settled SE(3) poses, modes)")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--map", help="TerrainMap folder (from `rover map build` or the site cache)")
@@ -44,14 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--size", type=float, default=40.0, help="site size for --site (m, default 40)")
     p.add_argument("--start", required=True, help="x,y,yaw (m, m, rad)")
     p.add_argument("--goal", action="append", required=True, help="x,y[,yaw]; repeat for more goals")
-    p.add_argument("--planner", default="abitstar", choices=PLANNER_NAMES)
-    p.add_argument("--time", type=float, default=5.0, help="planning time per leg (s, default 5)")
-    p.add_argument("--modes", type=int, default=2, choices=(1, 2),
-                   help="1 one mode (--single-mode), 2 both (the planner picks per pose)")
-    p.add_argument("--single-mode", default="passive", choices=("passive", "active"),
-                   help="the mode of a --modes 1 plan: locked limbs only (default) or active "
-                        "suspension throughout")
-    p.add_argument("--stop-at-first", action="store_true", help="stop each leg at its first solution")
+    add_plan_options(p, time_flag="--time")
     p.add_argument("--partial", action="store_true", help="on failure return the best partial path")
     p.add_argument("--lattice-fallback", action="store_true",
                    help="when a leg finds no solution in --time, seed it from a 0.5 m grid search and retry")
@@ -74,8 +66,9 @@ def _run(args: argparse.Namespace) -> int:
     start = parse_pose(args.start, "--start", need_yaw=True)
     goals = [parse_pose(g, "--goal", need_yaw=False) for g in args.goal]
     tmap = load_map(args)
-    kwargs = dict(planner=args.planner, time_s=args.time, modes=args.modes,
-                  single_mode=args.single_mode,
+    time_s, max_motions = planner_budget(args.plan_time, args.plan_budget)
+    kwargs = dict(planner=args.planner, time_s=time_s, max_motions=max_motions,
+                  modes=args.modes, single_mode=args.single_mode,
                   stop_at_first=args.stop_at_first, seed=args.seed, allow_partial=args.partial,
                   lattice_fallback=args.lattice_fallback)
     if args.subprocess:

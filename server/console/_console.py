@@ -16,14 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from server.api.goal_list import Goal
 from server.api.security import WILDCARD_HOSTS, allowed_hosts
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
 from server.console._auth import ConsoleGate, start_gated_server
 from server.console._display_mesh import display_mesh
 from server.console._overlays import HISTORY_ROWS, Overlays, estimate_error_m
-from server.console._panel import ControlPanel
+from server.console._panel import ControlPanel, plans_line
 from server.console._picking import GoalPicker
 from server.console._scene import SceneLayers
 
@@ -81,23 +80,22 @@ class Console:
         if hit is None:
             self.panel.status.content = "click missed the terrain"
             return
-        try:
-            self.manager.goals.add(Goal(hit[0], hit[1]))
+        try:  # the service call POST /goals makes: the same settle check, the same errors
+            self.manager.add_goal(hit[0], hit[1])
             self.panel.status.content = f"goal added at ({hit[0]:.2f}, {hit[1]:.2f}) m"
-        except Exception as exc:
+        except Exception as exc:  # typed errors carry the reason and what to do
             self.panel.status.content = f"**goal not added:** {exc}"
 
     # ---- sync loop ------------------------------------------------------------------------
     def _load_terrain(self) -> None:
-        site_id = self.manager.settings.site
-        site = self.manager.site_maps.site(site_id)
+        site = self.manager.terrain_view()  # the service's view: mesh, side, rover start
         self.picker = GoalPicker(site.vertices, site.triangles)
         self.layers.terrain(display_mesh(site.vertices, site.triangles))
         cx = cy = site.size_m / 2.0
         cam = self.server.initial_camera
         cam.position = (cx - 0.55 * site.size_m, cy - 0.55 * site.size_m, 0.45 * site.size_m)
         cam.look_at = (cx, cy, 0.0)
-        start = site.mission.start if site.mission is not None else (cx, cy, 0.0)
+        start = site.start
         z0 = self._terrain_z(start[0], start[1])
         self.layers.rover(Pose.from_xyz_rpy(start[0], start[1], z0 - self.spec.contact_z_nominal_m
                                             + self.spec.wheel_radius_m * 0, 0, 0, start[2]))
@@ -136,7 +134,7 @@ class Console:
             self.overlays.show_plan(snap.plan)
         if snap.telemetry_seq != self._seen["telemetry"] and snap.telemetry is not None:
             self._seen["telemetry"] = snap.telemetry_seq
-            self._draw_telemetry(snap.telemetry, snap.track, snap.running_id)
+            self._draw_telemetry(snap.telemetry, snap.track, snap.running_id, snap.plan_events)
             self.overlays.telemetry(snap.telemetry, snap.last_mission_id)
         version, planning, points = self.manager.plan_progress()
         if version != self._seen["progress"]:
@@ -153,7 +151,8 @@ class Console:
         lines = [f"{k + 1}. ({g.x:.2f}, {g.y:.2f}) m" for k, g in enumerate(goals)]
         self.panel.goal_list.content = "\n".join(lines) if lines else "_click the terrain_"
 
-    def _draw_telemetry(self, tel: dict[str, Any], track: list[Any], running: int | None) -> None:
+    def _draw_telemetry(self, tel: dict[str, Any], track: list[Any], running: int | None,
+                        plan_events: list[dict[str, Any]]) -> None:
         pose = tel.get("world_from_rover")
         if isinstance(pose, dict):
             contacts = tel.get("contacts_world")
@@ -171,6 +170,7 @@ class Console:
             f"localization: {tel.get('localization_health')}" + (
                 "" if (err := estimate_error_m(tel)) is None
                 else f", estimate {err:.2f} m from truth"),
+            plans_line(plan_events),
         ])
         planned = tel.get("wheel4_planned_z_m")
         self._plots.append((

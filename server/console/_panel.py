@@ -15,10 +15,25 @@ import viser
 import viser.uplot
 
 from server.api.mission_manager import MissionOptionsSpec
+from server.autonomy.navigator_types import REPLAN_REASONS
 from server.console._colors import legend_markdown
 from server.console._overlays import SECONDS_AXIS
+from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
+from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES, PlanOptions
 
-PLANNERS = ("abitstar", "bitstar", "aitstar", "eitstar", "rrtstar", "rrtconnect")
+
+def plans_line(events: list[dict[str, Any]]) -> str:
+    """The running mission's plans with their reasons, e.g. "plans: approved 0.0 s,
+    **re-plan: off_path** 12.5 s" (the last five)."""
+    if not events:
+        return "plans: none yet"
+    parts = []
+    for e in events[-5:]:
+        reason = str(e.get("reason"))
+        label = f"**re-plan: {reason}**" if reason in REPLAN_REASONS else reason
+        parts.append(f"{label} {float(e.get('t_s') or 0.0):.1f} s")
+    more = f" (+{len(events) - 5} earlier)" if len(events) > 5 else ""
+    return "plans: " + ", ".join(parts) + more
 
 
 class ControlPanel:
@@ -38,15 +53,26 @@ class ControlPanel:
             self.goal_index = gui.add_number("goal #", initial_value=1, min=1, step=1)
             row = gui.add_button_group("edit", ("remove", "up", "down", "clear"))
             row.on_click(lambda ev: self._edit(str(ev.target.value)))
-        with gui.add_folder("Mission"):
-            self.modes = gui.add_dropdown("modes", ("2", "1"), initial_value="2")
-            self.map_kind = gui.add_dropdown("map", ("global", "local"), initial_value="global")
-            self.localizer = gui.add_dropdown("localizer", ("slam", "truth"),
-                                              initial_value="slam")
-            self.planner = gui.add_dropdown("planner", PLANNERS, initial_value="abitstar")
-            self.plan_time = gui.add_number("plan time (s)", initial_value=3.0, min=0.5,
-                                            max=60.0, step=0.5)
-            self.recovery = gui.add_checkbox("recovery", initial_value=True)
+        settings = manager.settings
+        with gui.add_folder("Mission"):  # choices and defaults: the mission model's
+            self.modes = gui.add_dropdown("modes", tuple(str(m) for m in MODES),
+                                          initial_value=str(PlanOptions.modes))
+            self.single_mode = gui.add_dropdown("single mode", SINGLE_MODES,
+                                                initial_value=PlanOptions.single_mode)
+            self.map_kind = gui.add_dropdown("map", MAP_KINDS,
+                                             initial_value=MissionConfig.map_kind)
+            self.localizer = gui.add_dropdown("localizer", LOCALIZERS,
+                                              initial_value=MissionConfig.localizer)
+            self.planner = gui.add_dropdown("planner", PLANNERS,
+                                            initial_value=PlanOptions.planner)
+            self.plan_time = gui.add_number("plan time (s)", initial_value=PlanOptions.plan_time_s,
+                                            min=settings.plan_time_min_s,
+                                            max=settings.plan_time_max_s, step=0.5)
+            self.plan_budget = gui.add_dropdown("plan budget", PLAN_BUDGETS,
+                                                initial_value=PlanOptions.plan_budget)
+            self.stop_at_first = gui.add_checkbox("stop at first solution",
+                                                  initial_value=PlanOptions.stop_at_first)
+            self.recovery = gui.add_checkbox("recovery", initial_value=MissionConfig.recovery)
             self.plan_button = gui.add_button("Plan")
             self.execute_button = gui.add_button("Execute")
             self.cancel_button = gui.add_button("Cancel")
@@ -78,24 +104,36 @@ class ControlPanel:
                 title="motor currents", aspect=2.0, scales=SECONDS_AXIS)
 
     # ---- actions (all through the manager) ----------------------------------------------
-    def _options(self) -> MissionOptionsSpec:
+    def plan_options(self) -> PlanOptions:
+        """The plan options the widgets show (the same for Plan and Execute)."""
+        return PlanOptions(planner=str(self.planner.value), plan_time_s=float(self.plan_time.value),
+                           plan_budget=str(self.plan_budget.value), modes=int(self.modes.value),
+                           single_mode=str(self.single_mode.value),
+                           stop_at_first=bool(self.stop_at_first.value))
+
+    def options(self) -> MissionOptionsSpec:
+        """The mission options the widgets show."""
+        p = self.plan_options()
         return MissionOptionsSpec(
-            modes=int(self.modes.value), map_kind=str(self.map_kind.value),
+            modes=p.modes, single_mode=p.single_mode, map_kind=str(self.map_kind.value),
             localizer=str(self.localizer.value), recovery=bool(self.recovery.value),
-            planner=str(self.planner.value), plan_time_s=float(self.plan_time.value))
+            planner=p.planner, plan_time_s=p.plan_time_s, plan_budget=p.plan_budget,
+            stop_at_first=p.stop_at_first)
 
     def _plan(self) -> str:
-        _, path = self._manager.plan_goal_list(
-            planner=str(self.planner.value), plan_time_s=float(self.plan_time.value),
-            modes=int(self.modes.value))
+        plan_id, path = self._manager.plan_goal_list(self.plan_options())
         first = path.get("first_solution_s")
-        return (f"plan **{path['status']}**: {path['length_m']:.1f} m, cost "
+        return (f"plan {plan_id} **{path['status']}**: {path['length_m']:.1f} m, cost "
                 f"{path['cost']:.1f}, first solution "
-                + ("none" if first is None else f"{first:.2f} s"))
+                + ("none" if first is None else f"{first:.2f} s") + "; Execute drives it")
 
     def _execute(self) -> str:
-        mid = self._manager.execute_goal_list(self._options())
-        return f"mission {mid} started"
+        """Execute the shown plan (if the operator planned): 409 "plan again" when the goals
+        or options changed since; with no plan the mission plans first."""
+        plan_id = self._manager.snapshot(with_track=False).plan_id
+        mid = self._manager.execute_goal_list(self.options(), plan_id)
+        on = f"drives plan {plan_id}" if plan_id is not None else "plans its first leg"
+        return f"mission {mid} started: it {on}"
 
     def _cancel(self) -> str:
         running = self._manager.snapshot().running_id
@@ -104,20 +142,20 @@ class ControlPanel:
         return f"mission {running}: {self._manager.cancel(running)}"
 
     def _edit(self, what: str) -> None:
-        goals = self._manager.goals
+        manager = self._manager  # the service calls the REST goal routes make
         try:
             k = int(self.goal_index.value) - 1
             if what == "clear":
-                goals.clear()
+                manager.clear_goals()
             elif what == "remove":
-                goals.remove(k)
+                manager.remove_goal(k)
             elif what in ("up", "down"):
-                n = len(goals.snapshot()[0])
+                n = len(manager.snapshot(with_track=False).goals)
                 j = k - 1 if what == "up" else k + 1
                 if 0 <= k < n and 0 <= j < n:
                     order = list(range(n))
                     order[k], order[j] = order[j], order[k]
-                    goals.reorder(order)
+                    manager.reorder_goals(order)
                     self.goal_index.value = j + 1  # type: ignore[misc]
             self.status.content = f"goals: {what} done"
         except Exception as exc:  # shown to the operator, the state is unchanged

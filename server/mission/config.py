@@ -12,18 +12,19 @@ from pathlib import Path
 from typing import Any
 
 from server.autonomy.errors import InvalidInput
-from server.autonomy.mode_policy import SINGLE_MODES
+from server.mission.plan_options import (
+    MOTIONS_PER_PLAN_S,
+    PLAN_BUDGETS,
+    PLAN_TIME_CAP_FACTOR,
+    PLANNERS,
+    PlanOptions,
+)
 
 MAP_KINDS = ("global", "local")
 LOCALIZERS = ("slam", "truth")
-PLAN_BUDGETS = ("motions", "time")
-MOTIONS_PER_PLAN_S = 200
-"""Motion checks per second of planning budget (``plan_budget`` "motions"): ABIT* checked
-793-1,038 motions in 5 s on site-2 and site-3 queries it did not solve, on the idle 2-core
-reference machine (docs/benchmarks.md)."""
-PLAN_TIME_CAP_FACTOR = 10.0
-"""With a motion budget, a plan still stops after this many times plan_time_s of wall clock
-(a very loaded machine); only then does the run depend on machine speed."""
+
+__all__ = ["LOCALIZERS", "MAP_KINDS", "MOTIONS_PER_PLAN_S", "PLANNERS", "PLAN_BUDGETS",
+           "PLAN_TIME_CAP_FACTOR", "MissionConfig", "PlanOptions"]
 
 
 @dataclass
@@ -56,42 +57,42 @@ class MissionConfig:
         operator_interventions: At a failure an operator could clear, simulate the field
             team's intervention and go on (``server.mission.intervention``; the paper's
             semantics, used with ``recovery`` off), instead of ending the mission.
+        plan_id: The operator's approved plan the mission executes (its stored id), or
+            None: the mission plans its first leg itself. The plan's path is handed to
+            ``run_mission`` as ``approved_plan``.
     """
 
     site_id: int
     seed: int = 0
     size_m: float = 40.0
     goals: list[tuple[float, float]] | None = None
-    modes: int = 2
-    single_mode: str = "active"
+    modes: int = PlanOptions.modes
+    single_mode: str = PlanOptions.single_mode
     map_kind: str = "global"
     localizer: str = "slam"
     recovery: bool = True
-    planner: str = "abitstar"
-    plan_time_s: float = 5.0
+    planner: str = PlanOptions.planner
+    plan_time_s: float = PlanOptions.plan_time_s
     max_sim_s: float = 1200.0
     out_dir: Path | None = None
-    plan_stop_at_first: bool = True
-    plan_budget: str = "motions"
+    plan_stop_at_first: bool = PlanOptions.stop_at_first
+    plan_budget: str = PlanOptions.plan_budget
     operator_interventions: bool = False
+    plan_id: int | None = None
+
+    def plan_options(self) -> PlanOptions:
+        """The options every plan of this mission is made with."""
+        return PlanOptions(planner=self.planner, plan_time_s=self.plan_time_s,
+                           plan_budget=self.plan_budget, modes=self.modes,
+                           single_mode=self.single_mode, stop_at_first=self.plan_stop_at_first)
 
     def validate(self) -> None:
         """Raise InvalidInput naming the bad field and its allowed values."""
-        if self.modes not in (1, 2):
-            raise InvalidInput(f"modes must be 1 or 2, got {self.modes}")
-        if self.single_mode not in SINGLE_MODES:
-            raise InvalidInput(
-                f"single_mode must be one of {SINGLE_MODES} (the mode of a modes=1 mission), "
-                f"got {self.single_mode!r}"
-            )
+        self.plan_options().validate()
         if self.map_kind not in MAP_KINDS:
             raise InvalidInput(f"map_kind must be one of {MAP_KINDS}, got {self.map_kind!r}")
         if self.localizer not in LOCALIZERS:
             raise InvalidInput(f"localizer must be one of {LOCALIZERS}, got {self.localizer!r}")
-        if self.plan_budget not in PLAN_BUDGETS:
-            raise InvalidInput(f"plan_budget must be one of {PLAN_BUDGETS}, got {self.plan_budget!r}")
-        if not self.plan_time_s > 0:
-            raise InvalidInput(f"plan_time_s must be > 0 s, got {self.plan_time_s}")
         if not self.max_sim_s > 0:
             raise InvalidInput(f"max_sim_s must be > 0 s, got {self.max_sim_s}")
         if self.goals is not None:
@@ -115,4 +116,5 @@ class MissionConfig:
             "out_dir": None if self.out_dir is None else str(self.out_dir),
             "plan_stop_at_first": self.plan_stop_at_first, "plan_budget": self.plan_budget,
             "operator_interventions": self.operator_interventions,
+            "plan_id": self.plan_id,
         }

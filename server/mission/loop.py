@@ -26,6 +26,7 @@ from server.autonomy.failure_monitor import FailureMonitor
 from server.autonomy.localization.truth import TruthLocalizer
 from server.autonomy.mobility import MobilityController
 from server.autonomy.navigator import Navigator, NavigatorParams, NavTick
+from server.autonomy.navigator_types import REPLAN_REASONS
 from server.autonomy.path import PlannedPath
 from server.autonomy.recovery import RecoveryParams
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
@@ -56,7 +57,7 @@ def _event_dict(ev: Any) -> dict[str, Any]:
 
 def _telemetry(tick: NavTick, truth_pose: Pose, speed: float, rec: MissionRecord,
                nav: Navigator, energy_j: float, z4_exe: float, z4_plan: float | None,
-               new_plan: PlannedPath | None) -> Telemetry:
+               new_plan: PlannedPath | None, plan_reason: str | None) -> Telemetry:
     d = rec.distance_m()
     cur = np.abs(np.asarray(tick.frame.motor_currents_a, dtype=float))
     return Telemetry(
@@ -67,13 +68,22 @@ def _telemetry(tick: NavTick, truth_pose: Pose, speed: float, rec: MissionRecord
         recoveries=nav.recoveries, localization_health=tick.health,
         wheel4_contact_z_m=z4_exe, wheel4_planned_z_m=z4_plan,
         motor_current_max_a=float(cur.max()), motor_current_mean_a=float(cur.mean()),
-        new_plan=new_plan, keep_outs=[k.to_dict() for k in nav.keep_outs])
+        new_plan=new_plan, keep_outs=[k.to_dict() for k in nav.keep_outs],
+        plan_reason=plan_reason)
+
+
+def _plan_event(tick: NavTick) -> dict[str, Any]:
+    reason = str(tick.plan_reason) if tick.plan_reason is not None else "start"
+    return {"kind": "plan", "t_s": float(tick.t_s), "reason": reason,
+            "replan": tick.plan_reason in REPLAN_REASONS, "goal_index": int(tick.goal_index),
+            "x": float(tick.estimate.x), "y": float(tick.estimate.y)}
 
 
 def run_mission(config: MissionConfig, open_world: WorldFactory,
                 control: MissionControl | None = None,
                 on_telemetry: Callable[[Telemetry], None] | None = None,
-                spec: RoverSpec = DEFAULT_SPEC) -> MissionResult:
+                spec: RoverSpec = DEFAULT_SPEC,
+                approved_plan: PlannedPath | None = None) -> MissionResult:
     """Run one mission to its end (see module docstring); never leaves the rover moving.
 
     Args:
@@ -82,6 +92,8 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         control: Cancel / pause / resume handle polled every tick (None: a private one).
         on_telemetry: Called with each Telemetry (~2 Hz of sim time), on the loop's thread.
         spec: The rover's numbers.
+        approved_plan: The operator's approved path through every goal (``config.plan_id``'s
+            path): tracked from the first tick, re-planned only when left behind.
     """
     config.validate()
     wall0 = time.perf_counter()
@@ -120,13 +132,16 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         nav = Navigator(spec, world.rover, localizer, make_plan_fn(spec, config),
                         MobilityController(spec), goals,
                         global_map=global_map if config.map_kind == "global" else None,
-                        failure_monitor=FailureMonitor(spec), params=params)
+                        failure_monitor=FailureMonitor(spec), params=params,
+                        approved_plan=approved_plan)
         energy = EnergyMeter(spec)
         rec = MissionRecord()
         if config.out_dir is not None:
             log = RunLog(config.out_dir / "run.mcap", seed=config.seed)
         loop0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
-        status = _loop(config, control, on_telemetry, world, nav, energy, rec, log, operator)
+        plan_events: list[dict[str, Any]] = []
+        status = _loop(config, control, on_telemetry, world, nav, energy, rec, log, plan_events,
+                       operator)
         loop_wall_s = time.perf_counter() - loop0
         loop_cpu_s = time.process_time() - cpu0
         loop_main_cpu_s = time.thread_time() - main0
@@ -156,6 +171,7 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
               "keep_outs": [k.to_dict() for k in nav.keep_outs],
               "loop_wall_s": loop_wall_s, "timings_s": dict(nav.timings_s),
               **truth_summary})
+    m["replans"] = sum(1 for e in plan_events if e["replan"])
     loop_sim_s = float(rec.t_s[-1] - rec.t_s[0]) if len(rec) > 1 else 0.0
     m["loop_sim_s"] = loop_sim_s
     m["realtime_factor"] = loop_sim_s / loop_wall_s if loop_wall_s > 0 else None
@@ -169,6 +185,7 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
     result = MissionResult(
         status=status, metrics=m, events=[_event_dict(e) for e in nav.events],
         failure_class=failure_class if status == "failed" else None, plans=nav.plans,
+        plan_events=plan_events,
         track=rec.track, config=config, message=message if status != "completed" else "",
         log_path=None if log is None else log.path)
     result.trace = rec.trace()
@@ -192,10 +209,11 @@ def _goals(config: MissionConfig, world: MissionWorld) -> list[tuple[float, floa
 def _loop(config: MissionConfig, control: MissionControl,
           on_telemetry: Callable[[Telemetry], None] | None, world: MissionWorld, nav: Navigator,
           energy: Any, rec: MissionRecord, log: RunLog | None,
-          operator: Operator | None = None) -> str:
+          plan_events: list[dict[str, Any]], operator: Operator | None = None) -> str:
     dt = nav.params.control_dt_s
     next_tele = next_scan = 0.0
     plan_since_tele: PlannedPath | None = None
+    reason_since_tele: str | None = None
     last_xyz: np.ndarray | None = None
     while nav.status is None:
         if control.cancelled:
@@ -215,8 +233,11 @@ def _loop(config: MissionConfig, control: MissionControl,
         last_xyz = pose.position
         if tick.new_plan is not None:
             plan_since_tele = tick.new_plan
+            plan_events.append(_plan_event(tick))
+            reason_since_tele = plan_events[-1]["reason"]
             if log is not None:
                 log.plan(tick.t_s, tick.new_plan)
+                log.event(tick.t_s, plan_events[-1])
         if log is not None:
             for ev in tick.events:
                 log.event(tick.t_s, _event_dict(ev))
@@ -229,8 +250,9 @@ def _loop(config: MissionConfig, control: MissionControl,
         if tick.t_s + 1e-9 >= next_tele or nav.status is not None:
             next_tele = tick.t_s + TELEMETRY_PERIOD_S
             tele = _telemetry(tick, pose, speed, rec, nav, energy.total_j,
-                              float(truth.contacts_world[3, 2]), z4, plan_since_tele)
-            plan_since_tele = None
+                              float(truth.contacts_world[3, 2]), z4, plan_since_tele,
+                              reason_since_tele)
+            plan_since_tele = reason_since_tele = None
             if log is not None:
                 log.pose(tick.t_s, pose, tick.estimate)
                 log.telemetry(tick.t_s, tele.to_dict())

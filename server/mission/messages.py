@@ -44,6 +44,8 @@ class Telemetry:
         new_plan: The PlannedPath produced since the previous telemetry, else None.
         keep_outs: The navigator's keep-out discs so far (``KeepOut.to_dict()`` each: x, y,
             radius_m, z_top_m in G, kind).
+        plan_reason: Why new_plan was made (a ``PlanReason`` value: "approved", "start",
+            "next_goal", "off_path", "local_map", "recovery", "thermal_hold"), else None.
     """
 
     t_s: float
@@ -65,6 +67,7 @@ class Telemetry:
     motor_current_mean_a: float
     new_plan: PlannedPath | None = None
     keep_outs: list[dict[str, Any]] = field(default_factory=list)
+    plan_reason: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -80,6 +83,7 @@ class Telemetry:
             "motor_current_mean_a": self.motor_current_mean_a,
             "new_plan": None if self.new_plan is None else self.new_plan.to_dict(),
             "keep_outs": [dict(k) for k in self.keep_outs],
+            "plan_reason": self.plan_reason,
         }
 
 
@@ -99,7 +103,10 @@ class MissionResult:
             raw_events, goals_reached); see server/autonomy/metrics.py for definitions.
         events: Raw failure events (kind, t_s, x, y, detail), recovered or not.
         failure_class: Kind of the event that ended a failed mission, else None.
-        plans: Every PlannedPath made, in order.
+        plans: Every PlannedPath made, in order (an approved plan first).
+        plan_events: One per plan, in order: kind "plan", t_s, reason (a ``PlanReason``
+            value), goal_index, x, y (the estimate where it was made, G, m); the reasons
+            "off_path", "local_map", "recovery" and "thermal_hold" are re-plans.
         track: Executed truth poses of R in G, downsampled (one per control step).
         config: The config that was run.
         message: Human-readable reason for failed / error status ("" when completed).
@@ -113,6 +120,7 @@ class MissionResult:
     events: list[dict[str, Any]] = field(default_factory=list)
     failure_class: str | None = None
     plans: list[PlannedPath] = field(default_factory=list)
+    plan_events: list[dict[str, Any]] = field(default_factory=list)
     track: list[Pose] = field(default_factory=list)
     config: MissionConfig | None = None
     message: str = ""
@@ -127,6 +135,7 @@ class MissionResult:
         out["failure_class"] = self.failure_class
         out["message"] = self.message
         out["n_plans"] = len(self.plans)
+        out["plan_events"] = list(self.plan_events)
         out["config"] = None if self.config is None else self.config.to_dict()
         out["log_path"] = None if self.log_path is None else str(self.log_path)
         return out

@@ -15,7 +15,8 @@ from server.autonomy.errors import GoalNotTraversable
 from server.autonomy.path import PlannedPath
 from server.autonomy.recovery import KeepOut, apply_keep_outs
 from server.autonomy.rover_spec import RoverSpec
-from server.mission.config import MOTIONS_PER_PLAN_S, PLAN_TIME_CAP_FACTOR, MissionConfig
+from server.mission.config import MissionConfig
+from server.mission.plan_options import planner_budget
 
 LOCAL_PLAN_TIME_S = 1.5
 """Planner budget per sub-goal on a local-only map (s); ABIT* finds 15-25 m global-map
@@ -54,9 +55,7 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
             min(cfg.plan_time_s, LOCAL_PLAN_TIME_S)
         # A budget in motion checks: the same seed plans the same paths on a loaded machine
         # (a first plan past a 5 s wall-clock budget used to go to the lattice fallback).
-        by_motions = cfg.plan_budget == "motions"
-        max_motions = max(1, round(budget_s * MOTIONS_PER_PLAN_S)) if by_motions else None
-        time_s = budget_s * PLAN_TIME_CAP_FACTOR if by_motions else budget_s
+        time_s, max_motions = planner_budget(budget_s, cfg.plan_budget)
 
         def run(s: tuple[float, float, float]) -> PlannedPath:
             return planner.plan(

@@ -15,7 +15,7 @@ from server.autonomy.terrain_map import TerrainMap
 def test_from_modes_maps_modes_and_single_mode() -> None:
     assert ModePolicy.from_modes(2) is ModePolicy.BOTH
     assert ModePolicy.from_modes(2, "active") is ModePolicy.BOTH
-    assert ModePolicy.from_modes(1) is ModePolicy.PASSIVE_ONLY
+    assert ModePolicy.from_modes(1) is ModePolicy.ACTIVE_ONLY  # DEFAULT_SINGLE_MODE
     assert ModePolicy.from_modes(1, "passive") is ModePolicy.PASSIVE_ONLY
     assert ModePolicy.from_modes(1, "active") is ModePolicy.ACTIVE_ONLY
 

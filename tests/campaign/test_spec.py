@@ -228,6 +228,7 @@ def test_fingerprint_without_legs_is_unchanged_by_the_leg_field() -> None:
     d = t.to_dict()
     d.pop("leg_m")
     d.pop("wall_timeout_s")
+    assert d.pop("plan_budget") == "motions"  # nor by plan_budget at its default
     assert t.fingerprint() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.console import Console
+from server.mission.plan_options import PlanOptions
 from tests.console.conftest import free_port
 
 
@@ -57,10 +59,20 @@ def test_click_plan_and_shared_state(manager) -> None:
         console.sync()
         assert console.panel.goal_list.content.startswith("1. (")
         # Plan through the manager (as the Plan button does); the console draws it.
-        _, path = manager.plan_goal_list(planner="abitstar", plan_time_s=2.0, modes=2)
+        _, path = manager.plan_goal_list(PlanOptions(planner="abitstar", plan_time_s=2.0, modes=2))
         assert path["status"] in ("exact", "approximate")
         console.sync()
         assert console.layers.plans_drawn == 1
+        # Execute drives the shown plan: made with other options than the panel's, it is
+        # refused with "plan again", and the console says so (nothing starts).
+        console.panel._background(console.panel._execute)
+        for _ in range(100):
+            if "failed" in console.panel.status.content:
+                break
+            time.sleep(0.05)
+        assert "Plan again" in console.panel.status.content
+        assert "plan_time_s: 2.0 -> 5.0" in console.panel.status.content
+        assert manager.snapshot().running_id is None
         # Another client (the REST API) clears the goal list: the console follows.
         manager.goals.clear()
         console.sync()

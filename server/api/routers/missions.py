@@ -39,13 +39,17 @@ def public_detail(detail: str) -> str:
 
 
 @router.post("", response_model=MissionModel, status_code=201, dependencies=[AuthDep],
-             responses={409: {"model": ErrorModel, "description": "the rover is busy"},
+             responses={409: {"model": ErrorModel, "description": "the rover is busy, or "
+                              "the plan_id is not the plan this mission would drive"},
+                        404: {"model": ErrorModel, "description": "no such plan_id"},
                         422: {"model": ErrorModel}, 401: {"model": ErrorModel}})
 async def create_mission(req: MissionCreate, manager: ManagerDep) -> MissionModel:
-    """Start a mission on the rover (409 while another runs, unless ``enqueue``)."""
+    """Start a mission on the rover (409 while another runs, unless ``enqueue``); with
+    ``plan_id`` it drives that approved plan (``goals`` null: the plan's goals)."""
     goals = None if req.goals is None else [Goal(g.x, g.y, g.yaw_rad) for g in req.goals]
     spec = MissionOptionsSpec(**req.options.model_dump())
-    mid = await run_in_threadpool(manager.submit, goals, spec, req.site_id, req.enqueue)
+    mid = await run_in_threadpool(manager.submit, goals, spec, req.site_id, req.enqueue,
+                                  req.plan_id)
     return mission_model(manager.mission(mid))
 
 

@@ -23,9 +23,7 @@ async def create_plan(req: PlanRequest, manager: ManagerDep) -> PlannedPathModel
     goals = [Goal(g.x, g.y, g.yaw_rad) for g in req.goals]
     start = None if req.start is None else (req.start.x, req.start.y, req.start.yaw_rad)
     plan_id, path = await run_in_threadpool(
-        manager.plan, goals, req.site_id, start, req.planner, req.plan_time_s, req.modes,
-        req.stop_at_first, req.seed, req.single_mode,
-    )
+        manager.plan, goals, req.site_id, start, req.plan_options(), req.seed)
     return PlannedPathModel.model_validate({**path, "id": plan_id})
 
 

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import EuropaNavError, InvalidInput
+from server.autonomy.mode_policy import DEFAULT_MODES, DEFAULT_SINGLE_MODE
 from server.autonomy.path import PlannedPath
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.planner import Planner
@@ -38,10 +39,11 @@ class Query:
     goal: tuple[float, float, float]
 
 
-def feasibility_graph(planner: Planner, modes: int = 2, config: GraphConfig | None = None) -> TraversabilityGraph:
+def feasibility_graph(planner: Planner, modes: int = DEFAULT_MODES, config: GraphConfig | None = None,
+                      single_mode: str = DEFAULT_SINGLE_MODE) -> TraversabilityGraph:
     """The traversability graph of ``planner``'s map under its own settle and motion rules."""
-    validity = StateValidity(planner.settler, modes)
-    checker = MotionChecker(planner.settler, modes, planner.motion_config)
+    validity = StateValidity(planner.settler, modes, single_mode=single_mode)
+    checker = MotionChecker(planner.settler, modes, planner.motion_config, single_mode=single_mode)
     return build_traversability_graph(validity, checker, planner.bounds_xy, config)
 
 

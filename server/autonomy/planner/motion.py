@@ -27,7 +27,7 @@ import numpy as np
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.hazards import OverhangConfig, overhang_steps
-from server.autonomy.mode_policy import ModePolicy
+from server.autonomy.mode_policy import DEFAULT_SINGLE_MODE, ModePolicy
 from server.autonomy.planner import motion_kernel as mk
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE, SettleReason, SettleResult
@@ -100,7 +100,7 @@ class MotionChecker:
     """
 
     def __init__(self, settler: Settler, modes: int = 2, config: MotionConfig | None = None,
-                 single_mode: str = "passive") -> None:
+                 single_mode: str = DEFAULT_SINGLE_MODE) -> None:
         self.settler = settler
         self.spec = settler.spec
         self.policy = ModePolicy.from_modes(int(modes), single_mode)

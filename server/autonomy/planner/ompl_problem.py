@@ -19,16 +19,7 @@ from ompl import geometric as og
 from server.autonomy.errors import InvalidInput
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
-
-PLANNER_CLASSES: dict[str, str] = {
-    "abitstar": "ABITstar",
-    "bitstar": "BITstar",
-    "aitstar": "AITstar",
-    "eitstar": "EITstar",
-    "rrtstar": "RRTstar",
-    "rrtconnect": "RRTConnect",
-}
-"""Planner names accepted by ``Planner.plan`` and their OMPL classes."""
+from server.autonomy.planner_names import PLANNER_CLASSES
 
 
 def _xyyaw(state: Any) -> tuple[float, float, float]:

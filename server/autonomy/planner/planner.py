@@ -19,15 +19,16 @@ from ompl import base as ob
 from ompl import util as ou
 
 from server.autonomy.errors import InvalidInput
-from server.autonomy.mode_policy import ModePolicy
+from server.autonomy.mode_policy import DEFAULT_MODES, DEFAULT_SINGLE_MODE, ModePolicy
 from server.autonomy.path import PathPose, PlannedPath, polyline_length_m
 from server.autonomy.planner.endpoints import settle_endpoint
 from server.autonomy.planner.lattice_seed import LatticeGraphs, lattice_seed
 from server.autonomy.planner.motion import MotionChecker, MotionConfig
-from server.autonomy.planner.ompl_problem import PLANNER_CLASSES, build_leg_problem
+from server.autonomy.planner.ompl_problem import build_leg_problem
 from server.autonomy.planner.sampler import StateValidity, SurfaceSampler
 from server.autonomy.planner.stand_layer import stand_layer_for
 from server.autonomy.planner.warm_start import chain_cost, seed_states
+from server.autonomy.planner_names import DEFAULT_PLANNER, PLANNER_CLASSES
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.settle import SettleConfig, Settler
 from server.autonomy.settle_types import MODE_BY_CODE
@@ -102,14 +103,14 @@ class Planner:
         self,
         start: Sequence[float],
         goals: Sequence[Sequence[float]],
-        planner: str = "abitstar",
+        planner: str = DEFAULT_PLANNER,
         time_s: float = 5.0,
-        modes: int = 2,
+        modes: int = DEFAULT_MODES,
         stop_at_first: bool = False,
         seed: int = 0,
         allow_partial: bool = False,
         warm_start: Any = None,
-        single_mode: str = "passive",
+        single_mode: str = DEFAULT_SINGLE_MODE,
         lattice_fallback: bool = False,
         max_motions: int | None = None,
     ) -> PlannedPath:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
-from server.autonomy.mode_policy import ModePolicy
+from server.autonomy.mode_policy import DEFAULT_SINGLE_MODE, ModePolicy
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE
 
@@ -33,7 +33,7 @@ class StateValidity:
     """
 
     def __init__(self, settler: Settler, modes: int, cache_size: int = 500_000,
-                 single_mode: str = "passive") -> None:
+                 single_mode: str = DEFAULT_SINGLE_MODE) -> None:
         self.settler = settler
         self.policy = ModePolicy.from_modes(int(modes), single_mode)
         self.cache_size = cache_size

@@ -29,15 +29,15 @@ def site2_map() -> TerrainMap:
 
 def test_two_mode_plan_costs_no_more_than_one_mode_plan(site2_map: TerrainMap) -> None:
     planner = Planner(site2_map)
-    graph = feasibility_graph(planner, modes=1)
+    graph = feasibility_graph(planner, modes=1, single_mode="passive")
     queries = pick_queries(planner, "site2", 8, seed=0, min_dist_m=2.0, max_dist_m=4.0, modes=1, graph=graph)
-    passive = MotionChecker(planner.settler, 1, planner.motion_config)
+    passive = MotionChecker(planner.settler, 1, planner.motion_config, single_mode="passive")
     chosen = [q for q in queries if not passive.evaluate(q.start, q.goal)[0]][:2]
     assert len(chosen) == 2
     thr = planner.spec.active_suspension_threshold_m
     gains = []
     for i, q in enumerate(chosen):
-        one = planner.plan(q.start, [q.goal], time_s=TIME_S, modes=1, seed=i)
+        one = planner.plan(q.start, [q.goal], time_s=TIME_S, modes=1, single_mode="passive", seed=i)
         assert one.status == "exact"
         assert all(p.mode == Mode.PASSIVE for p in one.poses)
         two = planner.plan(q.start, [q.goal], time_s=TIME_S, modes=2, seed=i, warm_start=one)

@@ -64,7 +64,8 @@ def test_cost_length_counters_and_history_are_consistent(two_mode_path: PlannedP
 
 
 def test_one_mode_plan_has_no_active_pose(mild_map: TerrainMap) -> None:
-    path = Planner(mild_map, SPEC).plan(START, [GOAL], time_s=5.0, modes=1, stop_at_first=True, seed=1)
+    path = Planner(mild_map, SPEC).plan(START, [GOAL], time_s=5.0, modes=1, single_mode="passive",
+                                        stop_at_first=True, seed=1)
     assert path.status == "exact"
     assert all(p.mode == Mode.PASSIVE for p in path.poses)
     assert all(p.contact_spread_m <= SPEC.active_suspension_threshold_m for p in path.poses)
