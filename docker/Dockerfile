@@ -16,7 +16,7 @@ FROM python:3.11-slim-bookworm AS runtime
 RUN apt-get update -q \
     && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends libusb-1.0-0 \
     && rm -rf /var/lib/apt/lists/* \
-    && useradd --system --uid 10001 --create-home --home-dir /home/rover rover
+    && useradd --system --uid 10001 --create-home rover
 ENV VENV=/opt/venv \
     PYTHONPATH=/app \
     PYTHONUNBUFFERED=1 \
