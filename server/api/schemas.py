@@ -10,31 +10,25 @@ extend it (the template's ``ItemBase`` -> ``ItemCreate``).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
-from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES, PlanOptions
+from server.mission.choice_types import (
+    LocalizerName,
+    MapKind,
+    Modes,
+    PlanBudget,
+    PlannerName,
+    SingleMode,
+)
+from server.mission.config import MissionConfig
+from server.mission.plan_options import PlanOptions
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1.0e4, le=1.0e4)]
 Angle = Annotated[float, Field(allow_inf_nan=False, ge=-100.0, le=100.0)]
 Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
-if TYPE_CHECKING:  # the choices are the model's tuples; type checkers see their base types
-    PlannerName = str
-    Modes = int
-    SingleMode = str
-    PlanBudget = str
-    MapKind = str
-    LocalizerName = str
-else:
-    PlannerName = Literal[PLANNERS]
-    Modes = Literal[MODES]
-    SingleMode = Literal[SINGLE_MODES]
-    PlanBudget = Literal[PLAN_BUDGETS]
-    MapKind = Literal[MAP_KINDS]
-    LocalizerName = Literal[LOCALIZERS]
 
 
 class _Strict(BaseModel):

@@ -23,29 +23,22 @@ Lengths are metres, times seconds (``max_sim_s`` simulated, ``wall_timeout_s`` w
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from server.autonomy.errors import InvalidCampaignSpec
 from server.autonomy.seeds import SeedKind
-from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
-from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES
+from server.mission.choice_types import (
+    LocalizerName,
+    MapKind,
+    Modes,
+    PlanBudget,
+    PlannerName,
+    SingleMode,
+)
+from server.mission.config import MissionConfig
 
-if TYPE_CHECKING:  # the choices are the mission model's tuples
-    MapKind = str
-    LocalizerName = str
-    PlannerName = str
-    PlanBudget = str
-    SingleMode = str
-    Modes = int
-else:
-    Modes = Literal[MODES]
-    MapKind = Literal[MAP_KINDS]
-    LocalizerName = Literal[LOCALIZERS]
-    PlannerName = Literal[PLANNERS]
-    PlanBudget = Literal[PLAN_BUDGETS]
-    SingleMode = Literal[SINGLE_MODES]
 GoalCount = Literal["single", "multi"]
 
 
