@@ -75,6 +75,8 @@ class TrialRow:
     goal_redraws: int | None = None
     """Drawn goal sets rejected before the trial's (they did not connect to the start;
     ``goal_check``); None for fixed goals or results from before the check."""
+    intervention_classes: tuple[str, ...] = ()
+    """The paper's class of each failure an operator's simulated intervention cleared."""
     event_kinds: tuple[str, ...] = ()
     """The failure monitor's kind of every raw failure event, in order."""
     interventions: int | None = None
@@ -120,7 +122,10 @@ def trial_row(rec: TrialRecord) -> TrialRow:
         failures=failures, recoveries=int(r.get("recoveries") or 0), raw_events=len(events),
         energy_kj_per_m=_num(r, "energy_kj_per_m"),
         rmse_wheel_contact_m=_num(r, "rmse_wheel_contact_m"),
-        failure_class=failure_class(r.get("failure_class")) if failures else "",
+        failure_class=failure_class(r.get("failure_class")) if failures and status != "completed"
+        else "",
+        intervention_classes=tuple(failure_class(e.get("kind"))
+                                   for e in r.get("intervention_events") or []),
         raw_event_classes=tuple(failure_class(e.get("kind")) for e in events),
         wall_s=rec.wall_s, sim_s=_num(r, "sim_s"), error=(error or "").strip(),
         failure_kind=str(r.get("failure_class") or "") if failures else "",
@@ -193,8 +198,12 @@ def cell_stats(rows: Sequence[TrialRow]) -> CellStats:
     s.rmse_wheel_contact_m = _mean(r.rmse_wheel_contact_m for r in counted)
     s.rmse_traverse_m = _mean(r.rmse_traverse_m for r in counted)
     for r in counted:
-        if r.failures:
-            s.failure_classes[r.failure_class] += r.failures
+        # each intervention cleared one failure of its class; the rest ended the trial
+        for c in r.intervention_classes:
+            s.failure_classes[c] += 1
+        rest = r.failures - len(r.intervention_classes)
+        if rest > 0:
+            s.failure_classes[r.failure_class or "other"] += rest
         for c in r.raw_event_classes:
             s.raw_event_classes[c] += 1
     return s

@@ -249,3 +249,22 @@ def test_the_trials_table_shows_the_traverse_rmse_and_the_truth_at_the_goal() ->
     assert [c.strip() for c in cells[10:11] + cells[13:16]] == ["0.040", "0.110", "0.21", "0.07"]
     s = cell_stats([row])
     assert s.rmse_traverse_m == pytest.approx(0.11) and s.rmse_wheel_contact_m == pytest.approx(0.04)
+
+
+def test_failures_cleared_by_interventions_count_by_their_class() -> None:
+    from server.campaign.aggregate import cell_stats, trial_row
+    from server.campaign.trials import TrialRecord, expand_trials
+
+    t = expand_trials(SPEC)[0]
+    snag = {"kind": "hub_snag"}
+    done = {"status": "completed", "distance_m": 9.6, "rot_distance_m": 4.0, "failures": 2,
+            "energy_kj_per_m": 11.0, "failure_class": None, "events": [snag, snag],
+            "interventions": 2, "intervention_events": [snag, snag]}
+    ended = {**done, "status": "failed", "failures": 2, "failure_class": "collapse",
+             "events": [snag, {"kind": "collapse"}], "interventions": 1,
+             "intervention_events": [snag]}
+    rows = [trial_row(TrialRecord(t, "done", r, None, "", 1.0, "pool")) for r in (done, ended)]
+    assert rows[0].failure_class == "" and rows[1].failure_class == "collapse"
+    s = cell_stats(rows)
+    assert s.failures == 4 and s.failure_classes["hub snag"] == 3
+    assert s.failure_classes["collapse"] == 1 and s.failure_classes["other"] == 0
