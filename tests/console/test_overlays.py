@@ -20,6 +20,7 @@ from server.console._overlays import (
     new_markers,
     plan_summary,
 )
+from server.mission.plan_options import PlanOptions
 from tests.console.conftest import free_port
 from tests.console.test_console import _settleable_goal
 
@@ -95,7 +96,7 @@ def test_console_draws_what_the_telemetry_says(manager) -> None:  # type: ignore
         seen: list[str] = []
         out: list[dict] = []
         worker = threading.Thread(target=lambda: out.append(manager.plan_goal_list(
-            planner="abitstar", plan_time_s=2.5, modes=2)[1]))
+            PlanOptions(planner="abitstar", plan_time_s=2.5, modes=2, stop_at_first=False))[1]))
         worker.start()
         while worker.is_alive():  # the sync thread shows the best cost while it plans
             seen.append(console.overlays.plan_summary.content)

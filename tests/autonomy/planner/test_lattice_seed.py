@@ -84,11 +84,16 @@ def test_a_kept_graph_serves_later_seeds_inside_its_box(wall_map: TerrainMap) ->
 
 
 def test_planner_falls_back_to_the_lattice_and_the_path_settles(wall_map: TerrainMap) -> None:
+    # 5 motion checks are too few for ABIT* alone to find the detour (a budget in motions,
+    # not seconds: with the compiled checker it sometimes did within 0.05 s of wall clock)
+    alone = Planner(wall_map, SPEC).plan(START, [GOAL[:2]], planner="abitstar", time_s=0.05,
+                                         stop_at_first=True, seed=0, max_motions=5)
+    assert alone.status != "exact"
     planner = Planner(wall_map, SPEC)
     path = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=0.05,
-                        stop_at_first=True, seed=0, lattice_fallback=True)
+                        stop_at_first=True, seed=0, lattice_fallback=True, max_motions=5)
     assert path.status == "exact"
-    assert planner.lattice_graphs.built >= 1  # ABIT* alone did not solve it in 0.05 s
+    assert planner.lattice_graphs.built >= 1
     xs = np.array([p.pose.x for p in path.poses])
     ys = np.array([p.pose.y for p in path.poses])
     yaws = np.array([p.pose.yaw for p in path.poses])
