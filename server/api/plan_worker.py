@@ -1,7 +1,8 @@
 """Planning in a long-lived worker process, so the event loop keeps answering and a C++
 crash inside OMPL or open3d kills only the worker (it is restarted on the next plan).
 
-The worker keeps the maps it loaded (by folder) so repeated plans on one site are fast.
+The worker keeps the last site's map and its Planner, so repeated plans on one site reuse
+its settle lookup, stand layer and lattice graphs.
 The worker is a :class:`server.childproc.Child`; its errors come back typed. This module is
 imported by the web process and by the spawned child: it must stay light at import time.
 """
@@ -61,16 +62,18 @@ def _serve_plans(channel: Channel) -> None:
     from server.autonomy.planner import Planner
     from server.sim.site_map import load_or_build_site_map
 
-    maps: dict[tuple[int, int, float], Any] = {}
+    # One map and its Planner (settle lookup, stand layer, lattice graphs) kept: a later
+    # plan on the site reuses what the first one built.
+    planners: dict[tuple[int, int, float], Any] = {}
 
     def plan(job: PlanJob) -> dict[str, Any]:
         key = (job.site_id, job.seed, job.size_m)
-        if key not in maps:
-            maps.clear()  # keep one map in memory
-            maps[key] = load_or_build_site_map(job.site_id, job.seed, job.size_m)
+        if key not in planners:
+            planners.clear()  # keep one map in memory
+            planners[key] = Planner(load_or_build_site_map(job.site_id, job.seed, job.size_m), DEFAULT_SPEC)
         o = job.options
         time_s, max_motions = o.budget()
-        planner = Planner(maps[key], DEFAULT_SPEC)
+        planner = planners[key]
         t0 = time.perf_counter()
         planner.on_progress = lambda leg, cost: channel.emit(
             {"leg": leg, "cost": cost, "t_s": time.perf_counter() - t0})

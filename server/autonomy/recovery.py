@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.keep_out_grid import check_keep_out, write_pillars
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.thermal_hold import ThermalHoldParams
 from server.autonomy.transforms import Pose, wrap_angle
@@ -60,35 +61,17 @@ def apply_keep_outs(terrain_map: Any, keep_outs: Sequence[KeepOut]) -> Any:
     """
     if not keep_outs:
         return terrain_map
+    for k in keep_outs:
+        check_keep_out(k)
     out = copy.copy(terrain_map)
     out.sdf = terrain_map.sdf.copy()
     out.state = terrain_map.state.copy()
-    res = float(terrain_map.resolution_m)
     origin = np.asarray(terrain_map.origin, dtype=float)
-    shape = np.asarray(terrain_map.sdf.shape)
-    trunc = float(terrain_map.truncation_m)
-    for k in keep_outs:
-        if not (k.radius_m > 0 and math.isfinite(k.x) and math.isfinite(k.y)):
-            raise InvalidInput(f"keep-out needs finite x, y and radius_m > 0, got {k}")
-        reach = k.radius_m + trunc
-        lo = np.floor((np.array([k.x - reach, k.y - reach]) - origin[:2]) / res).astype(int)
-        hi = np.ceil((np.array([k.x + reach, k.y + reach]) - origin[:2]) / res).astype(int) + 1
-        lo = np.clip(lo, 0, shape[:2])
-        hi = np.clip(hi, 0, shape[:2])
-        if np.any(hi <= lo):
-            continue  # the pillar lies outside this map
-        xs = origin[0] + res * np.arange(lo[0], hi[0])
-        ys = origin[1] + res * np.arange(lo[1], hi[1])
-        zs = origin[2] + res * np.arange(shape[2])
-        rho = np.hypot(xs[:, None] - k.x, ys[None, :] - k.y)[:, :, None]
-        d = np.maximum(rho - k.radius_m, zs[None, None, :] - k.z_top_m)
-        d = np.clip(d, -trunc, trunc).astype(out.sdf.dtype)
-        block = out.sdf[lo[0]:hi[0], lo[1]:hi[1], :]
-        np.minimum(block, d, out=block)
-        sblock = out.state[lo[0]:hi[0], lo[1]:hi[1], :]
-        sblock[d < 0] = OCCUPIED_STATE
+    write_pillars(out.sdf, out.state, 0, 0, keep_outs, origin, float(terrain_map.resolution_m),
+                  float(terrain_map.truncation_m), out.sdf.shape[:2], OCCUPIED_STATE)
     meta = dict(getattr(terrain_map, "metadata", {}) or {})
     meta["keep_outs"] = [k.to_dict() for k in keep_outs]
+    meta.pop("cache_dir", None)  # the copy's layers are not the cached map's (stand_layer.npz)
     out.metadata = meta
     return out
 

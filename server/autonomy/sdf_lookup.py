@@ -52,35 +52,20 @@ class SdfLookup:
         )
         self.bounds_min = self.origin - 0.5 * self.resolution_m
         self.bounds_max = self.origin + (self.shape - 0.5) * self.resolution_m
-        # Column top: z of the upper face of the highest occupied voxel; -inf if none.
-        occ = state == OCCUPIED_STATE
-        has = occ.any(axis=2)
-        k_top = nz - 1 - np.argmax(occ[:, :, ::-1], axis=2)
-        top = np.where(has, self.origin[2] + (k_top + 0.5) * self.resolution_m, -np.inf)
-        # Resting height of a sphere's centre above the columns: grey dilation of the
-        # column tops with a spherical cap (an estimate; the ESDF trace refines it).
-        r = float(top_filter_radius_m)
-        k = int(np.ceil(r / self.resolution_m))
-        off = np.arange(-k, k + 1) * self.resolution_m
-        d2 = off[:, None] ** 2 + off[None, :] ** 2
-        footprint = d2 <= r * r + 1e-12
-        cap = np.sqrt(np.clip(r * r - d2, 0.0, None))
-        finite = np.where(has, top, -1e6)
-        rest = grey_dilation(finite, footprint=footprint, structure=np.where(footprint, cap, 0.0),
-                             mode="nearest")
-        any_near = maximum_filter(has, footprint=footprint, mode="nearest")
-        self.sphere_rest_z = np.where(any_near, rest, np.nan)
-        # Columns with observed free space under their top (undercuts), grown by the sphere
-        # radius plus a voxel: only there can a wheel drive under something. (Ray-built
-        # maps leave the terrain interior UNOBSERVED; that is not a gap.)
-        # A free voxel with an occupied one at or above it: the lowest free voxel lies at or
-        # below the highest occupied one (k_top). Two argmax passes instead of a cumulative
-        # sum over the whole grid (~1 s per Planner on a 40 m map).
-        free = state == FREE_STATE
-        k_free = np.argmax(free, axis=2)
-        undercut = has & free.any(axis=2) & (k_free <= k_top)
-        grow = 2 * (k + 1) + 1
-        self.undercut_xy = maximum_filter(undercut, size=grow, mode="nearest")
+        self.top_filter_radius_m = float(top_filter_radius_m)
+        self.sphere_rest_z, self.undercut_xy = column_grids(state, self.origin[2], self.resolution_m,
+                                                            self.top_filter_radius_m)
+
+    @property
+    def column_filter_cells(self) -> int:
+        """Half-width (columns) of the widest filter behind ``sphere_rest_z`` and
+        ``undercut_xy``: a change in one column changes those grids within this many
+        columns of it."""
+        return int(np.ceil(self.top_filter_radius_m / self.resolution_m)) + 1
+
+    def state_grid(self) -> np.ndarray:
+        """(nx, ny, nz) view of the voxel states (no copy)."""
+        return self._state_flat.reshape(tuple(int(v) for v in self.shape))
 
     def inside_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """True where (x, y) lies inside the map's horizontal extent."""
@@ -197,3 +182,45 @@ class SdfLookup:
     def observed(self, points: np.ndarray) -> np.ndarray:
         """True where the nearest voxel is inside the grid and not UNOBSERVED."""
         return self.state(points) != UNOBSERVED_STATE
+
+
+def column_grids(state: np.ndarray, origin_z: float, res: float, radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The column grids of a block of voxel states: (sphere_rest_z, undercut_xy).
+
+    ``sphere_rest_z``: (nx, ny) resting height of a sphere of ``radius_m`` (the wheel) over
+    the column tops (the upper face of each column's highest occupied voxel), from which the
+    wheel traces start; NaN where no column within the radius has one. ``undercut_xy``:
+    (nx, ny) columns with observed free space under their top, grown by the radius plus a
+    voxel: only there can a wheel drive under something. Filters use ``mode="nearest"``, so
+    a block's values equal the whole map's farther than ``SdfLookup.column_filter_cells``
+    from its edges (and at the map's own edges).
+    """
+    nz = state.shape[2]
+    # Column top: z of the upper face of the highest occupied voxel; -inf if none.
+    occ = state == OCCUPIED_STATE
+    has = occ.any(axis=2)
+    k_top = nz - 1 - np.argmax(occ[:, :, ::-1], axis=2)
+    top = np.where(has, origin_z + (k_top + 0.5) * res, -np.inf)
+    # Resting height of a sphere's centre above the columns: grey dilation of the
+    # column tops with a spherical cap (an estimate; the ESDF trace refines it).
+    r = float(radius_m)
+    k = int(np.ceil(r / res))
+    off = np.arange(-k, k + 1) * res
+    d2 = off[:, None] ** 2 + off[None, :] ** 2
+    footprint = d2 <= r * r + 1e-12
+    cap = np.sqrt(np.clip(r * r - d2, 0.0, None))
+    finite = np.where(has, top, -1e6)
+    rest = grey_dilation(finite, footprint=footprint, structure=np.where(footprint, cap, 0.0),
+                         mode="nearest")
+    any_near = maximum_filter(has, footprint=footprint, mode="nearest")
+    sphere_rest_z = np.where(any_near, rest, np.nan)
+    # Columns with observed free space under their top (undercuts), grown by the sphere
+    # radius plus a voxel. (Ray-built maps leave the terrain interior UNOBSERVED; that is
+    # not a gap.) A free voxel with an occupied one at or above it: the lowest free voxel
+    # lies at or below the highest occupied one (k_top). Two argmax passes instead of a
+    # cumulative sum over the whole grid (~1 s per Planner on a 40 m map).
+    free = state == FREE_STATE
+    k_free = np.argmax(free, axis=2)
+    undercut = has & free.any(axis=2) & (k_free <= k_top)
+    grow = 2 * (k + 1) + 1
+    return sphere_rest_z, maximum_filter(undercut, size=grow, mode="nearest")

@@ -21,12 +21,15 @@ Everything is vectorised over poses; only the still-unresolved subset is queried
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.keep_out_grid import keep_out_params, patched_column_grids
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.sdf_lookup import OCCUPIED_STATE, SdfLookup
 from server.autonomy.settle_kernel import KernelTables, build_tables, settle_batch
@@ -110,6 +113,8 @@ class Settler:
         self._v2 = float((v * v).sum())
         self.settles = 0
         self._tables: KernelTables | None = None
+        self.keep_outs: tuple[Any, ...] = ()
+        self._base: Settler | None = None
 
     @property
     def tables(self) -> KernelTables:
@@ -117,6 +122,37 @@ class Settler:
         if self._tables is None:
             self._tables = build_tables(self)
         return self._tables
+
+    @property
+    def base(self) -> Settler:
+        """The Settler on the map without keep-outs (itself unless ``with_keep_outs`` made it)."""
+        return self if self._base is None else self._base
+
+    def with_keep_outs(self, keep_outs: Sequence[Any]) -> Settler:
+        """A Settler on this map plus keep-out pillars (``recovery.KeepOut``), sharing its grids.
+
+        The compiled settle and every kernel reading ``tables`` (the motion checker) see each
+        pillar exactly as ``recovery.apply_keep_outs`` writes it into a copy of the map
+        (``keep_out_grid``: the pillars ride in the kernel's parameter vector, the two column
+        grids are patched copies), at the cost of a few small arrays instead of a map copy and a
+        new lookup. The numpy reference (``settle_reference``, ``lookup``) reads the map without
+        them. The keep-outs replace any this Settler has; none gives the base Settler.
+
+        Raises:
+            InvalidInput: a keep-out without finite x, y, top or a positive radius.
+        """
+        base = self.base
+        if not keep_outs:
+            return base
+        lk = base.lookup
+        rest, under = patched_column_grids(lk, keep_outs)
+        t = base.tables
+        p = keep_out_params(t.p, keep_outs, lk.origin, lk.resolution_m, lk.truncation_m, lk.shape[:2])
+        out = copy.copy(base)
+        out._base, out.keep_outs, out.settles = base, tuple(keep_outs), 0
+        out._tables = replace(t, rest=np.ascontiguousarray(rest, dtype=float),
+                              undercut=np.ascontiguousarray(under, dtype=np.bool_), p=p)
+        return out
 
     # -- step 1: wheels -------------------------------------------------------------
     def _trace_wheels(self, wx: np.ndarray, wy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,8 @@ checker's compiled kernel (``planner/motion_kernel.py``) calls these functions p
 
 Tables (``KernelTables``) are flat copies of one map's grids plus a float64 parameter vector
 ``p`` indexed by the ``P_*`` constants below (map geometry, wheel and limb numbers, settle
-settings). Frames: G (map, z up), R (rover); metres and radians.
+settings), optionally followed by keep-out pillar records (``keep_out_grid``), which
+``distance`` and ``state_at`` write into the grid values they read. Frames: G (map, z up), R (rover); metres and radians.
 """
 
 from __future__ import annotations
@@ -19,6 +20,18 @@ from typing import Any
 
 import numba
 import numpy as np
+
+from server.autonomy.keep_out_grid import (
+    KO_FIELDS,
+    KO_IHI,
+    KO_ILO,
+    KO_JHI,
+    KO_JLO,
+    KO_R,
+    KO_X,
+    KO_Y,
+    KO_ZTOP,
+)
 
 P_RES, P_OX, P_OY, P_OZ = 0, 1, 2, 3
 P_BMIN_X, P_BMIN_Y, P_BMIN_Z, P_BMAX_X, P_BMAX_Y = 4, 5, 6, 7, 8
@@ -107,10 +120,24 @@ def distance(sdf: Any, shape: Any, strides: Any, p: Any, px: float, py: float, p
     fx, fy, fz = np.float32(gx - ix), np.float32(gy - iy), np.float32(gz - iz)
     sx, sy = strides[0], strides[1]
     b = ix * sx + iy * sy + iz
-    c00 = sdf[b] * (one - fx) + sdf[b + sx] * fx
-    c01 = sdf[b + 1] * (one - fx) + sdf[b + sx + 1] * fx
-    c10 = sdf[b + sy] * (one - fx) + sdf[b + sx + sy] * fx
-    c11 = sdf[b + sy + 1] * (one - fx) + sdf[b + sx + sy + 1] * fx
+    if p.shape[0] > P_COUNT and _keep_out_near(p, ix, iy):
+        v000 = _keep_out_sdf(p, sdf[b], ix, iy, iz)
+        v001 = _keep_out_sdf(p, sdf[b + 1], ix, iy, iz + 1)
+        v010 = _keep_out_sdf(p, sdf[b + sy], ix, iy + 1, iz)
+        v011 = _keep_out_sdf(p, sdf[b + sy + 1], ix, iy + 1, iz + 1)
+        v100 = _keep_out_sdf(p, sdf[b + sx], ix + 1, iy, iz)
+        v101 = _keep_out_sdf(p, sdf[b + sx + 1], ix + 1, iy, iz + 1)
+        v110 = _keep_out_sdf(p, sdf[b + sx + sy], ix + 1, iy + 1, iz)
+        v111 = _keep_out_sdf(p, sdf[b + sx + sy + 1], ix + 1, iy + 1, iz + 1)
+        c00 = v000 * (one - fx) + v100 * fx
+        c01 = v001 * (one - fx) + v101 * fx
+        c10 = v010 * (one - fx) + v110 * fx
+        c11 = v011 * (one - fx) + v111 * fx
+    else:
+        c00 = sdf[b] * (one - fx) + sdf[b + sx] * fx
+        c01 = sdf[b + 1] * (one - fx) + sdf[b + sx + 1] * fx
+        c10 = sdf[b + sy] * (one - fx) + sdf[b + sx + sy] * fx
+        c11 = sdf[b + sy + 1] * (one - fx) + sdf[b + sx + sy + 1] * fx
     c0 = c00 * (one - fy) + c10 * fy
     c1 = c01 * (one - fy) + c11 * fy
     return float(c0 * (one - fz) + c1 * fz)
@@ -128,7 +155,40 @@ def state_at(state: Any, shape: Any, strides: Any, p: Any, px: float, py: float,
     ix, iy, iz = int(gx), int(gy), int(gz)
     if ix < 0 or iy < 0 or iz < 0 or ix >= shape[0] or iy >= shape[1] or iz >= shape[2]:
         return UNOBS
-    return int(state[ix * strides[0] + iy * strides[1] + iz])
+    st = int(state[ix * strides[0] + iy * strides[1] + iz])
+    if st != OCC and p.shape[0] > P_COUNT and _keep_out_near(p, ix, iy) \
+            and _keep_out_sdf(p, np.float32(1.0), ix, iy, iz) < np.float32(0.0):
+        return OCC
+    return st
+
+
+@numba.njit(**_JIT)
+def _keep_out_near(p: Any, ix: int, iy: int) -> bool:
+    """True when a keep-out pillar's column window (``keep_out_grid``) holds a column of the
+    2 x 2 block from (ix, iy)."""
+    for o in range(P_COUNT, p.shape[0], KO_FIELDS):
+        if p[o + KO_ILO] <= ix + 1 and ix < p[o + KO_IHI] and p[o + KO_JLO] <= iy + 1 and iy < p[o + KO_JHI]:
+            return True
+    return False
+
+
+@numba.njit(**_JIT)
+def _keep_out_sdf(p: Any, v: Any, ix: int, iy: int, iz: int) -> Any:
+    """Voxel (ix, iy, iz)'s float32 distance ``v`` with every keep-out pillar written in, as
+    ``keep_out_grid.write_pillars`` writes it (min with the clipped pillar distance)."""
+    res, trunc = p[P_RES], p[P_TRUNC]
+    for o in range(P_COUNT, p.shape[0], KO_FIELDS):
+        if ix < p[o + KO_ILO] or ix >= p[o + KO_IHI] or iy < p[o + KO_JLO] or iy >= p[o + KO_JHI]:
+            continue
+        dx = (p[P_OX] + res * ix) - p[o + KO_X]
+        dy = (p[P_OY] + res * iy) - p[o + KO_Y]
+        rho = np.sqrt(dx * dx + dy * dy)
+        d = max(rho - p[o + KO_R], (p[P_OZ] + res * iz) - p[o + KO_ZTOP])
+        d = min(max(d, -trunc), trunc)
+        df = np.float32(d)
+        if df < v:
+            v = df
+    return v
 
 
 @numba.njit(**_JIT)

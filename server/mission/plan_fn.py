@@ -1,7 +1,7 @@
 """The plan-function policy of a mission: which planner, what budget, where a plan starts.
 
 :func:`make_plan_fn` gives the Navigator its ``plan_fn(map, start, goal, keep_outs)``: the
-OMPL Planner on the map plus keep-out pillars, with the mission's budget (motion checks or
+OMPL Planner on the map, with keep-out pillars as a local patch, the mission's budget (motion checks or
 wall-clock seconds, ``MissionConfig.plan_budget``) and the start fallback. Frames: start
 (x m, y m, yaw rad) and goal (x m, y m) in G.
 """
@@ -13,7 +13,7 @@ from typing import Any
 
 from server.autonomy.errors import GoalNotTraversable
 from server.autonomy.path import PlannedPath
-from server.autonomy.recovery import KeepOut, apply_keep_outs
+from server.autonomy.recovery import KeepOut
 from server.autonomy.rover_spec import RoverSpec
 from server.mission.config import MissionConfig
 from server.mission.plan_options import planner_budget
@@ -26,7 +26,8 @@ paths in a median 0.1 s, and local sub-goals lie within 6 m."""
 def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPath]:
     """The Navigator's plan function: the OMPL Planner on the map plus keep-out pillars.
 
-    A Planner (its settle lookup) is reused while the map object and keep-outs are the same.
+    A Planner (its settle lookup, stand layer and lattice graphs) is reused while the map
+    object is the same; keep-outs patch it locally at each plan.
     When the rover's own pose does not settle on the map (e.g. a wheel over a patch the
     survey missed, or a local map whose blind disk the stance ground did not cover), the
     plan starts from the nearest settleable pose within 1 m (3 m on a local-only map)
@@ -41,10 +42,14 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
 
     def plan(tmap: Any, start: tuple[float, float, float], goal: tuple[float, float],
              keep_outs: Sequence[KeepOut]) -> PlannedPath:
-        key = (id(tmap), tuple(keep_outs))
-        if cache["key"] != key:
-            cache["planner"] = Planner(apply_keep_outs(tmap, keep_outs), spec)
-            cache["key"] = key
+        # One Planner per map: keep-outs are a local patch of its grids and layers
+        # (``Planner.plan(keep_outs=...)``), not a map copy and a new Planner per plan.
+        if cache["key"] != id(tmap):
+            cache["planner"] = None  # the old map's grids go before the new ones are built
+            cache["planner"] = Planner(tmap, spec)
+            cache["key"] = id(tmap)
+        keep_outs = tuple(keep_outs)
+        key = (id(tmap), keep_outs)
         cache["n"] += 1
         planner = cache["planner"]
 
@@ -63,7 +68,7 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
                 single_mode=cfg.single_mode,
                 stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
                 allow_partial=cfg.map_kind == "local", lattice_fallback=cfg.map_kind == "global",
-                max_motions=max_motions)
+                max_motions=max_motions, keep_outs=keep_outs)
 
         near_key = (key, tuple(start))
         if cache.get("near_key") == near_key:  # same start on the same map: known to fail
@@ -79,7 +84,7 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
             # Local-only maps are sparse near the rover, so search farther than on the survey
             # map. The navigator tries several sub-goals from one start: search once per start.
             radius = 3.0 if cfg.map_kind == "local" else 1.0
-            near = nearest_settleable(StateValidity(planner.settler, cfg.modes,
+            near = nearest_settleable(StateValidity(planner.settler_for(keep_outs), cfg.modes,
                                                     single_mode=cfg.single_mode), start[0],
                                       start[1], search_radius_m=radius)
             cache.update(near_key=near_key, near=near, start_error=exc)

@@ -29,12 +29,14 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
+from server.autonomy.mode_policy import DEFAULT_SINGLE_MODE, ModePolicy
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.planner.traversability import (
     GraphConfig,
     TraversabilityGraph,
     build_traversability_graph,
+    patch_for_keep_outs,
 )
 from server.autonomy.transforms import wrap_angle
 
@@ -310,7 +312,8 @@ class LatticeGraphs:
     Building a graph costs seconds (the whole 40 m survey map: about 20 s); a mission asks
     for seeds again and again on the same map (replans, sub-goals), so a graph whose box
     holds the new query's box is reused. Graphs are keyed by what they were checked under:
-    the settler (map), the mode policy and the motion resolutions.
+    the settler (map), the mode policy and the motion resolutions. Graphs are built on the
+    map without keep-outs; a plan with keep-outs gets one patched for them (``patched``).
 
     Args:
         max_graphs: Graphs kept (oldest dropped first).
@@ -320,7 +323,9 @@ class LatticeGraphs:
         self.max_graphs = int(max_graphs)
         self._graphs: list[tuple[object, Bounds, TraversabilityGraph]] = []
         self._active: dict[int, np.ndarray] = {}
+        self._patched: tuple[TraversabilityGraph, object, TraversabilityGraph] | None = None
         self.built = 0
+        self.patches = 0
 
     def get(self, key: object, box: Bounds, validity: StateValidity, checker: MotionChecker,
             config: GraphConfig) -> TraversabilityGraph:
@@ -340,8 +345,21 @@ class LatticeGraphs:
         self._graphs.append((key, box, graph))
         del self._graphs[:-self.max_graphs]
         kept = {id(g) for _, _, g in self._graphs}
+        if self._patched is not None:
+            kept.add(id(self._patched[2]))
         self._active = {i: a for i, a in self._active.items() if i in kept}
         return graph
+
+    def patched(self, graph: TraversabilityGraph, validity: StateValidity,
+                checker: MotionChecker) -> TraversabilityGraph:
+        """A kept graph patched for the keep-outs of ``checker``'s Settler
+        (``patch_for_keep_outs``), kept while those keep-outs are asked for."""
+        key = (checker.settler.keep_outs, checker.policy, checker.config)
+        held = self._patched
+        if held is None or held[0] is not graph or held[1] != key:
+            held = self._patched = (graph, key, patch_for_keep_outs(graph, validity, checker))
+            self.patches += 1
+        return held[2]
 
     def active(self, graph: TraversabilityGraph, validity: StateValidity) -> np.ndarray:
         """(N,) bool, each node of a kept graph driven in active suspension (settled once)."""
@@ -351,6 +369,15 @@ class LatticeGraphs:
             _, hit = validity.verdicts_and_modes(p[:, 0].copy(), p[:, 1].copy(), p[:, 2].copy())
             self._active[id(graph)] = hit
         return hit
+
+
+def _on_base(validity: StateValidity, checker: MotionChecker) -> tuple[StateValidity, MotionChecker]:
+    """The plan's validity and checker on its Settler's base map (no keep-outs)."""
+    both = checker.policy is ModePolicy.BOTH
+    modes, single = (2, DEFAULT_SINGLE_MODE) if both else (1, checker.policy.value)
+    base = checker.settler.base
+    return (StateValidity(base, modes, single_mode=single),
+            MotionChecker(base, modes, checker.config, single_mode=single))
 
 
 def _holds(outer: Bounds, inner: Bounds) -> bool:
@@ -393,12 +420,17 @@ def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, 
         goal_yaws = [float(a) for a in yaws[ok]]
     graphs = graphs if graphs is not None else LatticeGraphs(max_graphs=1)
     boxes = [query_box(start, goal, cfg.box_margin_m, bounds_xy), bounds_xy]
-    key = (id(checker.settler), checker.policy, checker.config)
+    # Graphs are built on the map without keep-outs and patched for them (never rebuilt).
+    settler = checker.settler
+    key = (id(settler.base), checker.policy, checker.config)
+    on_base = (validity, checker) if not settler.keep_outs else _on_base(validity, checker)
     for box in boxes:
         (x0, y0), (x1, y1) = box
         if min(x1 - x0, y1 - y0) < 2 * cfg.graph.margin_m + 2 * cfg.graph.spacing_m:
             continue
-        graph = graphs.get(key, box, validity, checker, cfg.graph)
+        graph = graphs.get(key, box, *on_base, cfg.graph)
+        if settler.keep_outs:
+            graph = graphs.patched(graph, validity, checker)
         chain = search(graph, validity, checker, start, goal, cfg, graphs.active(graph, validity),
                        goal_yaws)
         if chain is not None:

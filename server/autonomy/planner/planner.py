@@ -98,6 +98,7 @@ class Planner:
         self.lattice_graphs = LatticeGraphs()  # kept for ``lattice_fallback`` replans
         self.on_progress: Callable[[int, float], None] | None = None
         self._leg = 0  # the leg being solved, for on_progress
+        self._keep_out_settler: Settler | None = None
 
     def plan(
         self,
@@ -113,6 +114,7 @@ class Planner:
         single_mode: str = DEFAULT_SINGLE_MODE,
         lattice_fallback: bool = False,
         max_motions: int | None = None,
+        keep_outs: Sequence[Any] = (),
     ) -> PlannedPath:
         """Plan start (x, y, yaw) -> goals [(x, y[, yaw]), ...], leg by leg.
 
@@ -143,6 +145,10 @@ class Planner:
             max_motions: End each leg's search once it has checked this many motions (a
                 budget that does not depend on machine speed, so the same seed plans the
                 same path on a loaded machine; ``time_s`` still caps it). None: time only.
+            keep_outs: Keep-out pillars (``recovery.KeepOut``) this plan avoids, as if written
+                into the map (``apply_keep_outs``), applied as a local patch of this
+                Planner's grids and layers (``settler_for``): no map copy, no rebuilt lookup,
+                stand layer or lattice graph.
 
         Raises:
             InvalidInput: bad planner name, time, modes or goal list.
@@ -162,17 +168,18 @@ class Planner:
             raise InvalidInput("goals must be a non-empty list of (x, y) or (x, y, yaw)")
         if warm_start is not None and len(goals) != 1:
             raise InvalidInput("warm_start needs exactly one goal (it seeds a single leg)")
+        settler = self.settler_for(keep_outs)
         ou.setLogLevel(ou.LOG_NONE)
         ou.RNG.setSeed(int(seed) + 1)
-        validity = StateValidity(self.settler, modes, single_mode=single_mode)
-        checker = MotionChecker(self.settler, modes, self.motion_config, single_mode=single_mode)
-        layer = stand_layer_for(self.settler) if self.use_stand_layer else None
+        validity = StateValidity(settler, modes, single_mode=single_mode)
+        checker = MotionChecker(settler, modes, self.motion_config, single_mode=single_mode)
+        layer = stand_layer_for(settler) if self.use_stand_layer else None
         policy = validity.policy
         sampler = SurfaceSampler(self.map, validity, np.random.default_rng(seed),
                                  perturb_m=self.settler.lookup.resolution_m, bounds_xy=self.bounds_xy,
                                  active_keep=self.active_sample_keep,
                                  keep_xy=None if layer is None else lambda x, y: layer.near_standable(x, y, policy))
-        settles0 = self.settler.settles
+        settles0 = settler.settles
         sx, sy, syaw = (float(v) for v in start)
         syaw = float(wrap_angle(syaw))  # OMPL's SO(2) holds [-pi, pi): a start at yaw +pi fails at once
         endpoints = [(sx, sy, settle_endpoint(validity, "start", sx, sy, syaw, syaw))]
@@ -200,7 +207,22 @@ class Planner:
             if not leg.exact:
                 break
         return self._assemble(legs, len(endpoints) - 1, planner, checker, sampler,
-                              self.settler.settles - settles0, allow_partial)
+                              settler.settles - settles0, allow_partial)
+
+    def settler_for(self, keep_outs: Sequence[Any] = ()) -> Settler:
+        """This map's Settler with the keep-outs (``Settler.with_keep_outs``; the base one for
+        none). The last one asked for is kept, so replans with the same keep-outs share it
+        (and its patched stand layer and lattice graph).
+
+        Raises:
+            InvalidInput: a keep-out without finite x, y, top or a positive radius.
+        """
+        key = tuple(keep_outs)
+        if not key:
+            return self.settler
+        if self._keep_out_settler is None or self._keep_out_settler.keep_outs != key:
+            self._keep_out_settler = self.settler.with_keep_outs(key)
+        return self._keep_out_settler
 
     def _lattice_retry(
         self, leg: LegOutcome, a: tuple[float, float, float], b: tuple[float, float, float],

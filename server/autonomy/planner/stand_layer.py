@@ -14,8 +14,9 @@ reason and mode. From it:
 
 It is keyed by a fingerprint of the map's grids (``map_key``) and of the rover and settle
 numbers, saved as ``stand_layer.npz`` in the map's cache folder (``metadata["cache_dir"]``)
-when it has one, and rebuilt when the key differs: a rebuilt map gets a new layer. Frames: G;
-metres and radians.
+when it has one, and rebuilt when the key differs: a rebuilt map gets a new layer. A Settler
+with keep-outs (``Settler.with_keep_outs``) gets the base map's layer with only the cells
+near its pillars settled again (``patch_for_keep_outs``). Frames: G; metres and radians.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import numpy as np
 from scipy import ndimage
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.keep_out_grid import keep_out_zone
 from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import SettleReason
@@ -203,8 +205,39 @@ def stand_layer_for(settler: Settler, config: StandLayerConfig | None = None) ->
     cfg = config or StandLayerConfig()
     held = _LAYERS.setdefault(settler, {})
     if cfg not in held:
-        held[cfg] = _load_or_build(settler, cfg)
+        held[cfg] = (patch_for_keep_outs(stand_layer_for(settler.base, cfg), settler) if settler.keep_outs
+                     else _load_or_build(settler, cfg))
     return held[cfg]
+
+
+def keep_out_cells(layer: StandLayer, settler: Settler) -> np.ndarray:
+    """(nx, ny) bool: the layer's cells whose settles a keep-out Settler's pillars may change."""
+    nx, ny = layer.reason.shape[:2]
+    cx = layer.origin_xy[0] + np.arange(nx) * layer.cell_m
+    cy = layer.origin_xy[1] + np.arange(ny) * layer.cell_m
+    gx, gy = np.meshgrid(cx, cy, indexing="ij")
+    return keep_out_zone(settler, gx.ravel(), gy.ravel()).reshape(nx, ny)
+
+
+def patch_for_keep_outs(layer: StandLayer, settler: Settler) -> StandLayer:
+    """The base map's layer with the cells near a keep-out Settler's pillars settled again on
+    it (``keep_out_cells``): equal to the layer built on the map with the pillars written
+    in, at the cost of those cells only. Never saved (it is not the cached map's)."""
+    t0 = time.perf_counter()
+    reason, mode = layer.reason.copy(), layer.mode.copy()
+    ii, jj = np.nonzero(keep_out_cells(layer, settler))
+    k = layer.yaw_values.size
+    if ii.size:
+        x = np.repeat(layer.origin_xy[0] + ii * layer.cell_m, k)
+        y = np.repeat(layer.origin_xy[1] + jj * layer.cell_m, k)
+        yaw = np.tile(layer.yaw_values, ii.size)
+        res = settler.settle(x, y, yaw)
+        reason[ii, jj] = res.reason.reshape(-1, k)
+        mode[ii, jj] = res.mode.reshape(-1, k)
+    digest = hashlib.blake2b(repr([(q.x, q.y, q.radius_m, q.z_top_m) for q in settler.keep_outs]).encode(),
+                             digest_size=8).hexdigest()
+    return StandLayer(layer.origin_xy, layer.cell_m, layer.yaw_values, reason, mode,
+                      f"{layer.key}+keep-outs:{digest}", time.perf_counter() - t0)
 
 
 def _load_or_build(settler: Settler, cfg: StandLayerConfig) -> StandLayer:

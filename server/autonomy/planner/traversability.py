@@ -24,6 +24,7 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from server.autonomy.errors import InvalidInput
+from server.autonomy.keep_out_grid import keep_out_zone
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.transforms import wrap_angle
@@ -159,3 +160,36 @@ def build_traversability_graph(
     n = poses.shape[0]
     adjacency = sparse.csr_matrix((np.ones(src_v.size, dtype=np.int8), (src_v, dst_v)), shape=(n, n))
     return TraversabilityGraph(poses, adjacency, cfg)
+
+
+def patch_for_keep_outs(graph: TraversabilityGraph, validity: StateValidity,
+                        checker: MotionChecker) -> TraversabilityGraph:
+    """A graph built on the base map, checked again near the keep-outs of ``checker``'s
+    Settler (``Settler.with_keep_outs``): the nodes in their zone (``keep_out_zone``) are
+    settled again and the edges with an end within reach of it re-checked; a node that no
+    longer settles loses its edges. Nothing is added (a pillar only blocks here), so the
+    result is the base graph minus what the keep-outs block, at the cost of the zone only.
+
+    Args:
+        graph: The graph on the base map (same grid, mode policy and motion resolutions).
+        validity, checker: The plan's state validity and motion checker, on the keep-out Settler.
+    """
+    settler = checker.settler
+    p = graph.poses
+    if not settler.keep_outs or graph.node_count == 0:
+        return graph
+    reach = settler.spec.wheel_radius_m + 1.5 * graph.config.spacing_m  # overhang probes, edge length
+    near = keep_out_zone(settler, p[:, 0], p[:, 1], extra_m=reach)
+    if not near.any():
+        return graph
+    idx = np.flatnonzero(keep_out_zone(settler, p[:, 0], p[:, 1]))
+    alive = np.ones(graph.node_count, dtype=bool)
+    if idx.size:
+        alive[idx] = validity.verdicts(p[idx, 0].copy(), p[idx, 1].copy(), p[idx, 2].copy())
+    a = graph.adjacency.tocoo()
+    keep = alive[a.row] & alive[a.col]
+    todo = np.flatnonzero(keep & (near[a.row] | near[a.col]))
+    if todo.size:
+        keep[todo] = checker.check_batch(p[a.row[todo]], p[a.col[todo]])
+    adjacency = sparse.csr_matrix((a.data[keep], (a.row[keep], a.col[keep])), shape=a.shape)
+    return TraversabilityGraph(p, adjacency, graph.config)

@@ -19,6 +19,7 @@ from server.autonomy.planner.lattice_seed import (
 )
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.planner.traversability import build_traversability_graph
+from server.autonomy.recovery import KeepOut, apply_keep_outs
 from server.autonomy.rover_spec import DEFAULT_SPEC as SPEC
 from server.autonomy.settle import Settler
 from server.autonomy.terrain_map import TerrainMap
@@ -221,3 +222,47 @@ def test_the_planner_leaves_a_wedged_start_and_the_path_settles(slot_map: Terrai
     assert Settler(slot_map, SPEC).settle(xs, ys, yaws).ok.all()
     end = path.poses[-1].pose
     assert np.hypot(end.x - SLOT_GOAL[0], end.y - SLOT_GOAL[1]) < 1e-6
+
+
+def test_a_keep_out_in_the_gap_patches_the_kept_graph_instead_of_rebuilding_it(wall_map: TerrainMap) -> None:
+    validity, checker, planner = _tools(wall_map)
+    graphs = LatticeGraphs()
+    assert lattice_seed(validity, checker, START, GOAL, planner.bounds_xy, graphs=graphs) is not None
+    plug = (KeepOut(5.2, 6.75, 0.9, 1.0, "hub_snag"),)  # fills the gap (2.5 m wide)
+    view = planner.settler_for(plug)
+    kv, kc = StateValidity(view, 2), MotionChecker(view, 2)
+    assert lattice_seed(kv, kc, START, GOAL, planner.bounds_xy, graphs=graphs) is None
+    assert graphs.built == 1 and graphs.patches == 1  # patched, not rebuilt
+    # The patch is the base graph minus what the pillar blocks: equal to a graph built on the
+    # map with the pillar written in, over the base graph's nodes.
+    bounds = planner.bounds_xy
+    base = build_traversability_graph(validity, checker, bounds)
+    patched = graphs.patched(base, kv, kc)
+    fresh_s = Settler(apply_keep_outs(wall_map, plug), SPEC)
+    fresh = build_traversability_graph(StateValidity(fresh_s, 2), MotionChecker(fresh_s, 2), bounds)
+    index = {tuple(p): i for i, p in enumerate(base.poses.tolist())}
+    assert all(tuple(p) in index for p in fresh.poses.tolist())  # the pillar adds no node here
+    f = fresh.adjacency.tocoo()
+    fresh_edges = {(index[tuple(fresh.poses[a])], index[tuple(fresh.poses[b])]) for a, b in zip(f.row, f.col, strict=True)}
+    p = patched.adjacency.tocoo()
+    assert set(zip(p.row.tolist(), p.col.tolist(), strict=True)) == fresh_edges
+    assert patched.edge_count < base.edge_count
+
+
+def test_planner_plans_round_keep_outs_on_its_own_grids(wall_map: TerrainMap) -> None:
+    planner = Planner(wall_map, SPEC)  # budgets in motions (10 s only caps them): load-proof
+    free = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=10.0, stop_at_first=True, seed=0,
+                        lattice_fallback=True, max_motions=400)
+    assert free.status == "exact"
+    plug = (KeepOut(5.2, 6.75, 0.9, 1.0, "hub_snag"),)
+    blocked = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=10.0, stop_at_first=True, seed=0,
+                           lattice_fallback=True, max_motions=400, keep_outs=plug)
+    assert blocked.status == "failed"  # the only gap is shut
+    side = (KeepOut(3.5, 4.0, 0.6, 1.0, "hub_snag"),)  # beside the detour's way up
+    path = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=10.0, stop_at_first=True, seed=0,
+                        lattice_fallback=True, max_motions=400, keep_outs=side)
+    assert path.status == "exact"
+    xy = np.array([[p.pose.x, p.pose.y] for p in path.poses])
+    assert np.hypot(xy[:, 0] - 3.5, xy[:, 1] - 4.0).min() > 0.6  # the rover's centre stays out
+    assert planner.settler_for(side).tables.sdf is planner.settler.tables.sdf  # no map copy
+    assert planner.lattice_graphs.built == 1  # one graph for the map, patched per keep-out set

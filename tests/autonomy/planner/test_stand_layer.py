@@ -14,10 +14,12 @@ from server.autonomy.planner.endpoints import settle_endpoint
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.planner.stand_layer import (
     LAYER_FILE,
+    StandLayer,
     StandLayerConfig,
     build_stand_layer,
     stand_layer_for,
 )
+from server.autonomy.recovery import KeepOut, apply_keep_outs
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import SettleReason
@@ -101,3 +103,23 @@ def test_goal_far_from_standable_ground_names_the_reason_and_reachable_ground(bl
 def test_bad_layer_grid_is_rejected(block: TerrainMap) -> None:
     with pytest.raises(InvalidInput, match="cell_m"):
         build_stand_layer(Settler(block, DEFAULT_SPEC), StandLayerConfig(cell_m=0.0))
+
+
+def test_keep_outs_patch_the_layer_as_a_rebuild_on_the_map_copy(tmp_path: Path) -> None:
+    m = _block_map(0.3)
+    m.metadata["cache_dir"] = str(tmp_path)
+    base = Settler(m, DEFAULT_SPEC)
+    layer = stand_layer_for(base)
+    kos = (KeepOut(2.0, 2.0, 0.5, 0.9, "hub_snag"), KeepOut(6.8, 3.0, 0.4, 1.2, "hub_snag"))
+    view = base.with_keep_outs(kos)
+    patched = stand_layer_for(view)
+    rebuilt = build_stand_layer(Settler(apply_keep_outs(m, kos), DEFAULT_SPEC))
+    np.testing.assert_array_equal(patched.reason, rebuilt.reason)
+    np.testing.assert_array_equal(patched.mode, rebuilt.mode)
+    assert (patched.stand_mask() != layer.stand_mask()).sum() > 10  # the keep-outs matter
+    assert patched.key != layer.key and stand_layer_for(view) is patched
+    assert _cached_key(tmp_path) == layer.key  # the cached file stays the map's own
+
+
+def _cached_key(folder: Path) -> str:
+    return StandLayer.load(folder / LAYER_FILE).key
