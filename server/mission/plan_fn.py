@@ -45,7 +45,12 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
         # One Planner per map: keep-outs are a local patch of its grids and layers
         # (``Planner.plan(keep_outs=...)``), not a map copy and a new Planner per plan.
         if cache["key"] != id(tmap):
-            cache["planner"] = None  # the old map's grids go before the new ones are built
+            # The old map's grids go before the new ones are built, and so do the start
+            # fallback's entries (a cached start error's traceback holds frames, with their
+            # planner and map).
+            for k in ("near_key", "near", "start_error"):
+                cache.pop(k, None)
+            cache["planner"] = None
             cache["planner"] = Planner(tmap, spec)
             cache["key"] = id(tmap)
         keep_outs = tuple(keep_outs)

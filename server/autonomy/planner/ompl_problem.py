@@ -9,6 +9,7 @@ MotionChecker). OMPL's own RNG is seeded by the caller (``ompl.util.RNG.setSeed`
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,6 +25,10 @@ from server.autonomy.planner_names import PLANNER_CLASSES
 
 def _xyyaw(state: Any) -> tuple[float, float, float]:
     return (state.getX(), state.getY(), state.getYaw())
+
+
+class _KeepAlive(list):  # type: ignore[type-arg]
+    """The Python objects a leg's OMPL problem calls into (a list that can be weakly referenced)."""
 
 
 class _SurfaceStateSampler(ob.StateSampler):
@@ -140,11 +145,19 @@ def build_leg_problem(
     b.setHigh(0, xmax)
     b.setHigh(1, ymax)
     space.setBounds(b)
-    keep: list[Any] = []
+    keep = _KeepAlive()
+    # OMPL holds ``alloc`` in C++, where Python's collector cannot see it: a strong
+    # reference from ``alloc`` back to ``keep`` (which holds the allocator) would be a cycle
+    # nothing frees, and every leg's problem (its sampler, validity, motion checker, i.e.
+    # its map and settle lookup) would stay alive for good. The allocator refers to
+    # ``keep`` weakly; the LegProblem owns it.
+    keep_ref = weakref.ref(keep)
 
     def alloc(sp: Any) -> Any:
         smp = _SurfaceStateSampler(sp, sampler)
-        keep.append(smp)
+        alive = keep_ref()
+        if alive is not None:
+            alive.append(smp)
         return smp
 
     sampler_alloc = ob.StateSamplerAllocator(alloc)
