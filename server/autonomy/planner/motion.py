@@ -133,14 +133,22 @@ class MotionChecker:
 
         The rules and numbers of ``check_reference``, cheapest test first with early exits;
         no poses are kept (``check`` returns them)."""
+        ok, cost, code, pose = self.verdict_code(s0, s1)
+        if ok:
+            return True, cost, ""
+        return False, math.inf, failure_text(code, pose)
+
+    def verdict_code(self, s0: tuple[float, float, float],
+                     s1: tuple[float, float, float]) -> tuple[bool, float, int, int]:
+        """(valid, cost, failure code, failing pose) of ``verdict``: the code is 0 when valid,
+        a ``SettleReason`` (1-6) for a pose that does not settle, else a ``motion_kernel.F_*``
+        code; the pose is its index in driving order (-1 when none is to blame)."""
         self.motions_checked += 1
         ok, cost, code, pose, settled = mk.motion_verdict(*self.settler.tables.args(), self._params,
                                                  float(s0[0]), float(s0[1]), float(s0[2]),
                                                  float(s1[0]), float(s1[1]), float(s1[2]))
         self.settler.settles += int(settled)
-        if ok:
-            return True, float(cost), ""
-        return False, math.inf, _failure_text(int(code), int(pose))
+        return bool(ok), float(cost), int(code), int(pose)
 
     def weights(self, mode: np.ndarray) -> np.ndarray:
         """Cost weight per mode code."""
@@ -296,7 +304,7 @@ def _reason(res: SettleResult, i: int) -> str:
     return SettleReason(int(res.reason[i])).label
 
 
-def _failure_text(code: int, pose: int) -> str:
+def failure_text(code: int, pose: int) -> str:
     """The failure message of a kernel code, worded as ``check`` words it."""
     if code in mk.FAILURE_TEXT:
         return mk.FAILURE_TEXT[code]
