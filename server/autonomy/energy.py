@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from server.autonomy.energy_breakdown import EnergyBreakdown
 from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_io import N_JOINTS, N_LIMBS, SensorFrame
 from server.autonomy.rover_spec import MotorSpec, RoverSpec
@@ -42,7 +43,8 @@ def joint_power_w(spec: RoverSpec, currents_a: np.ndarray, joint_rates_rad_s: np
 
 
 class EnergyMeter:
-    """Accumulates eq. (2) per joint, and the hotel load separately.
+    """Accumulates eq. (2) per joint, and the hotel load separately; ``breakdown`` splits
+    the same energy by activity, joint group and term (``server.autonomy.energy_breakdown``).
 
     Args:
         spec: Rover motors and hotel load.
@@ -53,9 +55,12 @@ class EnergyMeter:
         self.per_joint_j = np.zeros((N_LIMBS, N_JOINTS))
         self.hotel_j = 0.0
         self.elapsed_s = 0.0
+        r, k, n = motor_constants(spec)
+        self.breakdown = EnergyBreakdown(r, k * n)
 
-    def add(self, frame: SensorFrame, dt: float) -> float:
-        """Add one time step of length ``dt`` (s) at the frame's currents and joint rates.
+    def add(self, frame: SensorFrame, dt: float, activity: str = "unlabelled") -> float:
+        """Add one time step of length ``dt`` (s) at the frame's currents and joint rates,
+        spent in ``activity`` (the navigator's tick phase, for the breakdown).
 
         Returns:
             The joint energy added in this step (J).
@@ -66,6 +71,7 @@ class EnergyMeter:
         if not np.isfinite(dt) or dt < 0.0:
             raise InvalidInput(f"EnergyMeter.add needs a finite dt >= 0 s, got {dt}")
         de = joint_power_w(self.spec, frame.motor_currents_a, frame.joint_velocities_rad_s) * dt
+        self.breakdown.add(activity, frame.motor_currents_a, frame.joint_velocities_rad_s, dt)
         self.per_joint_j += de
         self.hotel_j += self.spec.hotel_load_w * dt
         self.elapsed_s += dt

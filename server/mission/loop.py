@@ -171,6 +171,7 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
               "keep_outs": [k.to_dict() for k in nav.keep_outs],
               "loop_wall_s": loop_wall_s, "timings_s": dict(nav.timings_s),
               **truth_summary})
+    m["energy_breakdown"] = energy.breakdown.to_dict()
     m["replans"] = sum(1 for e in plan_events if e["replan"])
     loop_sim_s = float(rec.t_s[-1] - rec.t_s[0]) if len(rec) > 1 else 0.0
     m["loop_sim_s"] = loop_sim_s
@@ -226,7 +227,7 @@ def _loop(config: MissionConfig, control: MissionControl,
             continue
         tick = nav.step()
         truth = world.truth()
-        energy.add(tick.frame, dt)
+        energy.add(tick.frame, dt, tick.phase)
         z4 = rec.add(truth, tick.estimate, tick.phase, nav.plans, tick.nearest_index)
         pose = truth.world_from_rover
         speed = 0.0 if last_xyz is None else float(np.linalg.norm(pose.position - last_xyz)) / dt
