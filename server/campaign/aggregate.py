@@ -10,6 +10,10 @@ Definitions (paper IV and Table I, checked against its printed numbers):
   trial-weighted mean of the cells' rates (how the paper's 0.93, 0.59 and 0.64 come out);
   the pooled rate (all failures / all distance) is reported beside it.
 
+Failure classes are an observer's (``server.mission.failure_truth``): an event's
+``kind_truth`` and a result's ``failure_class_truth`` when the world told them (the
+simulator does, for a stuck wheel: hub snag only if a hub touched), else the monitor's kind.
+
 A "failure" is a disengagement: a failure event that recovery did not clear (MissionResult
 metrics["failures"]). Raw failure events (recovered or not) are counted separately.
 
@@ -122,11 +126,13 @@ def trial_row(rec: TrialRecord) -> TrialRow:
         failures=failures, recoveries=int(r.get("recoveries") or 0), raw_events=len(events),
         energy_kj_per_m=_num(r, "energy_kj_per_m"),
         rmse_wheel_contact_m=_num(r, "rmse_wheel_contact_m"),
-        failure_class=failure_class(r.get("failure_class")) if failures and status != "completed"
+        failure_class=failure_class(r.get("failure_class_truth") or r.get("failure_class"))
+        if failures and status != "completed"
         else "",
         intervention_classes=tuple(failure_class(e.get("kind"))
                                    for e in r.get("intervention_events") or []),
-        raw_event_classes=tuple(failure_class(e.get("kind")) for e in events),
+        raw_event_classes=tuple(failure_class(e.get("kind_truth") or e.get("kind"))
+                                for e in events),
         wall_s=rec.wall_s, sim_s=_num(r, "sim_s"), error=(error or "").strip(),
         failure_kind=str(r.get("failure_class") or "") if failures else "",
         interventions=None if r.get("interventions") is None else int(r["interventions"]),

@@ -29,6 +29,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from server.autonomy.failure_types import FailureKind
+from server.mission.failure_truth import observed_kind
 
 INTERVENTION_KINDS = frozenset({k.value for k in FailureKind} | {"localization_lost"})
 """Failure kinds an operator clears by lifting the rover (not "planning" or "timeout")."""
@@ -150,7 +151,8 @@ class Operator:
                                  at, goal)
         if pose is None:
             pose = straight_set_down(at, goal)
-        kind = str(nav.failure_class)
+        # The operator records what the wheel caught on (server.mission.failure_truth).
+        kind = observed_kind(str(nav.failure_class), self.world) or str(nav.failure_class)
         self.world.operator_reset(*pose)
         rec.break_track()
         truth = self.world.truth().world_from_rover  # type: ignore[attr-defined]

@@ -33,6 +33,7 @@ from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.transforms import Pose
 from server.mission.config import MissionConfig
 from server.mission.control import MissionControl
+from server.mission.failure_truth import observed_kind
 from server.mission.intervention import Operator, OperatorReset
 from server.mission.messages import MissionResult, Telemetry
 from server.mission.plan_fn import make_plan_fn
@@ -46,8 +47,23 @@ SCAN_LOG_PERIOD_S = 1.0
 """Sim-time period of the (downsampled) LiDAR scans written to the MCAP log (s)."""
 
 
-def _event_dict(ev: Any) -> dict[str, Any]:
+def _event_key(ev: Any) -> tuple[str, float, int]:
     kind = getattr(ev, "kind", "")
+    return (str(getattr(kind, "value", kind)), float(getattr(ev, "t_s", 0.0)),
+            int(getattr(ev, "wheel", -1)))
+
+
+def _event_dict(ev: Any, truth_kinds: dict[tuple[str, float, int], str] | None = None
+                ) -> dict[str, Any]:
+    kind = getattr(ev, "kind", "")
+    out = _event_fields(ev, kind)
+    observed = (truth_kinds or {}).get(_event_key(ev))
+    if observed is not None:
+        out["kind_truth"] = observed
+    return out
+
+
+def _event_fields(ev: Any, kind: Any) -> dict[str, Any]:
     return {"kind": str(getattr(kind, "value", kind)), "t_s": float(getattr(ev, "t_s", 0.0)),
             "x": float(getattr(ev, "x", math.nan)), "y": float(getattr(ev, "y", math.nan)),
             "wheel": int(getattr(ev, "wheel", -1)),
@@ -140,8 +156,9 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
             log = RunLog(config.out_dir / "run.mcap", seed=config.seed)
         loop0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
         plan_events: list[dict[str, Any]] = []
+        truth_kinds: dict[tuple[str, float, int], str] = {}
         status = _loop(config, control, on_telemetry, world, nav, energy, rec, log, plan_events,
-                       operator)
+                       operator, truth_kinds)
         loop_wall_s = time.perf_counter() - loop0
         loop_cpu_s = time.process_time() - cpu0
         loop_main_cpu_s = time.thread_time() - main0
@@ -172,6 +189,7 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
               "loop_wall_s": loop_wall_s, "timings_s": dict(nav.timings_s),
               **truth_summary})
     m["energy_breakdown"] = energy.breakdown.to_dict()
+    m["failure_class_truth"] = _truth_class(failure_class, nav.events, truth_kinds)
     m["replans"] = sum(1 for e in plan_events if e["replan"])
     loop_sim_s = float(rec.t_s[-1] - rec.t_s[0]) if len(rec) > 1 else 0.0
     m["loop_sim_s"] = loop_sim_s
@@ -184,7 +202,7 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
     m["loop_main_cpu_s"] = loop_main_cpu_s
     m["realtime_factor_main_cpu"] = loop_sim_s / loop_main_cpu_s if loop_main_cpu_s > 0 else None
     result = MissionResult(
-        status=status, metrics=m, events=[_event_dict(e) for e in nav.events],
+        status=status, metrics=m, events=[_event_dict(e, truth_kinds) for e in nav.events],
         failure_class=failure_class if status == "failed" else None, plans=nav.plans,
         plan_events=plan_events,
         track=rec.track, config=config, message=message if status != "completed" else "",
@@ -196,6 +214,17 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         (config.out_dir / "summary.json").write_text(
             json.dumps(result.to_dict(), indent=2, default=str))
     return result
+
+
+def _truth_class(failure_class: str | None, events: list[Any],
+                 truth_kinds: dict[tuple[str, float, int], str]) -> str | None:
+    """The ending failure's kind as an observer gives it (``server.mission.failure_truth``):
+    that of the latest event of the monitor's ending kind, if the world told; else as is."""
+    for ev in reversed(events):
+        key = _event_key(ev)
+        if key[0] == failure_class and key in truth_kinds:
+            return truth_kinds[key]
+    return failure_class
 
 
 def _goals(config: MissionConfig, world: MissionWorld) -> list[tuple[float, float]]:
@@ -210,7 +239,8 @@ def _goals(config: MissionConfig, world: MissionWorld) -> list[tuple[float, floa
 def _loop(config: MissionConfig, control: MissionControl,
           on_telemetry: Callable[[Telemetry], None] | None, world: MissionWorld, nav: Navigator,
           energy: Any, rec: MissionRecord, log: RunLog | None,
-          plan_events: list[dict[str, Any]], operator: Operator | None = None) -> str:
+          plan_events: list[dict[str, Any]], operator: Operator | None = None,
+          truth_kinds: dict[tuple[str, float, int], str] | None = None) -> str:
     dt = nav.params.control_dt_s
     next_tele = next_scan = 0.0
     plan_since_tele: PlannedPath | None = None
@@ -227,6 +257,12 @@ def _loop(config: MissionConfig, control: MissionControl,
             continue
         tick = nav.step()
         truth = world.truth()
+        if truth_kinds is not None:
+            for ev in tick.events:  # what an observer sees the wheel caught on, now
+                key = _event_key(ev)
+                observed = observed_kind(key[0], world)
+                if observed is not None:
+                    truth_kinds[key] = observed
         energy.add(tick.frame, dt, tick.phase)
         z4 = rec.add(truth, tick.estimate, tick.phase, nav.plans, tick.nearest_index)
         pose = truth.world_from_rover

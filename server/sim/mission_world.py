@@ -45,6 +45,10 @@ class SimWorld:
             {"t_s": float(c.t_s), "patch": int(c.patch_index), "x": float(c.x),
              "y": float(c.y), "load_n": float(c.load_n)} for c in self.rover.collapses]}
 
+    def hub_touching(self) -> bool:
+        """Whether a fork or hub touches the terrain now (``server.mission.failure_truth``)."""
+        return bool(self.rover.hub_contacts().any())
+
     def operator_reset(self, x: float, y: float, yaw: float) -> None:
         """The operator's hook (``server.mission.intervention.OperatorReset``): lift the
         rover, set it down at (x, y, yaw) in G and let it settle."""

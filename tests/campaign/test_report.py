@@ -268,3 +268,22 @@ def test_failures_cleared_by_interventions_count_by_their_class() -> None:
     s = cell_stats(rows)
     assert s.failures == 4 and s.failure_classes["hub snag"] == 3
     assert s.failure_classes["collapse"] == 1 and s.failure_classes["other"] == 0
+
+
+def test_classes_count_what_an_observer_saw_the_wheel_caught_on() -> None:
+    """The monitor called a face a hub snag (kind), the simulator's truth did not
+    (kind_truth, failure_class_truth; server.mission.failure_truth): tables count the truth."""
+    from server.campaign.aggregate import cell_stats, trial_row
+    from server.campaign.trials import TrialRecord, expand_trials
+
+    t = expand_trials(SPEC)[0]
+    face = {"kind": "hub_snag", "kind_truth": "overhang_stuck"}
+    result = {"status": "failed", "distance_m": 6.0, "rot_distance_m": 1.0, "failures": 1,
+              "energy_kj_per_m": 11.0, "failure_class": "hub_snag",
+              "failure_class_truth": "overhang_stuck",
+              "events": [face, {"kind": "hub_snag", "kind_truth": "hub_snag"}]}
+    row = trial_row(TrialRecord(t, "done", result, None, "", 1.0, "pool"))
+    assert row.failure_class == "overhang/vertical"
+    assert row.raw_event_classes == ("overhang/vertical", "hub snag")
+    s = cell_stats([row])
+    assert s.failure_classes["overhang/vertical"] == 1 and s.failure_classes["hub snag"] == 0
