@@ -133,21 +133,20 @@ def _find(per_rep: dict[str, dict[int, float]], site: str, modes: int) -> dict[i
     return {}
 
 
+def _ratio(paper: float, num: dict[int, float], den: dict[int, float]) -> dict[str, Any]:
+    return {"paper": paper,
+            "ratio_of_means": statistics.fmean(num.values()) / statistics.fmean(den.values()),
+            "ratio_of_medians": statistics.median(num.values()) / statistics.median(den.values()),
+            "paired": _spread([num[k] / den[k] for k in den if k in num])}
+
+
 def _ratios(per_rep: dict[str, dict[int, float]]) -> dict[str, Any]:
     s1, s1m2, s2 = _find(per_rep, "site1", 1), _find(per_rep, "site1", 2), _find(per_rep, "site2", 1)
     out: dict[str, Any] = {}
     if s1 and s2:
-        out["site2_over_site1"] = {
-            "paper": PAPER["site2_over_site1"],
-            "ratio_of_means": statistics.fmean(s2.values()) / statistics.fmean(s1.values()),
-            "ratio_of_medians": statistics.median(s2.values()) / statistics.median(s1.values()),
-            "paired": _spread([s2[k] / s1[k] for k in s1 if k in s2])}
+        out["site2_over_site1"] = _ratio(PAPER["site2_over_site1"], s2, s1)
     if s1 and s1m2:
-        out["two_over_one_site1"] = {
-            "paper": PAPER["two_over_one_site1"],
-            "ratio_of_means": statistics.fmean(s1m2.values()) / statistics.fmean(s1.values()),
-            "ratio_of_medians": statistics.median(s1m2.values()) / statistics.median(s1.values()),
-            "paired": _spread([s1m2[k] / s1[k] for k in s1 if k in s1m2])}
+        out["two_over_one_site1"] = _ratio(PAPER["two_over_one_site1"], s1m2, s1)
     return out
 
 
