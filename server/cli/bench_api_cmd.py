@@ -9,6 +9,7 @@ latency. Each run cancels its mission at the end. Reports per-run and median p50
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import secrets
@@ -19,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -109,30 +111,39 @@ def _one_run(client: Any, base: str, args: argparse.Namespace) -> dict[str, Any]
             "mean_ms": statistics.fmean(lat_ms)}
 
 
-def _run(args: argparse.Namespace) -> int:
-    import httpx  # the HTTP client: only for this benchmark
+@contextlib.contextmanager
+def served(site: int, size_m: float, env_extra: dict[str, str] | None = None,
+           client_timeout_s: float = 30.0) -> Iterator[tuple[Any, str]]:
+    """A ``rover serve`` process for ``site`` (fresh database, random token, free port) and an
+    authorised httpx client: yields (client, base URL); the server is stopped on exit."""
+    import httpx  # the HTTP client: only for the benchmarks
 
     port = _free_port()
     with tempfile.TemporaryDirectory(prefix="rover-bench-api-") as tmp:
         token = secrets.token_urlsafe(16)
         env = {**os.environ, "PYTHONPATH": str(ROOT), "ROVER_DB_PATH": f"{tmp}/db.sqlite3",
-               "ROVER_SITE_SIZE_M": str(args.size_m), "ROVER_API_TOKEN": token}
+               "ROVER_SITE_SIZE_M": str(size_m), "ROVER_API_TOKEN": token, **(env_extra or {})}
         proc = subprocess.Popen(
             [sys.executable, "-m", "server.cli.main", "serve", "--port", str(port),
-             "--site", str(args.site), "--no-console"],
+             "--site", str(site), "--no-console"],
             cwd=tmp, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         base = f"http://127.0.0.1:{port}"
         try:
-            with httpx.Client(timeout=30,
+            with httpx.Client(timeout=client_timeout_s,
                               headers={"Authorization": f"Bearer {token}"}) as client:
                 _wait_health(client, base, 600)
-                runs = [_one_run(client, base, args) for _ in range(args.runs)]
+                yield client, base
         finally:
             proc.send_signal(signal.SIGINT)
             try:
                 proc.wait(60)
             except subprocess.TimeoutExpired:
                 proc.kill()
+
+
+def _run(args: argparse.Namespace) -> int:
+    with served(args.site, args.size_m) as (client, base):
+        runs = [_one_run(client, base, args) for _ in range(args.runs)]
     out = {"bench": "api", "site": args.site, "size_m": args.size_m,
            "localizer": args.localizer, "runs": runs,
            "median_p50_ms": statistics.median(r["p50_ms"] for r in runs),

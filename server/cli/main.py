@@ -29,6 +29,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.bench_mission_cmd",
     "server.cli.bench_memory_cmd",
     "server.cli.bench_api_cmd",
+    "server.cli.bench_api_plan_cmd",
     "server.cli.bench_slam_cmd",
     "server.cli.campaign_cmd",
     "server.cli.report_cmd",

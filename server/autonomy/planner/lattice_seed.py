@@ -30,6 +30,7 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from server.autonomy.mode_policy import DEFAULT_SINGLE_MODE, ModePolicy
+from server.autonomy.planner.lattice_store import map_graph
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.planner.traversability import (
@@ -315,12 +316,20 @@ class LatticeGraphs:
     the settler (map), the mode policy and the motion resolutions. Graphs are built on the
     map without keep-outs; a plan with keep-outs gets one patched for them (``patched``).
 
+    With ``bounds_xy`` (the map's) and a map that has a cache folder, the first graph asked
+    for is the whole map's, loaded from (or built once and saved to) that folder
+    (``lattice_store.map_graph``): it holds every later query's box.
+
     Args:
         max_graphs: Graphs kept (oldest dropped first).
+        bounds_xy: ((xmin, ymin), (xmax, ymax)) of the map (m); None: graphs per query box only.
     """
 
-    def __init__(self, max_graphs: int = 2) -> None:
+    def __init__(self, max_graphs: int = 2, bounds_xy: Bounds | None = None) -> None:
         self.max_graphs = int(max_graphs)
+        self.bounds_xy = bounds_xy
+        self._no_store: set[tuple[object, GraphConfig]] = set()
+        self.loaded = 0
         self._graphs: list[tuple[object, Bounds, TraversabilityGraph]] = []
         self._active: dict[int, np.ndarray] = {}
         self._patched: tuple[TraversabilityGraph, object, TraversabilityGraph] | None = None
@@ -340,6 +349,14 @@ class LatticeGraphs:
         for k, b, g in self._graphs:
             if k == key and g.config == config and _holds(b, box):
                 return g
+        if (key, config) not in self._no_store:  # a map with a cache folder: its whole graph
+            whole = map_graph(validity, checker, self.bounds_xy or box, config) if self.bounds_xy else None
+            if whole is not None:
+                self._graphs.append((key, self.bounds_xy, whole))  # type: ignore[arg-type]
+                del self._graphs[:-self.max_graphs]
+                self.loaded += 1
+                return whole
+            self._no_store.add((key, config))
         graph = build_traversability_graph(validity, checker, box, config)
         self.built += 1
         self._graphs.append((key, box, graph))

@@ -95,7 +95,8 @@ class Planner:
         lk = self.settler.lookup
         self.bounds_xy = ((float(lk.bounds_min[0]), float(lk.bounds_min[1])),
                           (float(lk.bounds_max[0]), float(lk.bounds_max[1])))
-        self.lattice_graphs = LatticeGraphs()  # kept for ``lattice_fallback`` replans
+        # Kept for ``lattice_fallback`` replans: the whole map's graph, stored with the map.
+        self.lattice_graphs = LatticeGraphs(bounds_xy=self.bounds_xy)
         self.on_progress: Callable[[int, float], None] | None = None
         self._leg = 0  # the leg being solved, for on_progress
         self._keep_out_settler: Settler | None = None

@@ -55,7 +55,15 @@ def map_key(settler: Settler, config: StandLayerConfig) -> str:
 
     The voxel states are hashed whole, the signed distances every 7th value (a rebuilt map
     changes both over whole regions; hashing all 4-byte distances of a 40 m map costs
-    about a second under load, the states and the sample a fifth of that)."""
+    about a second under load, the states and the sample a fifth of that). Kept per
+    Settler (the stand layer and the lattice graph both ask)."""
+    held = _KEYS.setdefault(settler, {})
+    if config not in held:
+        held[config] = _map_key(settler, config)
+    return held[config]
+
+
+def _map_key(settler: Settler, config: StandLayerConfig) -> str:
     h = hashlib.blake2b(digest_size=16)
     tmap = settler.map
     sdf = np.asarray(tmap.sdf)
@@ -197,6 +205,7 @@ def build_stand_layer(settler: Settler, config: StandLayerConfig | None = None, 
 
 
 _LAYERS: weakref.WeakKeyDictionary[Settler, dict[StandLayerConfig, StandLayer]] = weakref.WeakKeyDictionary()
+_KEYS: weakref.WeakKeyDictionary[Settler, dict[StandLayerConfig, str]] = weakref.WeakKeyDictionary()
 
 
 def stand_layer_for(settler: Settler, config: StandLayerConfig | None = None) -> StandLayer:
