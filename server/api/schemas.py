@@ -126,6 +126,7 @@ class PlannedPathModel(BaseModel):
     counters: dict[str, int] = Field(default_factory=dict)
     history: list[CostSample] = Field(default_factory=list)
     poses: list[PathPoseModel]
+    reason: str = Field(default="", description="why the path is not exact (empty when it is)")
 
 
 class MissionOptions(PlanOptionsModel):

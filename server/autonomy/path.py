@@ -98,6 +98,8 @@ class PlannedPath:
         plan_time_s: Total wall time spent planning (s).
         counters: states_sampled, motions_checked, settles (and possibly others).
         history: (t_s, cost) each time the best solution improved.
+        reason: Why the path is not exact ("" when it is): which leg stopped short of
+            which goal, after which budget, and what else was tried.
     """
 
     poses: list[PathPose]
@@ -109,6 +111,7 @@ class PlannedPath:
     plan_time_s: float
     counters: dict[str, int] = field(default_factory=dict)
     history: list[tuple[float, float]] = field(default_factory=list)
+    reason: str = ""
 
     def __post_init__(self) -> None:
         if self.status not in PATH_STATUSES:
@@ -137,6 +140,7 @@ class PlannedPath:
             "counters": {k: int(v) for k, v in self.counters.items()},
             "history": [{"t_s": float(t), "cost": float(c)} for t, c in self.history],
             "poses": [p.to_dict() for p in self.poses],
+            "reason": self.reason,
         }
 
     @staticmethod
@@ -152,6 +156,7 @@ class PlannedPath:
             plan_time_s=float(d["plan_time_s"]),
             counters={k: int(v) for k, v in d.get("counters", {}).items()},
             history=[(float(h["t_s"]), float(h["cost"])) for h in d.get("history", [])],
+            reason=str(d.get("reason", "")),
         )
 
 

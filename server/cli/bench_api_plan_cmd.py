@@ -32,9 +32,18 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import EuropaNavError
+from server.autonomy.recovery import (
+    RecoveryParams,
+    apply_keep_outs,
+    clear_of_rover,
+    keep_out_at_wheel,
+)
+from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.seeds import SEED_KINDS, protocol_seed
 from server.cli.bench import bench_subparsers
 from server.cli.bench_api_cmd import percentile, served
+from server.mission.config import MissionConfig
+from server.mission.plan_fn import make_plan_fn
 
 TARGET_P95_S = 3.0
 STREAM = "bench api-plan/site{site}"
@@ -111,15 +120,6 @@ def _replan_part(site_id: int, args: argparse.Namespace, start: tuple[float, flo
                  goals: list[tuple[float, float]]) -> dict[str, Any]:
     # The planner (ompl) and the simulator's map: only for this benchmark.
     from server.autonomy.planner import Planner
-    from server.autonomy.recovery import (
-        RecoveryParams,
-        apply_keep_outs,
-        clear_of_rover,
-        keep_out_at_wheel,
-    )
-    from server.autonomy.rover_spec import DEFAULT_SPEC
-    from server.mission.config import MissionConfig
-    from server.mission.plan_fn import make_plan_fn
     from server.sim.site_map import load_or_build_site_map
 
     spec, params = DEFAULT_SPEC, RecoveryParams()

@@ -4,7 +4,9 @@ A start or goal outside the map raises ``OutsideMap``. One that cannot settle ra
 ``GoalNotTraversable`` naming the reason and the nearest settleable point within
 ``search_radius_m`` (1 m) if there is one, else the nearest point where the rover stands in
 the map's stand layer (``stand_layer``), on ground connected to the start when one is given.
-A goal without a yaw gets the settleable yaw closest to the direction of arrival.
+A goal without a yaw gets the settleable yaw closest to the direction of arrival. With
+keep-outs (``Settler.with_keep_outs``) the message also names the keep-out a point lies in
+or next to.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from server.autonomy.errors import GoalNotTraversable, OutsideMap
+from server.autonomy.keep_out_grid import settle_reach_m
 from server.autonomy.mode_policy import ModePolicy
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.planner.stand_layer import stand_layer_for
@@ -117,7 +120,22 @@ def settle_endpoint(
                 f"not connected to the start" + _layer_hint(validity, x, y, start_xy))
     else:
         hint = "; no pose within 1 m settles either" + _layer_hint(validity, x, y, start_xy)
+    why += _keep_out_note(validity, x, y)
     raise GoalNotTraversable(f"{label} ({x:.2f}, {y:.2f}) cannot be settled {at}: {why}{hint}")
+
+
+def _keep_out_note(validity: StateValidity, x: float, y: float) -> str:
+    """The keep-outs (``Settler.with_keep_outs``) the point lies in or within the rover's reach of."""
+    settler = validity.settler
+    reach = settle_reach_m(settler)
+    notes = []
+    for k in settler.keep_outs:
+        d = float(np.hypot(x - k.x, y - k.y))
+        if d <= k.radius_m + reach:
+            where = "inside" if d <= k.radius_m else f"{d - k.radius_m:.2f} m from the edge of"
+            notes.append(f"{where} the keep-out at ({k.x:.2f}, {k.y:.2f}), radius {k.radius_m:.2f} m"
+                         + (f", placed after a {k.kind}" if k.kind else ""))
+    return "" if not notes else " (" + "; ".join(notes) + ")"
 
 
 def _connected(validity: StateValidity, a: tuple[float, float], b: tuple[float, float]) -> bool:

@@ -45,6 +45,8 @@ class LegOutcome:
     plan_time_s: float
     history: list[tuple[float, float]]
     motions_to_first: int | None = None
+    motions: int = 0
+    lattice: str = ""  # what the lattice fallback did ("" when not tried)
 
 
 class Planner:
@@ -207,8 +209,12 @@ class Planner:
             legs.append(leg)
             if not leg.exact:
                 break
-        return self._assemble(legs, len(endpoints) - 1, planner, checker, sampler,
+        path = self._assemble(legs, len(endpoints) - 1, planner, checker, sampler,
                               settler.settles - settles0, allow_partial)
+        if path.status != "exact":
+            path.reason = _failure_reason(legs[-1], len(legs), len(goals), planner, time_s, max_motions,
+                                          path.status)
+        return path
 
     def settler_for(self, keep_outs: Sequence[Any] = ()) -> Settler:
         """This map's Settler with the keep-outs (``Settler.with_keep_outs``; the base one for
@@ -240,6 +246,7 @@ class Planner:
                              free_goal_yaw=free_yaw)
         if chain is None or chain_cost(chain, checker) is None:
             leg.plan_time_s += time.perf_counter() - t0
+            leg.lattice = "the 0.5 m lattice grid connects no path either"
             return leg
         spent = leg.plan_time_s + (time.perf_counter() - t0)
         b = chain[-1]
@@ -247,6 +254,7 @@ class Planner:
                                 sampler, validity, checker, chain, max_motions)
         if not retry.exact:
             leg.plan_time_s = spent + retry.plan_time_s
+            leg.lattice = "a lattice path was found but did not check again"
             return leg
         retry.plan_time_s += spent
         retry.first_solution_s = None if retry.first_solution_s is None else retry.first_solution_s + spent
@@ -321,7 +329,8 @@ class Planner:
         first = history[0][0] if (exact and history) else None
         problem.pdef.clearSolutionPaths()
         return LegOutcome(states, exact, first, elapsed, history,
-                          motions_first[0] if (exact and motions_first) else None)
+                          motions_first[0] if (exact and motions_first) else None,
+                          checker.motions_checked - motions0)
 
     def _assemble(
         self, legs: list[LegOutcome], n_legs: int, planner: str, checker: MotionChecker,
@@ -392,6 +401,23 @@ class Planner:
                 contacts_world=res.contacts_world[k],
             ))
         return chk.cost if chk.valid else float("inf")
+
+
+def _failure_reason(leg: LegOutcome, index: int, n_goals: int, planner: str, time_s: float,
+                    max_motions: int | None, status: str) -> str:
+    """Why a plan is not exact: the leg that stopped short, its budget, what else was tried."""
+    if max_motions is not None and leg.motions >= max_motions:
+        budget = f"its budget of {max_motions} motion checks ({leg.plan_time_s:.1f} s)"
+    else:
+        budget = f"its time limit of {time_s:g} s ({leg.motions} motion checks)"
+    text = f"{planner} found no path to goal {index} of {n_goals} within {budget}"
+    if leg.lattice:
+        text += f"; {leg.lattice}"
+    if status == "approximate":
+        text += "; the path returned is the best partial one, it ends short of that goal"
+    else:
+        text += "; try a larger plan_time_s or another goal" + ("" if leg.lattice else ", or lattice_fallback")
+    return text
 
 
 def align_vertex_yaws(states: list[tuple[float, float, float]], checker: MotionChecker) -> int:

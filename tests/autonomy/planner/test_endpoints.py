@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from server.autonomy.planner.endpoints import nearest_settleable
+from server.autonomy.errors import GoalNotTraversable
+from server.autonomy.planner.endpoints import nearest_settleable, settle_endpoint
 from server.autonomy.planner.sampler import StateValidity
+from server.autonomy.planner.stand_layer import stand_layer_for
+from server.autonomy.recovery import KeepOut
+from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.settle import Settler
 from server.autonomy.terrain_map import TerrainMap
 
@@ -33,8 +39,6 @@ def _brute_force(validity: StateValidity, x: float, y: float, radius: float,
 
 @pytest.fixture(scope="module")
 def validity(bumpy_map: TerrainMap) -> StateValidity:
-    from server.autonomy.rover_spec import DEFAULT_SPEC
-
     return StateValidity(Settler(bumpy_map, DEFAULT_SPEC), modes=1, single_mode="passive")
 
 
@@ -58,3 +62,19 @@ def test_ring_search_stops_early_when_a_pose_settles_nearby(validity: StateValid
     assert np.hypot(near[0] - x, near[1] - y) < 0.5
     full = int((np.hypot(*np.meshgrid(np.arange(-3, 3.05, 0.1), np.arange(-3, 3.05, 0.1))) <= 3.0).sum()) * 8
     assert used < full / 10, (used, full)
+
+
+def test_a_goal_in_a_keep_out_names_it_and_the_nearest_reachable_point() -> None:
+    flat = TerrainMap.from_heightfield(np.zeros((161, 161)), 0.05)  # 8 m x 8 m at z = 0
+    base = Settler(flat, DEFAULT_SPEC)
+    view = base.with_keep_outs([KeepOut(5.0, 5.0, 0.9, 1.0, "hub_snag")])
+    v = StateValidity(view, 2)
+    stand_layer_for(view)  # held, as in a mission's replan
+    assert settle_endpoint(StateValidity(base, 2), "goal 1", 5.0, 5.0, None, 0.0) is not None
+    t0 = time.perf_counter()
+    with pytest.raises(GoalNotTraversable) as err:
+        settle_endpoint(v, "goal 1", 5.0, 5.0, None, 0.0, start_xy=(1.5, 1.5))
+    assert time.perf_counter() - t0 < 5.0  # (< 1 s idle; a loose bound for a loaded machine)
+    msg = str(err.value)
+    assert "inside the keep-out at (5.00, 5.00), radius 0.90 m, placed after a hub_snag" in msg
+    assert "the nearest reachable ground connected to the start is at" in msg

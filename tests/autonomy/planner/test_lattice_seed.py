@@ -258,6 +258,9 @@ def test_planner_plans_round_keep_outs_on_its_own_grids(wall_map: TerrainMap) ->
     blocked = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=10.0, stop_at_first=True, seed=0,
                            lattice_fallback=True, max_motions=400, keep_outs=plug)
     assert blocked.status == "failed"  # the only gap is shut
+    assert blocked.reason.startswith("abitstar found no path to goal 1 of 1 within its budget of 400 motion checks")
+    assert "the 0.5 m lattice grid connects no path either" in blocked.reason
+    assert free.reason == "" and blocked.to_dict()["reason"] == blocked.reason
     side = (KeepOut(3.5, 4.0, 0.6, 1.0, "hub_snag"),)  # beside the detour's way up
     path = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=10.0, stop_at_first=True, seed=0,
                         lattice_fallback=True, max_motions=400, keep_outs=side)
