@@ -24,6 +24,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -151,5 +152,6 @@ def _run(args: argparse.Namespace) -> int:
            "median_p99_ms": statistics.median(r["p99_ms"] for r in runs),
            "target_p95_ms": 50.0}
     out["pass"] = out["median_p95_ms"] <= 50.0
+    out["provenance"] = provenance(getattr(args, "command_line", None))
     print(json.dumps(out, indent=2))
     return 0

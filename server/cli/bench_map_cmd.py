@@ -18,6 +18,7 @@ import numpy as np
 
 from server.autonomy.errors import EuropaNavError
 from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.campaign.provenance import provenance
 from server.childproc import Channel, run_in_child
 from server.cli.bench import bench_subparsers
 from server.sim.site import Site
@@ -132,6 +133,7 @@ def _run(args: argparse.Namespace) -> int:
         "size_m": args.size,
         "site_generation_s": site_s,
         **result,
+        "provenance": provenance(getattr(args, "command_line", None)),
     }
     print(json.dumps(out, indent=2))
     return 0

@@ -15,6 +15,7 @@ import statistics
 import time
 from typing import Any
 
+from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 
 
@@ -63,5 +64,6 @@ def _bench(args: argparse.Namespace) -> int:
             "runs": rs,
         }
     out["rtf"] = out["lidar"]["rtf_median"]
+    out["provenance"] = provenance(getattr(args, "command_line", None))
     print(json.dumps(out, indent=2))
     return 0

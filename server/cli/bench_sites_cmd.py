@@ -10,6 +10,7 @@ import time
 import psutil
 
 from server.autonomy.errors import InvalidInput
+from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 
 
@@ -52,5 +53,6 @@ def _run(args: argparse.Namespace) -> int:
             "mesh_sha256": site.stats["mesh_sha256"],
         }
     out["peak_rss_mb"] = round(proc.memory_info().rss / 2**20, 1)
+    out["provenance"] = provenance(getattr(args, "command_line", None))
     print(json.dumps(out, indent=2))
     return 0

@@ -15,6 +15,7 @@ import time
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 
 
@@ -64,6 +65,7 @@ def _run(args: argparse.Namespace) -> int:
     prep_s = time.perf_counter() - t0
     out = run_slam_bench(cfg, site, gmap)
     out["site_and_map_s"] = prep_s
+    out["provenance"] = provenance(getattr(args, "command_line", None))
     print(json.dumps(out, indent=2))
     return 0
 
@@ -75,6 +77,7 @@ def _libs(args: argparse.Namespace) -> int:
 
     site = generate_site(args.site, args.seed, args.size)
     backends = tuple(args.backend) if args.backend else BACKENDS
-    print(json.dumps(compare_odometry(site, DEFAULT_SPEC, args.seconds, args.seed, backends),
+    out = compare_odometry(site, DEFAULT_SPEC, args.seconds, args.seed, backends)
+    print(json.dumps({**out, "provenance": provenance(getattr(args, "command_line", None))},
                      indent=2))
     return 0

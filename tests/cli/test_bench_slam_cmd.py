@@ -16,6 +16,9 @@ def test_bench_slam_prints_the_metrics(monkeypatch, tmp_path, capsys) -> None:
     assert out["reloc_1m_10deg"]["accepted"] and not out["reloc_5m_90deg"]["accepted"]
     assert out["final_health"] == "ok"
     assert out["drive"] == "kinematic" and out["frames_without_sweep"] == 0
+    prov = out["provenance"]  # commit, date, machine and load (rover report status reads them)
+    assert prov["command"].startswith("rover bench slam --site 2")
+    assert {"commit", "dirty", "date_utc", "machine", "cpus", "load_1_5_15"} <= set(prov)
 
 
 def test_bench_slam_drives_the_pybullet_rover_by_default(monkeypatch, tmp_path, capsys) -> None:

@@ -52,3 +52,35 @@ def test_a_post_caught_by_the_hub_is_a_hub_snag() -> None:
                                   (2.5, 4.0, 0.0))
     assert kind == "hub_snag"
     assert observed == "hub_snag"
+
+
+def test_the_operator_sets_the_rover_down_level_where_asked() -> None:
+    """SimRover.place (via SimWorld.operator_reset): lifted from where it stood, the rover
+    stands at the new (x, y, yaw) on all four wheels, limbs nominal; off the site it refuses."""
+    import math
+
+    import numpy as np
+    import pytest
+
+    from server.autonomy.errors import InvalidInput
+
+    site = make_site(flat(8.0, 0.1), 0.1)
+    world = SimWorld(site, SimRover(site, start=(4.0, 4.0, 0.0), seed=1, lidar=False), None)
+    try:
+        t0 = world.rover.t_s
+        world.operator_reset(2.0, 5.5, 1.0)
+        truth = world.truth()
+        pose = truth.world_from_rover
+        assert math.hypot(pose.x - 2.0, pose.y - 5.5) < 0.05
+        assert abs(math.remainder(pose.yaw - 1.0, 2 * math.pi)) < 0.03
+        roll, pitch, _ = pose.rpy()
+        assert abs(roll) < 0.02 and abs(pitch) < 0.02
+        assert bool(np.all(truth.in_contact))
+        assert pose.z == pytest.approx(-SPEC.contact_z_nominal_m, abs=0.06)  # on flat z = 0
+        assert world.rover.t_s > t0  # settling takes sim time
+        assert world.rover.start == (2.0, 5.5, 1.0)
+        for bad in ((9.0, 4.0, 0.0), (-0.1, 4.0, 0.0), (4.0, float("nan"), 0.0)):
+            with pytest.raises(InvalidInput, match="on the site"):
+                world.operator_reset(*bad)
+    finally:
+        world.close()
