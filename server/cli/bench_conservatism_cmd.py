@@ -34,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=None,
                    help="report directory (default conservatism-site<N>-<seeds><index> here)")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
+    p.add_argument("--from-run", default=None, metavar="DIR",
+                   help="rewrite the report of the run stored in DIR (its run.json) instead of running")
     p.add_argument("--json", action="store_true", help="(output is always JSON)")
     p.set_defaults(func=_bench)
 
@@ -43,6 +45,8 @@ def _bench(args: argparse.Namespace) -> int:
     from server.campaign.conservatism.output import write_report
     from server.campaign.conservatism.run import run_conservatism
 
+    if args.from_run:
+        return _rewrite(args, Path(args.from_run))
     t0 = time.perf_counter()
     run = run_conservatism(args.site, args.samples, args.seeds, args.index, args.size, args.workers,
                            args.ray_address, args.chunk)
@@ -52,6 +56,23 @@ def _bench(args: argparse.Namespace) -> int:
     extra: dict[str, Any] = {"command": prov.get("command", ""), "commit": prov.get("commit", ""),
                              "wall_s": round(wall, 1), "workers": args.workers}
     written = write_report(run, out, extra, figures=not args.no_figures)
+    return _print(written, out, prov)
+
+
+def _rewrite(args: argparse.Namespace, run_dir: Path) -> int:
+    # the site generator and matplotlib: only when this runs
+    from server.campaign.conservatism.output import load_run, write_report
+
+    run, meta = load_run(run_dir)
+    prov = provenance(getattr(args, "command_line", None))
+    extra: dict[str, Any] = {k: meta[k] for k in ("command", "commit", "wall_s", "workers") if k in meta}
+    extra["rewritten_by"] = {"command": prov.get("command", ""), "commit": prov.get("commit", "")}
+    out = Path(args.out) if args.out else run_dir
+    written = write_report(run, out, extra, figures=not args.no_figures)
+    return _print(written, out, prov)
+
+
+def _print(written: dict[str, Any], out: Path, prov: dict[str, Any]) -> int:
     print(json.dumps({"bench": "conservatism", **written["meta"], "summary": written["summary"],
                       "out": str(out), "files": written["files"], "figures": written["figures"],
                       "provenance": prov}, indent=2))

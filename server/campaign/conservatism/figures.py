@@ -95,9 +95,21 @@ def _panel(ax: Any, site: Site, spec: RoverSpec, row: dict[str, Any]) -> None:
     ax.set_yticks([])
 
 
+def pick_examples(rows: Sequence[dict[str, Any]], count: int) -> list[dict[str, Any]]:
+    """Up to ``count`` rows, the first of each (hazard, outcome) first, then in row order."""
+    seen: set[tuple[str, str]] = set()
+    first: list[dict[str, Any]] = []
+    rest: list[dict[str, Any]] = []
+    for r in rows:
+        key = (str(r["hazard"]), str(r["outcome"]))
+        (rest if key in seen else first).append(r)
+        seen.add(key)
+    return (first + rest)[:count]
+
+
 def examples_figure(site: Site, spec: RoverSpec, rows: Sequence[dict[str, Any]], cell: str, out: Path) -> Path | None:
     """Up to ``EXAMPLES_PER_FIGURE`` panels of the rows in ``cell`` ("FA"/"FR"), or None."""
-    cases = [r for r in rows if cell_of(r) == cell][:EXAMPLES_PER_FIGURE]
+    cases = pick_examples([r for r in rows if cell_of(r) == cell], EXAMPLES_PER_FIGURE)
     if not cases or site.heightfield_m is None:
         return None
     cols = min(3, len(cases))

@@ -2,7 +2,8 @@
 figures (``confusion.png``, ``false_accepts.png``, ``false_rejects.png``).
 
 Each file is written to a temporary name first and then renamed, so a report directory never
-holds a half-written file.
+holds a half-written file. ``load_run`` reads a written ``run.json`` back (its site regenerated
+from its seed for the figures), so a report can be rewritten without driving anything again.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.campaign.conservatism.report import markdown, summarize, write_csv
 from server.campaign.conservatism.run import ConservatismRun
+from server.campaign.conservatism.sampler import MotionSample
+from server.sim.sites import generate_site
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -54,3 +57,25 @@ def write_report(run: ConservatismRun, out_dir: Path, extra_meta: dict[str, Any]
     _write_text(out_dir / "run.json", json.dumps(doc, indent=1))
     files["json"] = "run.json"
     return {"meta": meta, "summary": summary, "files": files, "figures": figs}
+
+
+def load_run(run_dir: Path) -> tuple[ConservatismRun, dict[str, Any]]:
+    """The run stored in ``run_dir/run.json`` and its stored meta.
+
+    Raises:
+        InvalidInput: No readable run.json there.
+    """
+    path = run_dir / "run.json"
+    try:
+        doc = json.loads(path.read_text())
+        meta = doc["meta"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise InvalidInput(f"{path} is not a conservatism run.json ({exc}); give the --out folder of a run") from None
+    site_id = int(meta["site"])
+    # a generated site is regenerated for the example figures; a scenario (site 0) is not
+    site = generate_site(site_id, int(meta["site_seed"]), float(meta["size_m"])) if site_id in (1, 2, 3) else None
+    run = ConservatismRun(int(meta["site"]), float(meta["size_m"]), str(meta["seeds_kind"]), int(meta["index"]),
+                          int(meta["site_seed"]), int(meta["sample_seed"]),
+                          [MotionSample.from_dict(d) for d in doc["samples"]], list(doc["rows"]),
+                          dict(meta["hazard_fractions"]), list(meta["errors"]), site, None)
+    return run, meta

@@ -7,7 +7,10 @@ the planner's verdict with the physics' outcome ("clean" is the only physics pas
 - FR (false reject): rejected, driven cleanly;  TR (true reject): rejected, physics failed.
 
 ``fa_rate`` = FA / accepted and ``fr_rate`` = FR / rejected; rows whose chunk failed
-(outcome "error") are counted apart, never dropped.
+(outcome "error") are counted apart, never dropped. A failure "at start" is one whose
+condition held at the settled start already (tilted past the tip-over limit, or a hub on the
+terrain): the simulator drops the rover level with its limbs nominal, not in the planner's
+settled stance, so such a failure may be the placement's rather than the motion's.
 """
 
 from __future__ import annotations
@@ -18,8 +21,9 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.campaign.conservatism.hazards import HAZARD_CLASSES
-from server.campaign.conservatism.outcome import OUTCOMES
+from server.campaign.conservatism.outcome import OUTCOMES, OutcomeThresholds
 from server.campaign.conservatism.verdict import MODES, REASONS
 
 CELLS: tuple[str, ...] = ("TA", "FA", "FR", "TR")
@@ -33,6 +37,15 @@ def cell_of(row: dict[str, Any]) -> str | None:
         return None
     acc, clean = bool(row["accepted"]), bool(row["clean"])
     return ("TA" if clean else "FA") if acc else ("FR" if clean else "TR")
+
+
+def failed_at_start(row: dict[str, Any], thresholds: OutcomeThresholds | None = None) -> bool:
+    """The row's physics failed and the settled start was already tilted past the tip-over limit
+    or had a hub on the terrain (module docstring)."""
+    th = thresholds or OutcomeThresholds.of(DEFAULT_SPEC)
+    if row.get("clean") is not False:
+        return False
+    return float(row.get("start_tilt_deg") or 0.0) > th.tip_over_deg or bool(row.get("hub_contact_at_start"))
 
 
 def confusion(rows: Iterable[dict[str, Any]]) -> dict[str, Any]:
@@ -67,8 +80,10 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         for verdict, acc in (("accepted", True), ("rejected", False)):
             c = Counter(r["outcome"] for r in rows if r["mode"] == m and r["accepted"] is acc)
             outcomes[m][verdict] = {o: int(c[o]) for o in OUTCOMES if c[o]}
+    at_start = {m: {c: sum(1 for r in rows if r["mode"] == m and cell_of(r) == c and failed_at_start(r))
+                    for c in ("FA", "TR")} for m in MODES}
     return {"overall": confusion(rows), "by_mode": by_mode, "by_hazard": by_hazard,
-            "reject_reasons": reasons, "outcomes": outcomes}
+            "reject_reasons": reasons, "outcomes": outcomes, "failed_at_start": at_start}
 
 
 def false_cases(rows: Sequence[dict[str, Any]], cell: str) -> list[dict[str, Any]]:
@@ -101,13 +116,14 @@ def _conf_line(label: str, c: dict[str, Any]) -> str:
 
 
 def _case_lines(rows: Sequence[dict[str, Any]], limit: int = 15) -> list[str]:
-    out = ["| sample | mode | hazard | start (x, y) | length m | verdict | outcome | progress m | "
-           "hub s | tilt deg | lift m | monitor |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| sample | mode | hazard | start (x, y) | length m | verdict | outcome | at start | progress m | "
+           "hub s | tilt deg (start) | lift m | monitor |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows[:limit]:
         verdict = "accept" if r["accepted"] else f"reject: {r['reason']}"
         out.append(f"| {r['index']} | {r['mode']} | {r['hazard']} | ({r['start_x']:.2f}, {r['start_y']:.2f}) | "
-                   f"{r['length_m']:.2f} | {verdict} | {r['outcome']} | {r['progress_m']:.2f} | "
-                   f"{r['hub_contact_s']:.2f} | {r['peak_tilt_deg']:.1f} | {r['max_wheel_lift_m']:.2f} | "
+                   f"{r['length_m']:.2f} | {verdict} | {r['outcome']} | {'yes' if failed_at_start(r) else 'no'} | "
+                   f"{r['progress_m']:.2f} | {r['hub_contact_s']:.2f} | {r['peak_tilt_deg']:.1f} "
+                   f"({r['start_tilt_deg']:.1f}) | {r['max_wheel_lift_m']:.2f} | "
                    f"{r['monitor_kinds'] or '-'} |")
     if len(rows) > limit:
         out.append(f"\n({len(rows) - limit} more in the CSV.)")
@@ -144,6 +160,11 @@ def markdown(meta: dict[str, Any], summary: dict[str, Any], rows: Sequence[dict[
         for verdict in ("accepted", "rejected"):
             oc = summary["outcomes"][m][verdict]
             lines.append(f"| {m} | {verdict} | " + " | ".join(str(oc.get(o, 0)) for o in OUTCOMES) + " |")
+    fs = summary["failed_at_start"]
+    lines += ["", "Failures already present at the settled start (tilt past the tip-over limit or a hub "
+              "on the terrain; the simulator drops the rover level, not in the planner's stance): "
+              + "; ".join(f"{m}: {fs[m]['FA']} of the false accepts, {fs[m]['TR']} of the true rejects"
+                          for m in meta["modes"]) + "."]
     for cell, title in (("FA", "False accepts (planner yes, physics failed)"),
                         ("FR", "False rejects (planner no, physics clean)")):
         cases = false_cases(rows, cell)

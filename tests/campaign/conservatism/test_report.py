@@ -9,11 +9,20 @@ from typing import Any
 
 import pytest
 
+from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import DEFAULT_SPEC as SPEC
 from server.campaign.conservatism.evaluate import evaluate_samples
+from server.campaign.conservatism.figures import pick_examples
 from server.campaign.conservatism.hazards import hazard_map, motion_hazards
-from server.campaign.conservatism.output import write_report
-from server.campaign.conservatism.report import cell_of, confusion, false_cases, markdown, summarize
+from server.campaign.conservatism.output import load_run, write_report
+from server.campaign.conservatism.report import (
+    cell_of,
+    confusion,
+    failed_at_start,
+    false_cases,
+    markdown,
+    summarize,
+)
 from server.campaign.conservatism.run import ConservatismRun
 from server.campaign.conservatism.sampler import MotionSample
 from server.sim.site_map import build_site_map
@@ -98,3 +107,29 @@ def test_false_cases_get_pictures(tiny_run: ConservatismRun, tmp_path: Path) -> 
     assert (tmp_path / "false_accepts.png").stat().st_size > 10_000
     md = markdown(out["meta"], out["summary"], flipped, out["figures"])
     assert "## False accepts (planner yes, physics failed): 2" in md and "![False accepts" in md
+
+
+def test_failures_at_the_settled_start_are_told_apart() -> None:
+    tipped = dict(_row(3, "active", True, "tip_over"), start_tilt_deg=40.0, hub_contact_at_start=False)
+    hub = dict(_row(4, "active", False, "hub_snag"), start_tilt_deg=2.0, hub_contact_at_start=True)
+    later = dict(_row(5, "active", True, "tip_over"), start_tilt_deg=30.0, hub_contact_at_start=False)
+    clean = dict(_row(6, "active", True, "clean"), start_tilt_deg=50.0, hub_contact_at_start=True)
+    assert [failed_at_start(r) for r in (tipped, hub, later, clean)] == [True, True, False, False]
+    s = summarize([tipped, hub, later, clean])
+    assert s["failed_at_start"]["active"] == {"FA": 1, "TR": 1}
+
+
+def test_a_stored_run_is_read_back(tiny_run: ConservatismRun, tmp_path: Path) -> None:
+    write_report(tiny_run, tmp_path, {"command": "rover bench conservatism", "commit": "abc"}, figures=False)
+    run, meta = load_run(tmp_path)
+    assert run.rows == json.loads(json.dumps(tiny_run.rows)) and run.samples == tiny_run.samples
+    assert meta["commit"] == "abc" and run.site is None  # a scenario site is not regenerated
+    with pytest.raises(InvalidInput, match="not a conservatism run.json"):
+        load_run(tmp_path / "nowhere")
+
+
+def test_examples_show_each_kind_first() -> None:
+    rows = [{"hazard": h, "outcome": o} for h, o in
+            (("fragile", "collapse"), ("fragile", "collapse"), ("face", "tip_over"), ("fragile", "collapse"))]
+    assert pick_examples(rows, 2) == [rows[0], rows[2]]
+    assert pick_examples(rows, 9) == [rows[0], rows[2], rows[1], rows[3]]
