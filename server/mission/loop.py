@@ -34,6 +34,7 @@ from server.autonomy.transforms import Pose
 from server.mission.config import MissionConfig
 from server.mission.control import MissionControl
 from server.mission.failure_truth import observed_kind
+from server.mission.heap import release_freed_memory
 from server.mission.intervention import Operator, OperatorReset
 from server.mission.messages import MissionResult, Telemetry
 from server.mission.plan_fn import make_plan_fn
@@ -45,6 +46,9 @@ TELEMETRY_PERIOD_S = 0.5
 """Sim-time period of telemetry callbacks and MCAP telemetry/pose messages (s)."""
 SCAN_LOG_PERIOD_S = 1.0
 """Sim-time period of the (downsampled) LiDAR scans written to the MCAP log (s)."""
+HEAP_TRIM_PERIOD_S = 30.0
+"""Sim-time period of returning freed heap memory (SLAM's per-sweep arrays) to the system
+(s); also after every plan. A trim with little to return costs ~0.1 ms."""
 
 
 def _event_key(ev: Any) -> tuple[str, float, int]:
@@ -120,6 +124,8 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         config.out_dir is not None,
         global_map=config.map_kind == "global" or config.localizer == "slam"), spec)
     log: RunLog | None = None
+    # The site generator's and the map load's temporaries are freed but held by the heap.
+    release_freed_memory()
     try:
         goals = _goals(config, world)
         global_map = world.global_map
@@ -243,6 +249,7 @@ def _loop(config: MissionConfig, control: MissionControl,
           truth_kinds: dict[tuple[str, float, int], str] | None = None) -> str:
     dt = nav.params.control_dt_s
     next_tele = next_scan = 0.0
+    next_trim = HEAP_TRIM_PERIOD_S
     plan_since_tele: PlannedPath | None = None
     reason_since_tele: str | None = None
     last_xyz: np.ndarray | None = None
@@ -268,6 +275,9 @@ def _loop(config: MissionConfig, control: MissionControl,
         pose = truth.world_from_rover
         speed = 0.0 if last_xyz is None else float(np.linalg.norm(pose.position - last_xyz)) / dt
         last_xyz = pose.position
+        if tick.new_plan is not None or tick.t_s >= next_trim:
+            release_freed_memory()  # e.g. the plan's settle and motion arrays, freed but held
+            next_trim = tick.t_s + HEAP_TRIM_PERIOD_S
         if tick.new_plan is not None:
             plan_since_tele = tick.new_plan
             plan_events.append(_plan_event(tick))
