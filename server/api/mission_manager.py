@@ -9,6 +9,7 @@ process (:class:`PlanWorker`). Readers take :meth:`MissionManager.snapshot`.
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from collections import deque
@@ -22,9 +23,12 @@ from server.api.plan_worker import PlanJob, PlanWorker
 from server.api.recorder import Recorder
 from server.api.settings import Settings
 from server.api.site_maps import SiteMaps
-from server.api.store import Store, json_safe
+from server.api.store import Store, wire
 from server.autonomy.errors import InvalidInput
+from server.autonomy.navigator_types import PlanReason
+from server.autonomy.path import PlannedPath
 from server.mission.config import MissionConfig
+from server.mission.messages import LiveMessage, NewPlan, PlanEvent, PlanProgress, Telemetry
 from server.mission.plan_options import PlanOptions
 
 log = logging.getLogger(__name__)
@@ -83,15 +87,15 @@ class Snapshot:
 
     Attributes:
         goals, goals_version: The shared goal list and its change counter.
-        plan: The current planned path (PlannedPath.to_dict()) or None.
+        plan: The current planned path, or None.
         plan_version: Bumped on every new plan (operator plan or a mission's re-plan).
         plan_id: The stored id of the current plan when it is the operator's (what the
             console's Execute runs), else None (a mission's own plan, or none).
-        plan_events: The running (or last) mission's plans so far, each with its reason
-            (``MissionResult.plan_events`` form), newest last.
+        plan_events: The running (or last) mission's plans so far, each with its reason,
+            newest last.
         running_id: Id of the running mission, or None.
         queued_ids: Missions waiting, in order.
-        telemetry: Latest telemetry dict of the running (or last) mission, or None.
+        telemetry: Latest telemetry of the running (or last) mission, or None.
         telemetry_seq: Bumped on every telemetry message.
         track: Executed (x, y, z) of the running (or last) mission, in G (m).
         last_mission_id: The most recent mission this server ran.
@@ -99,16 +103,33 @@ class Snapshot:
 
     goals: list[Goal]
     goals_version: int
-    plan: dict[str, Any] | None
+    plan: PlannedPath | None
     plan_version: int
     running_id: int | None
     queued_ids: list[int]
-    telemetry: dict[str, Any] | None
+    telemetry: Telemetry | None
     telemetry_seq: int
     track: list[tuple[float, float, float]] = field(default_factory=list)
     last_mission_id: int | None = None
     plan_id: int | None = None
-    plan_events: list[dict[str, Any]] = field(default_factory=list)
+    plan_events: list[PlanEvent] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class QueuedMission:
+    """A mission waiting for the rover: its id, config and the approved plan it drives."""
+
+    mission_id: int
+    config: MissionConfig
+    approved: PlannedPath | None = None
+
+    def child_config(self) -> dict[str, Any]:
+        """The mission process's argument (``mission_child``): the config's fields, plus
+        the approved plan's ``to_dict()`` when there is one."""
+        out = self.config.to_dict()
+        if self.approved is not None:
+            out["approved_plan"] = self.approved.to_dict()
+        return out
 
 
 class MissionManager:
@@ -131,19 +152,19 @@ class MissionManager:
         self._planner = PlanWorker()
         self.recorder = Recorder(store, settings.record_flush_s)
         self._lock = threading.RLock()
-        self._queue: deque[tuple[int, dict[str, Any]]] = deque()
+        self._queue: deque[QueuedMission] = deque()
         self._running: tuple[int, MissionRun] | None = None
         self._cancel_requested: set[int] = set()
-        self._plan: dict[str, Any] | None = None
+        self._plan: PlannedPath | None = None
         self._plan_version = 0
         self._plan_id: int | None = None
-        self._plan_events: list[dict[str, Any]] = []
-        self._telemetry: dict[str, Any] | None = None
+        self._plan_events: list[PlanEvent] = []
+        self._telemetry: Telemetry | None = None
         self._telemetry_seq = 0
         self._track: deque[tuple[float, float, float]] = deque(maxlen=TRACK_KEEP)
         self._last_mission_id: int | None = None
         self._closed = False
-        self._progress: list[dict[str, Any]] = []  # best-cost improvements of the latest plan
+        self._progress: list[PlanProgress] = []  # best-cost improvements of the latest plan
         self._progress_version = 0
         self._planning = False
         self.console_url: str | None = None  # set by ``rover serve`` once the console is up
@@ -157,7 +178,7 @@ class MissionManager:
                 goals=goals, goals_version=goals_version, plan=self._plan,
                 plan_version=self._plan_version,
                 running_id=None if self._running is None else self._running[0],
-                queued_ids=[mid for mid, _ in self._queue], telemetry=self._telemetry,
+                queued_ids=[q.mission_id for q in self._queue], telemetry=self._telemetry,
                 telemetry_seq=self._telemetry_seq,
                 track=list(self._track) if with_track else [],
                 last_mission_id=self._last_mission_id, plan_id=self._plan_id,
@@ -171,7 +192,7 @@ class MissionManager:
             raise NotFound(f"no mission {mission_id}; GET /api/v1/missions lists them")
         with self._lock:
             if self._last_mission_id == mission_id and self._telemetry is not None:
-                row["telemetry"] = self._telemetry
+                row["telemetry"] = wire(self._telemetry)
         return row
 
     # ---- validation -----------------------------------------------------------------------
@@ -238,11 +259,11 @@ class MissionManager:
         start: tuple[float, float, float] | None = None,
         options: PlanOptions | None = None,
         seed: int = 0,
-    ) -> tuple[int, dict[str, Any]]:
+    ) -> tuple[int, PlannedPath]:
         """Plan start -> goals in the worker (blocking: call off the event loop).
 
         Returns:
-            (stored plan id, PlannedPath.to_dict()); the path becomes the current plan.
+            (stored plan id, the path); the path becomes the current plan.
         Raises:
             InvalidInput / OutsideMap / GoalNotTraversable: bad request (422).
             Unavailable: the map is still building or the worker died (503).
@@ -267,7 +288,7 @@ class MissionManager:
             self._progress, self._planning = [], True
             self._progress_version += 1
         try:
-            path = dict(json_safe(self._planner.plan(job, self._on_plan_progress)))
+            path = self._planner.plan(job, self._on_plan_progress)
         finally:
             with self._lock:
                 self._planning = False
@@ -276,34 +297,35 @@ class MissionManager:
                    "size_m": self.settings.site_size_m, "start": list(start),
                    "goals": [list(g.as_tuple()) for g in goals], **options.to_dict(),
                    "seed": seed}
-        plan_id = self.store.save_plan(request, path)
+        plan_id = self.store.save_plan(request, wire(path))
         with self._lock:
             self._plan = path
             self._plan_version += 1
             self._plan_id = plan_id
         return plan_id, path
 
-    def _on_plan_progress(self, point: dict[str, Any]) -> None:
+    def _on_plan_progress(self, point: PlanProgress) -> None:
         with self._lock:
             self._progress.append(point)
             self._progress_version += 1
 
-    def plan_progress(self) -> tuple[int, bool, list[dict[str, Any]]]:
-        """(version, planning now, ``{"leg", "cost", "t_s"}`` improvements of the latest plan)."""
+    def plan_progress(self) -> tuple[int, bool, list[PlanProgress]]:
+        """(version, planning now, the best-cost improvements of the latest plan)."""
         with self._lock:
             return self._progress_version, self._planning, list(self._progress)
 
-    def plan_goal_list(self, options: PlanOptions | None = None) -> tuple[int, dict[str, Any]]:
+    def plan_goal_list(self, options: PlanOptions | None = None) -> tuple[int, PlannedPath]:
         """Plan through the shared goal list (the console's Plan button)."""
         goals, _ = self.goals.snapshot()
         return self.plan(goals, options=options, seed=self.settings.seed)
 
     def approved_plan(self, plan_id: int, site_id: int, seed: int,
-                      goals: list[Goal] | None, options: PlanOptions) -> tuple[list[Goal], dict[str, Any]]:
+                      goals: list[Goal] | None,
+                      options: PlanOptions) -> tuple[list[Goal], PlannedPath]:
         """The stored plan ``plan_id``, checked to be the one this mission would drive.
 
         Returns:
-            (the plan's goals, its PlannedPath.to_dict()).
+            (the plan's goals, its path).
         Raises:
             NotFound: no such plan (404).
             Conflict: "plan again": the goals, site, map or plan options differ from the
@@ -340,7 +362,7 @@ class MissionManager:
         if why:
             raise Conflict(f"plan {plan_id} is not the plan this mission would drive: "
                            f"{'; '.join(why)}. Plan again")
-        return plan_goals, path
+        return plan_goals, PlannedPath.from_dict(path)
 
     # ---- missions -------------------------------------------------------------------------
     def submit(self, goals: list[Goal] | None, options: MissionOptionsSpec,
@@ -360,7 +382,7 @@ class MissionManager:
         site_id = self._check_site(site_id)
         self._check_plan_time(options.plan_time_s)
         seed = self.settings.seed if options.seed is None else options.seed
-        approved: dict[str, Any] | None = None
+        approved: PlannedPath | None = None
         if plan_id is not None:
             if options.map_kind != "global":
                 raise InvalidInput("an approved plan runs on the global map only: use map_kind "
@@ -382,7 +404,9 @@ class MissionManager:
             "plan_budget": options.plan_budget, "plan_stop_at_first": options.stop_at_first,
             "max_sim_s": options.max_sim_s, "plan_id": plan_id,
         }
-        MissionConfig(**config).validate()  # the navigator's own checks, as 422s
+        cfg = MissionConfig(**{**config, "goals": None if goals is None else
+                               [(g.x, g.y) for g in goals]})
+        cfg.validate()  # the navigator's own checks, as 422s
         with self._lock:
             if self._closed:
                 raise Conflict("the server is shutting down; no new missions")
@@ -396,8 +420,7 @@ class MissionManager:
                     raise Conflict(f"the mission queue is full ({len(self._queue)} waiting); "
                                    "retry after one finishes")
             mid = self.store.create_mission(site_id, config, status="queued")
-            self._queue.append((mid, config if approved is None else
-                                {**config, "approved_plan": approved}))
+            self._queue.append(QueuedMission(mid, cfg, approved))
             self._start_next_locked()
         return mid
 
@@ -419,10 +442,10 @@ class MissionManager:
         if row is None:
             raise NotFound(f"no mission {mission_id}; GET /api/v1/missions lists them")
         with self._lock:
-            for i, (mid, _) in enumerate(self._queue):
-                if mid == mission_id:
+            for i, q in enumerate(self._queue):
+                if q.mission_id == mission_id:
                     del self._queue[i]
-                    self.store.finish_mission(mid, "cancelled", "cancelled while queued",
+                    self.store.finish_mission(mission_id, "cancelled", "cancelled while queued",
                                               {}, [], [], None)
                     return "cancelled"
             if self._running is not None and self._running[0] == mission_id:
@@ -434,8 +457,9 @@ class MissionManager:
     def _start_next_locked(self) -> None:
         if self._running is not None or not self._queue or self._closed:
             return
-        mid, config = self._queue.popleft()
-        run = MissionRun(config, wall_limit_s=self.settings.mission_wall_limit_s,
+        queued = self._queue.popleft()
+        mid = queued.mission_id
+        run = MissionRun(queued.child_config(), wall_limit_s=self.settings.mission_wall_limit_s,
                          stop_grace_s=self.settings.mission_stop_timeout_s,
                          target=self._mission_target)
         self.store.set_status(mid, "running")
@@ -452,9 +476,9 @@ class MissionManager:
         """Reader thread: apply the child's telemetry, then record its outcome."""
         outcome: tuple[str, Any] | None = None
         for kind, payload in run.messages():
-            if kind == "telemetry":
-                self.recorder.telemetry(mid, payload)  # the live record (committed <= 1 s)
-                self._on_telemetry(payload)
+            if kind == "live":
+                self.recorder.live(mid, payload)  # the live record (committed <= 1 s)
+                self._on_live(payload)
             elif kind in ("result", "error", "killed"):
                 outcome = (kind, payload)
         code = run.join(self.settings.mission_stop_timeout_s)
@@ -468,22 +492,20 @@ class MissionManager:
             self._cancel_requested.discard(mid)
             self._start_next_locked()
 
-    def _on_telemetry(self, tel: dict[str, Any]) -> None:
+    def _on_live(self, msg: LiveMessage) -> None:
         with self._lock:
-            new_plan = tel.pop("new_plan", None)
-            self._telemetry = tel
-            self._telemetry_seq += 1
-            pose = tel.get("world_from_rover") or {}
-            if all(isinstance(pose.get(k), float | int) for k in ("x", "y", "z")):
-                self._track.append((float(pose["x"]), float(pose["y"]), float(pose["z"])))
-            reason = tel.get("plan_reason")
-            if new_plan is not None:
-                self._plan = new_plan
+            if isinstance(msg, NewPlan):
+                self._plan = msg.path
                 self._plan_version += 1
-                if reason != "approved":
+                if msg.event.reason != PlanReason.APPROVED:
                     self._plan_id = None  # the mission's own plan: no stored id
-                self._plan_events.append({"t_s": tel.get("t_s"), "reason": reason,
-                                          "goal_index": tel.get("goal_index")})
+                self._plan_events.append(msg.event)
+                return
+            self._telemetry = msg
+            self._telemetry_seq += 1
+            p = msg.world_from_rover
+            if math.isfinite(p.x + p.y + p.z):
+                self._track.append((p.x, p.y, p.z))
 
     def _record(self, mid: int, outcome: tuple[str, Any] | None, code: int | None) -> None:
         if outcome is None:
@@ -526,8 +548,8 @@ class MissionManager:
         with self._lock:
             self._closed = True
             running = self._running
-            for mid, _ in self._queue:
-                self.store.finish_mission(mid, "interrupted", "the server shut down before it "
+            for q in self._queue:
+                self.store.finish_mission(q.mission_id, "interrupted", "the server shut down before it "
                                           "started", {}, [], [], None)
             self._queue.clear()
         if running is not None:

@@ -1,8 +1,8 @@
 """One mission in its own process: the simulator and planner run there, the server stays up.
 
 The mission process is a :class:`server.childproc.Child`. The parent (:class:`MissionRun`)
-sends control words ("cancel", "pause", "resume") as Commands; the child streams telemetry
-dicts as Events and ends with one Result (the report) or a Failure (the error's type and
+sends control words ("cancel", "pause", "resume") as Commands; the child streams Telemetry
+and NewPlan messages as Events (``encode_live``) and ends with one Result (the report) or a Failure (the error's type and
 message; its traceback goes to the log). A crash of pybullet/ompl in the child ends only the
 child; the parent sees it end without a result and records an ``error``.
 
@@ -15,6 +15,7 @@ time (the simulator loads in the child only).
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -23,10 +24,13 @@ from pathlib import Path
 from typing import Any
 
 from server.api.store import json_safe
+from server.autonomy.errors import InvalidInput
 from server.autonomy.path import PlannedPath
 from server.childproc import Channel, Child, ChildCrashed, ChildError, Event
 from server.mission import MissionConfig, MissionControl, run_mission
+from server.mission.messages import LiveMessage, decode_live, encode_live
 
+log = logging.getLogger(__name__)
 CONTROL_WORDS = ("cancel", "pause", "resume")
 
 
@@ -68,8 +72,10 @@ def mission_child(channel: Channel, config: dict[str, Any]) -> dict[str, Any]:
         cfg.out_dir = Path(config["out_dir"])
     if config.get("goals") is not None:
         cfg.goals = [(float(g[0]), float(g[1])) for g in config["goals"]]
-    result = run_mission(cfg, open_sim_world, control,
-                         on_telemetry=lambda t: channel.emit(json_safe(t.to_dict())),
+    def emit(msg: LiveMessage) -> None:
+        channel.emit(json_safe(encode_live(msg)))
+
+    result = run_mission(cfg, open_sim_world, control, on_telemetry=emit, on_plan=emit,
                          approved_plan=None if approved is None else PlannedPath.from_dict(approved))
     return _report(result)
 
@@ -176,8 +182,8 @@ class MissionRun:
                 "message": f"{self._limit_text()} and was stopped" + (f": {own}" if own else "")}
 
     def messages(self) -> Iterator[tuple[str, Any]]:
-        """Yield ``("telemetry", dict)``, then ``("result", report)``, ``("error", message)``
-        or ``("killed", Killed)`` (told to stop and past its grace).
+        """Yield ``("live", Telemetry | NewPlan)``, then ``("result", report)``,
+        ``("error", message)`` or ``("killed", Killed)`` (told to stop and past its grace).
 
         Blocking; run in a thread. A child that dies without a result ends the stream silently
         (:meth:`join` gives its exit code).
@@ -191,7 +197,12 @@ class MissionRun:
                 yield ("error", str(exc))  # its process did not start
                 return
             if isinstance(msg, Event):
-                yield ("telemetry", msg.payload)
+                try:
+                    live = decode_live(msg.payload)
+                except InvalidInput as exc:  # a child's bug: keep following the mission
+                    log.error("mission process sent a bad live message: %s", exc)
+                else:
+                    yield ("live", live)
             elif msg is not None:
                 yield ("result", self._final(dict(msg.payload)))
                 return

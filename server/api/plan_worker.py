@@ -17,8 +17,10 @@ from typing import Any
 
 from server.api.errors import Unavailable
 from server.autonomy.errors import EuropaNavError
+from server.autonomy.path import PlannedPath
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.childproc import Channel, Child, ChildCrashed, ChildTimeout, describe_exit, serve
+from server.mission.messages import PlanProgress
 from server.mission.plan_options import PlanOptions
 
 # Seconds a worker may take beyond the plan's own time budget (map loading, settling).
@@ -76,7 +78,7 @@ def _serve_plans(channel: Channel) -> None:
         planner = planners[key]
         t0 = time.perf_counter()
         planner.on_progress = lambda leg, cost: channel.emit(
-            {"leg": leg, "cost": cost, "t_s": time.perf_counter() - t0})
+            PlanProgress(leg=leg, cost=cost, t_s=time.perf_counter() - t0).to_dict())
         path = planner.plan(
             start=job.start, goals=list(job.goals), planner=o.planner, time_s=time_s,
             modes=o.modes, stop_at_first=o.stop_at_first, seed=job.plan_seed,
@@ -110,11 +112,10 @@ class PlanWorker:
         self._child = None
 
     def plan(self, job: PlanJob,
-             on_progress: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
-        """Plan in the worker (blocking; call off the event loop). Returns PlannedPath.to_dict().
+             on_progress: Callable[[PlanProgress], None] | None = None) -> PlannedPath:
+        """Plan in the worker (blocking; call off the event loop). Returns the path.
 
-        ``on_progress`` gets ``{"leg", "cost", "t_s"}`` each time a leg's best cost improves
-        (``t_s``: wall time since the plan started, s).
+        ``on_progress`` gets a :class:`PlanProgress` each time a leg's best cost improves.
 
         Raises:
             EuropaNavError: whatever the planner raised (bad goal, cannot settle, ...).
@@ -125,7 +126,9 @@ class PlanWorker:
         with self._lock:
             child = self._ensure()
             try:
-                return dict(child.call(job, limit_s, on_progress))
+                path = child.call(job, limit_s, None if on_progress is None else
+                                  lambda point: on_progress(PlanProgress.from_dict(point)))
+                return PlannedPath.from_dict(path)
             except ChildTimeout as exc:
                 self._reset()
                 raise Unavailable(

@@ -1,12 +1,13 @@
 """The live record of running missions: telemetry samples, events and re-plans, appended to
 the Store as they happen.
 
-The mission reader thread hands each telemetry message to :meth:`Recorder.telemetry`; a
+The mission reader thread hands each live message (Telemetry, NewPlan) to :meth:`Recorder.live`; a
 flusher thread commits what has arrived every ``flush_s / 2`` in one transaction, so a
 ``kill -9`` of the server loses less than ``flush_s`` (``ROVER_RECORD_FLUSH_S``, at most 1 s)
 of a run. Events are read off the telemetry: a disengagement or a recovery (their counters
-went up), a new plan (``plan``: the first and every re-plan), a change of localization
-health. The final report, when the mission ends, adds the engine's own event list.
+went up), a change of localization health; a new plan (its own message) is a ``plan``
+event with its reason (the first and every re-plan). The final report, when the mission
+ends, adds the engine's own event list.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import threading
 import time
 from typing import Any
 
-from server.api.store import Store
+from server.api.store import Store, json_safe
+from server.mission.messages import LiveMessage, NewPlan
 
 log = logging.getLogger(__name__)
 
@@ -41,40 +43,39 @@ class Recorder:
         self._thread = threading.Thread(target=self._run, name="mission-recorder", daemon=True)
         self._thread.start()
 
-    def telemetry(self, mission_id: int, tel: dict[str, Any]) -> None:
-        """Queue one telemetry message of ``mission_id`` (its sample, events and new plan)."""
+    def live(self, mission_id: int, msg: LiveMessage) -> None:
+        """Queue one live message of ``mission_id``: a telemetry sample (and the events read
+        off it) or a new plan (and its "plan" event)."""
         now = time.time()
-        pose = tel.get("world_from_rover") or {}
-        xyz = [pose.get(k) if isinstance(pose.get(k), int | float) else None
-               for k in ("x", "y", "z")]
-        sample = {k: v for k, v in tel.items() if k != "new_plan"}
-        t_s = tel.get("t_s")
-        where = {"t_s": t_s, "x": xyz[0], "y": xyz[1]}
+        if isinstance(msg, NewPlan):
+            plan = json_safe(msg.path.to_dict())
+            with self._lock:
+                self._events.append((mission_id, now, "plan", json_safe(
+                    {**msg.event.to_dict(), "status": msg.path.status,
+                     "length_m": msg.path.length_m})))
+                self._plans.append((mission_id, now, plan))
+            return
+        pose = msg.world_from_rover
+        xyz = [json_safe(v) for v in (pose.x, pose.y, pose.z)]
+        where = {"t_s": msg.t_s, "x": xyz[0], "y": xyz[1]}
         prev = self._last.get(mission_id, {"failures": 0, "recoveries": 0,
                                            "localization_health": "ok"})
         events = []
-        for counter, kind in (("failures", "disengagement"), ("recoveries", "recovery")):
-            n = tel.get(counter)
-            if isinstance(n, int) and n > prev[counter]:
+        for kind, n, was in (("disengagement", msg.failures, prev["failures"]),
+                             ("recovery", msg.recoveries, prev["recoveries"])):
+            if n > was:
                 events.append((mission_id, now, kind, {**where, "count": n}))
-        health = tel.get("localization_health")
-        if health is not None and health != prev["localization_health"]:
+        health = msg.localization_health
+        if health != prev["localization_health"]:
             events.append((mission_id, now, "localization",
                            {**where, "health": health, "was": prev["localization_health"]}))
-        plan = tel.get("new_plan")
-        if plan is not None:
-            events.append((mission_id, now, "plan",
-                           {**where, "status": plan.get("status"),
-                            "length_m": plan.get("length_m")}))
         with self._lock:
-            self._samples.append((mission_id, now, t_s, *xyz, sample))
+            self._samples.append((mission_id, now, msg.t_s, *xyz, json_safe(msg.to_dict())))
             self._events.extend(events)
-            if plan is not None:
-                self._plans.append((mission_id, now, plan))
             self._last[mission_id] = {
-                "failures": max(prev["failures"], tel.get("failures") or 0),
-                "recoveries": max(prev["recoveries"], tel.get("recoveries") or 0),
-                "localization_health": health or prev["localization_health"]}
+                "failures": max(prev["failures"], msg.failures),
+                "recoveries": max(prev["recoveries"], msg.recoveries),
+                "localization_health": health}
 
     def flush(self) -> None:
         """Commit everything queued so far (one transaction)."""

@@ -29,6 +29,8 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1.0e4, le=1.0e4)]
 Angle = Annotated[float, Field(allow_inf_nan=False, ge=-100.0, le=100.0)]
 Seed = Annotated[int, Field(ge=0, le=2**31 - 1)]
+WireFloat = Annotated[float | None, Field(description="a float; null when it is not finite")]
+"""An engine float on the wire (the server sends NaN and inf as null)."""
 
 
 class _Strict(BaseModel):
@@ -162,28 +164,82 @@ class MissionCreate(_Strict):
         False, description="queue behind a running mission instead of answering 409")
 
 
-class TelemetryModel(BaseModel):
-    """The latest telemetry of a running mission (see server.mission.messages.Telemetry)."""
+class KeepOutModel(BaseModel):
+    """A keep-out the navigator placed after a failure: a vertical pillar in G."""
 
-    model_config = ConfigDict(extra="allow")
+    x: float
+    y: float
+    radius_m: float
+    z_top_m: WireFloat
+    kind: str = ""
+
+
+class TelemetryModel(BaseModel):
+    """The latest telemetry of a running mission: ``server.mission.messages.Telemetry`` on the
+    wire (tests/api/test_schema_messages.py checks the two agree field by field)."""
 
     t_s: float
     world_from_rover: PoseModel
-    estimate: PoseModel | None = None
-    tracker_state: str = ""
-    waypoint_index: int = 0
-    goal_index: int = 0
-    mode: str = ""
-    speed_mps: float | None = None
-    distance_m: float | None = None
-    energy_kj_per_m: float | None = None
-    failures: int = 0
-    recoveries: int = 0
-    localization_health: str = ""
-    wheel4_contact_z_m: float | None = None
-    wheel4_planned_z_m: float | None = None
-    motor_current_max_a: float | None = None
-    motor_current_mean_a: float | None = None
+    estimate: PoseModel
+    tracker_state: str
+    waypoint_index: int
+    goal_index: int
+    mode: str
+    speed_mps: WireFloat
+    distance_m: WireFloat
+    energy_kj_per_m: WireFloat
+    failures: int
+    recoveries: int
+    localization_health: str
+    wheel4_contact_z_m: WireFloat
+    wheel4_planned_z_m: float | None
+    motor_current_max_a: WireFloat
+    motor_current_mean_a: WireFloat
+    keep_outs: list[KeepOutModel] = Field(default_factory=list)
+
+
+class PlanEventModel(BaseModel):
+    """One plan of a mission with its reason: ``server.mission.messages.PlanEvent`` on the
+    wire (tests/api/test_schema_messages.py checks the two agree)."""
+
+    kind: Literal["plan"] = "plan"
+    t_s: float
+    reason: str = Field(description="a PlanReason value: approved, start, next_goal, off_path, "
+                        "local_map, recovery, thermal_hold")
+    replan: bool
+    goal_index: int
+    x: WireFloat
+    y: WireFloat
+
+
+class FailureReportModel(BaseModel):
+    """One failure event of a mission: ``server.mission.messages.FailureReport`` on the wire."""
+
+    kind: str
+    t_s: float
+    x: WireFloat
+    y: WireFloat
+    wheel: int = -1
+    detail: str = ""
+    kind_truth: str | None = None
+
+
+class SharedStateModel(BaseModel):
+    """The manager's shared state (``GET /goals/state``): goals, current plan, missions and
+    the latest telemetry, each in its message's wire form."""
+
+    goals: list[GoalModel]
+    goals_version: int
+    plan: PlannedPathModel | None
+    plan_version: int
+    plan_id: int | None
+    plan_events: list[PlanEventModel]
+    running_id: int | None
+    queued_ids: list[int]
+    telemetry: TelemetryModel | None
+    telemetry_seq: int
+    track_points: int
+    last_mission_id: int | None
 
 
 class MissionModel(BaseModel):

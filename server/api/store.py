@@ -103,6 +103,11 @@ def json_safe(value: Any) -> Any:
     return value
 
 
+def wire(message: Any) -> Any:
+    """A message (``to_dict``: Telemetry, PlannedPath, ...) as strict JSON, or None."""
+    return None if message is None else json_safe(message.to_dict())
+
+
 def _dumps(value: Any) -> str:
     return json.dumps(json_safe(value), allow_nan=False, default=str)
 

@@ -7,6 +7,7 @@ JSON uses named fields (``x, y, z, qw, qx, qy, qz``), never bare arrays.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
@@ -24,6 +25,11 @@ class Mode(str, Enum):  # noqa: UP042 (the contract in INTERFACES.md)
 
     PASSIVE = "passive"
     ACTIVE = "active"
+
+
+def _float(v: Any) -> float:
+    """A float from JSON, where a non-finite one travels as null (NaN)."""
+    return math.nan if v is None else float(v)
 
 
 @dataclass
@@ -77,8 +83,8 @@ class PathPose:
         return PathPose(
             pose=Pose.from_dict(d["pose"]),
             mode=Mode(d["mode"]),
-            body_z_min_m=float(d["body_z_min_m"]),
-            body_z_max_m=float(d["body_z_max_m"]),
+            body_z_min_m=_float(d["body_z_min_m"]),
+            body_z_max_m=_float(d["body_z_max_m"]),
             contacts_world=contacts,
         )
 
@@ -150,12 +156,12 @@ class PlannedPath:
             poses=[PathPose.from_dict(p) for p in d.get("poses", [])],
             status=str(d["status"]),
             planner=str(d["planner"]),
-            cost=float(d["cost"]),
-            length_m=float(d["length_m"]),
+            cost=_float(d["cost"]),
+            length_m=_float(d["length_m"]),
             first_solution_s=None if fs is None else float(fs),
-            plan_time_s=float(d["plan_time_s"]),
+            plan_time_s=_float(d["plan_time_s"]),
             counters={k: int(v) for k, v in d.get("counters", {}).items()},
-            history=[(float(h["t_s"]), float(h["cost"])) for h in d.get("history", [])],
+            history=[(_float(h["t_s"]), _float(h["cost"])) for h in d.get("history", [])],
             reason=str(d.get("reason", "")),
         )
 

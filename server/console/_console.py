@@ -10,6 +10,7 @@ plan, telemetry), so what one browser does, every browser sees.
 from __future__ import annotations
 
 import logging
+import math
 import threading
 from collections import deque
 from typing import Any
@@ -25,6 +26,7 @@ from server.console._overlays import HISTORY_ROWS, Overlays, estimate_error_m
 from server.console._panel import ControlPanel, plans_line
 from server.console._picking import GoalPicker
 from server.console._scene import SceneLayers
+from server.mission.messages import PlanEvent, Telemetry
 
 log = logging.getLogger(__name__)
 PLOT_KEEP = 600  # telemetry samples kept for the plots
@@ -151,36 +153,24 @@ class Console:
         lines = [f"{k + 1}. ({g.x:.2f}, {g.y:.2f}) m" for k, g in enumerate(goals)]
         self.panel.goal_list.content = "\n".join(lines) if lines else "_click the terrain_"
 
-    def _draw_telemetry(self, tel: dict[str, Any], track: list[Any], running: int | None,
-                        plan_events: list[dict[str, Any]]) -> None:
-        pose = tel.get("world_from_rover")
-        if isinstance(pose, dict):
-            contacts = tel.get("contacts_world")
-            c = None if contacts is None else np.asarray(
-                [[p["x"], p["y"], p["z"]] for p in contacts], float)
-            self.layers.rover(Pose.from_dict(pose), c)
+    def _draw_telemetry(self, tel: Telemetry, track: list[Any], running: int | None,
+                        plan_events: list[PlanEvent]) -> None:
+        self.layers.rover(tel.world_from_rover)
         self.layers.track(track)
         self.panel.telemetry.content = "\n".join([
             f"mission: {running if running is not None else 'ended'}",
-            f"t: {tel.get('t_s', 0.0):.1f} s, tracker: **{tel.get('tracker_state')}**, "
-            f"mode: {tel.get('mode')}",
-            f"distance: {tel.get('distance_m', 0.0):.2f} m, "
-            f"energy: {tel.get('energy_kj_per_m', 0.0):.1f} kJ/m",
-            f"disengagements: {tel.get('failures', 0)}, recoveries: {tel.get('recoveries', 0)}",
-            f"localization: {tel.get('localization_health')}" + (
+            f"t: {tel.t_s:.1f} s, tracker: **{tel.tracker_state}**, mode: {tel.mode}",
+            f"distance: {tel.distance_m:.2f} m, energy: {tel.energy_kj_per_m:.1f} kJ/m",
+            f"disengagements: {tel.failures}, recoveries: {tel.recoveries}",
+            f"localization: {tel.localization_health}" + (
                 "" if (err := estimate_error_m(tel)) is None
                 else f", estimate {err:.2f} m from truth"),
             plans_line(plan_events),
         ])
-        planned = tel.get("wheel4_planned_z_m")
+        planned = tel.wheel4_planned_z_m
         self._plots.append((
-            float(tel.get("t_s", 0.0)),
-            float("nan") if planned is None else float(planned),
-            float(tel.get("wheel4_contact_z_m", float("nan"))),
-            float(tel.get("speed_mps", 0.0)),
-            float(tel.get("motor_current_max_a", 0.0)),
-            float(tel.get("motor_current_mean_a", 0.0)),
-        ))
+            tel.t_s, math.nan if planned is None else planned, tel.wheel4_contact_z_m,
+            tel.speed_mps, tel.motor_current_max_a, tel.motor_current_mean_a))
         if len(self._plots) >= 2:
             a = np.asarray(self._plots, float).T
             self.panel.wheel_plot.data = (a[0], a[1], a[2])

@@ -1,44 +1,40 @@
 """Pure geometry for the console's scene: path segments, height windows, rover limbs.
 
-Everything is in the world frame G (m); plans are ``PlannedPath.to_dict()`` dicts.
+Everything is in the world frame G (m); plans are the engine's ``PlannedPath``.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
+from server.autonomy.path import PlannedPath
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
 
 
-def plan_segments(plan: dict[str, Any]) -> tuple[np.ndarray, list[str]]:
+def plan_segments(plan: PlannedPath) -> tuple[np.ndarray, list[str]]:
     """Line segments between consecutive path poses and the mode of each segment.
 
     Returns:
         ((N-1, 2, 3) segment end points of R in G, the mode of each segment's start pose).
     """
-    poses = plan.get("poses") or []
-    if len(poses) < 2:
+    if len(plan.poses) < 2:
         return np.zeros((0, 2, 3)), []
-    p = np.array([[q["pose"]["x"], q["pose"]["y"], q["pose"]["z"]] for q in poses], float)
+    p = plan.positions()
     segs = np.stack([p[:-1], p[1:]], axis=1)
-    return segs, [str(q["mode"]) for q in poses[:-1]]
+    return segs, [q.mode.value for q in plan.poses[:-1]]
 
 
-def height_window_segments(plan: dict[str, Any], every: int = 4) -> np.ndarray:
+def height_window_segments(plan: PlannedPath, every: int = 4) -> np.ndarray:
     """Vertical bars from the minimum to the maximum safe body height at every k-th pose.
 
     Returns:
         (M, 2, 3) segments at each pose's (x, y), from ``body_z_min_m`` to ``body_z_max_m``.
     """
-    poses = (plan.get("poses") or [])[:: max(1, every)]
     bars = [
-        [[q["pose"]["x"], q["pose"]["y"], q["body_z_min_m"]],
-         [q["pose"]["x"], q["pose"]["y"], q["body_z_max_m"]]]
-        for q in poses
-        if np.isfinite(q["body_z_min_m"]) and np.isfinite(q["body_z_max_m"])
+        [[q.pose.x, q.pose.y, q.body_z_min_m], [q.pose.x, q.pose.y, q.body_z_max_m]]
+        for q in plan.poses[:: max(1, every)]
+        if np.isfinite(q.body_z_min_m) and np.isfinite(q.body_z_max_m)
     ]
     return np.array(bars, float).reshape(-1, 2, 3)
 

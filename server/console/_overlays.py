@@ -2,7 +2,7 @@
 navigator's keep-outs as discs, the localizer's estimate beside the true pose, a follow-the-rover camera, the planner's best cost over its
 planning time, and the mission history.
 
-Everything comes from the manager's telemetry and store (the console owns no mission state):
+Everything comes from the manager's typed telemetry, plan and store (the console owns no mission state):
 a disengagement or a recovery is the moment its telemetry counter goes up, marked where the
 rover (truth) was then. Frames: G, z up, metres.
 """
@@ -18,7 +18,10 @@ import numpy as np
 import viser
 import viser.uplot
 
+from server.autonomy.path import PlannedPath
+from server.autonomy.recovery import KeepOut
 from server.autonomy.transforms import Pose
+from server.mission.messages import PlanProgress, Telemetry
 
 FAILURE_COLOR = (235, 40, 40)
 RECOVERY_COLOR = (40, 200, 120)
@@ -41,18 +44,14 @@ class Marker:
     z: float
 
 
-def new_markers(prev: dict[str, int], tel: dict[str, Any]) -> list[Marker]:
+def new_markers(prev: dict[str, int], tel: Telemetry) -> list[Marker]:
     """Markers for the counters that went up since ``prev`` (updated in place)."""
-    pose = tel.get("world_from_rover") or {}
-    if not all(isinstance(pose.get(k), int | float) for k in ("x", "y", "z")):
-        return []
+    pose = tel.world_from_rover
     out = []
-    t = float(tel.get("t_s") or 0.0)
-    for counter, kind in (("failures", "disengagement"), ("recoveries", "recovery")):
-        n = tel.get(counter)
-        if isinstance(n, int) and n > prev.get(counter, 0):
-            out.append(Marker(kind, f"{kind} {n} (t={t:.0f} s)", float(pose["x"]),
-                              float(pose["y"]), float(pose["z"])))
+    for counter, kind, n in (("failures", "disengagement", tel.failures),
+                             ("recoveries", "recovery", tel.recoveries)):
+        if n > prev.get(counter, 0):
+            out.append(Marker(kind, f"{kind} {n} (t={tel.t_s:.0f} s)", pose.x, pose.y, pose.z))
             prev[counter] = n
     return out
 
@@ -65,22 +64,19 @@ def follow_view(world_from_rover: Pose) -> tuple[np.ndarray, np.ndarray]:
     return p + back + np.array([0.0, 0.0, FOLLOW_UP_M]), p
 
 
-def estimate_error_m(tel: dict[str, Any]) -> float | None:
-    """Horizontal distance between the localizer's estimate and the true pose (m)."""
-    a, b = tel.get("estimate"), tel.get("world_from_rover")
-    if not (isinstance(a, dict) and isinstance(b, dict)):
-        return None
-    try:
-        return math.hypot(float(a["x"]) - float(b["x"]), float(a["y"]) - float(b["y"]))
-    except (KeyError, TypeError, ValueError):
-        return None
+def estimate_error_m(tel: Telemetry) -> float | None:
+    """Horizontal distance between the localizer's estimate and the true pose (m), None
+    when either is not finite."""
+    a, b = tel.estimate, tel.world_from_rover
+    d = math.hypot(a.x - b.x, a.y - b.y)
+    return d if math.isfinite(d) else None
 
 
-def cost_steps(history: list[dict[str, Any]],
+def cost_steps(history: list[tuple[float, float]],
                plan_time_s: float | None) -> tuple[np.ndarray, np.ndarray] | None:
-    """(t, best cost) as a step curve from the plan's improvements, held to the budget's end."""
-    pts = [(float(h["t_s"]), float(h["cost"])) for h in history
-           if isinstance(h, dict) and h.get("t_s") is not None and h.get("cost") is not None]
+    """(t, best cost) as a step curve from the plan's improvements ``(t_s, cost)``, held to
+    the budget's end."""
+    pts = [(t, c) for t, c in history if math.isfinite(t) and math.isfinite(c)]
     if not pts:
         return None
     t, c = [], []
@@ -97,15 +93,14 @@ def cost_steps(history: list[dict[str, Any]],
     return np.asarray(t, float), np.asarray(c, float)
 
 
-def plan_summary(plan: dict[str, Any]) -> str:
+def plan_summary(plan: PlannedPath) -> str:
     """One rounded line: status, length, cost, time to the first solution, improvements."""
-    def num(key: str, fmt: str) -> str:
-        v = plan.get(key)
-        return "n/a" if not isinstance(v, int | float) else format(v, fmt)
+    def num(v: float | None, fmt: str) -> str:
+        return "n/a" if v is None or not math.isfinite(v) else format(v, fmt)
 
-    n = len(plan.get("history") or [])
-    return (f"**{plan.get('status')}**: {num('length_m', '.1f')} m, cost {num('cost', '.1f')}, "
-            f"first solution {num('first_solution_s', '.2f')} s, {n} improvement"
+    n = len(plan.history)
+    return (f"**{plan.status}**: {num(plan.length_m, '.1f')} m, cost {num(plan.cost, '.1f')}, "
+            f"first solution {num(plan.first_solution_s, '.2f')} s, {n} improvement"
             + ("" if n == 1 else "s"))
 
 
@@ -177,7 +172,7 @@ class Overlays:
         return len(following)
 
     # ---- markers and estimate -------------------------------------------------------------------
-    def telemetry(self, tel: dict[str, Any], mission_id: int | None) -> None:
+    def telemetry(self, tel: Telemetry, mission_id: int | None) -> None:
         """Add the markers this message implies; move the estimate; follow the rover."""
         if mission_id is not None and mission_id != self._mission:
             self._mission = mission_id
@@ -195,10 +190,9 @@ class Overlays:
                                                    position=(m.x, m.y, m.z + 0.6)))
             self._nodes.append(scene.add_label(f"/events/e{k}_label", m.label,
                                                position=(m.x, m.y, m.z + 1.0)))
-        self.show_keep_outs(tel.get("keep_outs") or [])
-        est = tel.get("estimate")
-        if isinstance(est, dict):
-            pose = Pose.from_dict(est)
+        self.show_keep_outs(tel.keep_outs)
+        pose = tel.estimate
+        if math.isfinite(pose.x + pose.y + pose.z):
             if self._estimate is None:
                 self._estimate = scene.add_frame("/estimate", axes_length=0.6, axes_radius=0.03)
                 scene.add_icosphere("/estimate/dot", radius=0.1, color=ESTIMATE_COLOR,
@@ -206,15 +200,12 @@ class Overlays:
                 scene.add_label("/estimate/label", "estimate", position=(0.0, 0.0, 0.7))
             self._estimate.position = tuple(pose.position)
             self._estimate.wxyz = tuple(pose.quat_wxyz)
-        truth = tel.get("world_from_rover")
-        if isinstance(truth, dict):
-            self.follow(Pose.from_dict(truth))
+        self.follow(tel.world_from_rover)
 
-    def show_keep_outs(self, keep_outs: list[dict[str, Any]]) -> None:
+    def show_keep_outs(self, keep_outs: list[KeepOut]) -> None:
         """The navigator's keep-outs as translucent discs at their tops (redrawn on change)."""
-        discs = [(float(k["x"]), float(k["y"]), float(k["radius_m"])) for k in keep_outs
-                 if isinstance(k, dict) and all(isinstance(k.get(f), int | float)
-                                                for f in ("x", "y", "radius_m"))]
+        keep_outs = [k for k in keep_outs if math.isfinite(k.x + k.y + k.radius_m)]
+        discs = [(k.x, k.y, k.radius_m) for k in keep_outs]
         if discs == self._keep_outs:
             return
         for node in self._keep_out_nodes:
@@ -222,35 +213,34 @@ class Overlays:
         self._keep_out_nodes = []
         scene = self._server.scene
         for i, (k, (x, y, r)) in enumerate(zip(keep_outs, discs, strict=False)):
-            z = k.get("z_top_m")
-            z = float(z) if isinstance(z, int | float) and math.isfinite(z) else 0.0
+            z = k.z_top_m if math.isfinite(k.z_top_m) else 0.0
             self._keep_out_nodes.append(scene.add_cylinder(
                 f"/keep_outs/k{i}", radius=r, height=0.06, color=KEEP_OUT_COLOR, opacity=0.45,
                 position=(x, y, z + 0.03), cast_shadow=False))
             self._keep_out_nodes.append(scene.add_label(
-                f"/keep_outs/k{i}_label", f"keep-out {i + 1}: {k.get('kind') or '?'}",
+                f"/keep_outs/k{i}_label", f"keep-out {i + 1}: {k.kind or '?'}",
                 position=(x, y, z + 0.4)))
         self._keep_outs = discs
 
-    def show_progress(self, planning: bool, points: list[dict[str, Any]]) -> None:
+    def show_progress(self, planning: bool, points: list[PlanProgress]) -> None:
         """While a plan runs: its best cost so far over planning time, per leg."""
         if not planning:
             return
         if not points:
             self.plan_summary.content = "planning... no solution yet"
             return
-        steps = cost_steps(points, None)
+        steps = cost_steps([(p.t_s, p.cost) for p in points], None)
         if steps is not None:
             self.cost_plot.data = steps
         last = points[-1]
-        self.plan_summary.content = (f"planning... leg {int(last['leg']) + 1}: best cost "
-                                     f"{float(last['cost']):.1f} after {float(last['t_s']):.1f} s")
+        self.plan_summary.content = (f"planning... leg {last.leg + 1}: best cost "
+                                     f"{last.cost:.1f} after {last.t_s:.1f} s")
 
-    def show_plan(self, plan: dict[str, Any] | None) -> None:
+    def show_plan(self, plan: PlannedPath | None) -> None:
         """The plan's best cost over planning time (each improvement) and a rounded summary."""
-        if not plan:
+        if plan is None:
             return
-        steps = cost_steps(plan.get("history") or [], plan.get("plan_time_s"))
+        steps = cost_steps(plan.history, plan.plan_time_s)
         if steps is not None:
             self.cost_plot.data = steps
         self.plan_summary.content = plan_summary(plan)

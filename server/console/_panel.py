@@ -15,23 +15,22 @@ import viser
 import viser.uplot
 
 from server.api.mission_manager import MissionOptionsSpec
-from server.autonomy.navigator_types import REPLAN_REASONS
 from server.console._colors import legend_markdown
 from server.console._overlays import SECONDS_AXIS
 from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
+from server.mission.messages import PlanEvent
 from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES, PlanOptions
 
 
-def plans_line(events: list[dict[str, Any]]) -> str:
+def plans_line(events: list[PlanEvent]) -> str:
     """The running mission's plans with their reasons, e.g. "plans: approved 0.0 s,
     **re-plan: off_path** 12.5 s" (the last five)."""
     if not events:
         return "plans: none yet"
     parts = []
     for e in events[-5:]:
-        reason = str(e.get("reason"))
-        label = f"**re-plan: {reason}**" if reason in REPLAN_REASONS else reason
-        parts.append(f"{label} {float(e.get('t_s') or 0.0):.1f} s")
+        label = f"**re-plan: {e.reason}**" if e.replan else str(e.reason)
+        parts.append(f"{label} {e.t_s:.1f} s")
     more = f" (+{len(events) - 5} earlier)" if len(events) > 5 else ""
     return "plans: " + ", ".join(parts) + more
 
@@ -122,9 +121,9 @@ class ControlPanel:
 
     def _plan(self) -> str:
         plan_id, path = self._manager.plan_goal_list(self.plan_options())
-        first = path.get("first_solution_s")
-        return (f"plan {plan_id} **{path['status']}**: {path['length_m']:.1f} m, cost "
-                f"{path['cost']:.1f}, first solution "
+        first = path.first_solution_s
+        return (f"plan {plan_id} **{path.status}**: {path.length_m:.1f} m, cost "
+                f"{path.cost:.1f}, first solution "
                 + ("none" if first is None else f"{first:.2f} s") + "; Execute drives it")
 
     def _execute(self) -> str:

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import viser
 
+from server.autonomy.path import PlannedPath
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
 from server.console._colors import (
@@ -59,9 +60,9 @@ class SceneLayers:
             self._goal_nodes.append(self._server.scene.add_label(
                 f"/goals/g{k}_label", f"goal {k + 1}", position=(x, y, z + 0.7)))
 
-    def plan(self, plan: dict[str, Any] | None) -> None:
+    def plan(self, plan: PlannedPath | None) -> None:
         """The planned path coloured by mode, and its body-height window bars."""
-        if not plan or len(plan.get("poses") or []) < 2:
+        if plan is None or len(plan.poses) < 2:
             self._remove("/plan/path")
             self._remove("/plan/window")
             return

@@ -13,7 +13,6 @@ machine plans the same paths.
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -26,7 +25,6 @@ from server.autonomy.failure_monitor import FailureMonitor
 from server.autonomy.localization.truth import TruthLocalizer
 from server.autonomy.mobility import MobilityController
 from server.autonomy.navigator import Navigator, NavigatorParams, NavTick
-from server.autonomy.navigator_types import REPLAN_REASONS
 from server.autonomy.path import PlannedPath
 from server.autonomy.recovery import RecoveryParams
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
@@ -36,7 +34,13 @@ from server.mission.control import MissionControl
 from server.mission.failure_truth import observed_kind
 from server.mission.heap import release_freed_memory
 from server.mission.intervention import Operator, OperatorReset
-from server.mission.messages import MissionResult, Telemetry
+from server.mission.messages import (
+    FailureReport,
+    MissionResult,
+    NewPlan,
+    PlanEvent,
+    Telemetry,
+)
 from server.mission.plan_fn import make_plan_fn
 from server.mission.record import MissionRecord, truth_verdict
 from server.mission.run_log import RunLog
@@ -57,27 +61,8 @@ def _event_key(ev: Any) -> tuple[str, float, int]:
             int(getattr(ev, "wheel", -1)))
 
 
-def _event_dict(ev: Any, truth_kinds: dict[tuple[str, float, int], str] | None = None
-                ) -> dict[str, Any]:
-    kind = getattr(ev, "kind", "")
-    out = _event_fields(ev, kind)
-    observed = (truth_kinds or {}).get(_event_key(ev))
-    if observed is not None:
-        out["kind_truth"] = observed
-    return out
-
-
-def _event_fields(ev: Any, kind: Any) -> dict[str, Any]:
-    return {"kind": str(getattr(kind, "value", kind)), "t_s": float(getattr(ev, "t_s", 0.0)),
-            "x": float(getattr(ev, "x", math.nan)), "y": float(getattr(ev, "y", math.nan)),
-            "wheel": int(getattr(ev, "wheel", -1)),
-            "detail": getattr(ev, "detail", {}) if isinstance(getattr(ev, "detail", {}),
-                                                              dict) else str(ev.detail)}
-
-
 def _telemetry(tick: NavTick, truth_pose: Pose, speed: float, rec: MissionRecord,
-               nav: Navigator, energy_j: float, z4_exe: float, z4_plan: float | None,
-               new_plan: PlannedPath | None, plan_reason: str | None) -> Telemetry:
+               nav: Navigator, energy_j: float, z4_exe: float, z4_plan: float | None) -> Telemetry:
     d = rec.distance_m()
     cur = np.abs(np.asarray(tick.frame.motor_currents_a, dtype=float))
     return Telemetry(
@@ -88,22 +73,15 @@ def _telemetry(tick: NavTick, truth_pose: Pose, speed: float, rec: MissionRecord
         recoveries=nav.recoveries, localization_health=tick.health,
         wheel4_contact_z_m=z4_exe, wheel4_planned_z_m=z4_plan,
         motor_current_max_a=float(cur.max()), motor_current_mean_a=float(cur.mean()),
-        new_plan=new_plan, keep_outs=[k.to_dict() for k in nav.keep_outs],
-        plan_reason=plan_reason)
-
-
-def _plan_event(tick: NavTick) -> dict[str, Any]:
-    reason = str(tick.plan_reason) if tick.plan_reason is not None else "start"
-    return {"kind": "plan", "t_s": float(tick.t_s), "reason": reason,
-            "replan": tick.plan_reason in REPLAN_REASONS, "goal_index": int(tick.goal_index),
-            "x": float(tick.estimate.x), "y": float(tick.estimate.y)}
+        keep_outs=list(nav.keep_outs))
 
 
 def run_mission(config: MissionConfig, open_world: WorldFactory,
                 control: MissionControl | None = None,
                 on_telemetry: Callable[[Telemetry], None] | None = None,
                 spec: RoverSpec = DEFAULT_SPEC,
-                approved_plan: PlannedPath | None = None) -> MissionResult:
+                approved_plan: PlannedPath | None = None,
+                on_plan: Callable[[NewPlan], None] | None = None) -> MissionResult:
     """Run one mission to its end (see module docstring); never leaves the rover moving.
 
     Args:
@@ -111,6 +89,7 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         open_world: Opens the rover's world (the simulator's ``open_sim_world``).
         control: Cancel / pause / resume handle polled every tick (None: a private one).
         on_telemetry: Called with each Telemetry (~2 Hz of sim time), on the loop's thread.
+        on_plan: Called with each NewPlan as it is made, on the loop's thread.
         spec: The rover's numbers.
         approved_plan: The operator's approved path through every goal (``config.plan_id``'s
             path): tracked from the first tick, re-planned only when left behind.
@@ -161,10 +140,10 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
         if config.out_dir is not None:
             log = RunLog(config.out_dir / "run.mcap", seed=config.seed)
         loop0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
-        plan_events: list[dict[str, Any]] = []
+        plan_events: list[PlanEvent] = []
         truth_kinds: dict[tuple[str, float, int], str] = {}
-        status = _loop(config, control, on_telemetry, world, nav, energy, rec, log, plan_events,
-                       operator, truth_kinds)
+        status = _loop(config, control, on_telemetry, on_plan, world, nav, energy, rec, log,
+                       plan_events, operator, truth_kinds)
         loop_wall_s = time.perf_counter() - loop0
         loop_cpu_s = time.process_time() - cpu0
         loop_main_cpu_s = time.thread_time() - main0
@@ -196,7 +175,7 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
               **truth_summary})
     m["energy_breakdown"] = energy.breakdown.to_dict()
     m["failure_class_truth"] = _truth_class(failure_class, nav.events, truth_kinds)
-    m["replans"] = sum(1 for e in plan_events if e["replan"])
+    m["replans"] = sum(1 for e in plan_events if e.replan)
     loop_sim_s = float(rec.t_s[-1] - rec.t_s[0]) if len(rec) > 1 else 0.0
     m["loop_sim_s"] = loop_sim_s
     m["realtime_factor"] = loop_sim_s / loop_wall_s if loop_wall_s > 0 else None
@@ -208,7 +187,8 @@ def run_mission(config: MissionConfig, open_world: WorldFactory,
     m["loop_main_cpu_s"] = loop_main_cpu_s
     m["realtime_factor_main_cpu"] = loop_sim_s / loop_main_cpu_s if loop_main_cpu_s > 0 else None
     result = MissionResult(
-        status=status, metrics=m, events=[_event_dict(e, truth_kinds) for e in nav.events],
+        status=status, metrics=m,
+        events=[FailureReport.of(e, truth_kinds.get(_event_key(e))) for e in nav.events],
         failure_class=failure_class if status == "failed" else None, plans=nav.plans,
         plan_events=plan_events,
         track=rec.track, config=config, message=message if status != "completed" else "",
@@ -243,15 +223,14 @@ def _goals(config: MissionConfig, world: MissionWorld) -> list[tuple[float, floa
 
 
 def _loop(config: MissionConfig, control: MissionControl,
-          on_telemetry: Callable[[Telemetry], None] | None, world: MissionWorld, nav: Navigator,
+          on_telemetry: Callable[[Telemetry], None] | None,
+          on_plan: Callable[[NewPlan], None] | None, world: MissionWorld, nav: Navigator,
           energy: Any, rec: MissionRecord, log: RunLog | None,
-          plan_events: list[dict[str, Any]], operator: Operator | None = None,
+          plan_events: list[PlanEvent], operator: Operator | None = None,
           truth_kinds: dict[tuple[str, float, int], str] | None = None) -> str:
     dt = nav.params.control_dt_s
     next_tele = next_scan = 0.0
     next_trim = HEAP_TRIM_PERIOD_S
-    plan_since_tele: PlannedPath | None = None
-    reason_since_tele: str | None = None
     last_xyz: np.ndarray | None = None
     while nav.status is None:
         if control.cancelled:
@@ -279,15 +258,17 @@ def _loop(config: MissionConfig, control: MissionControl,
             release_freed_memory()  # e.g. the plan's settle and motion arrays, freed but held
             next_trim = tick.t_s + HEAP_TRIM_PERIOD_S
         if tick.new_plan is not None:
-            plan_since_tele = tick.new_plan
-            plan_events.append(_plan_event(tick))
-            reason_since_tele = plan_events[-1]["reason"]
+            event = PlanEvent.of(tick.t_s, tick.plan_reason, tick.goal_index,
+                                 tick.estimate.x, tick.estimate.y)
+            plan_events.append(event)
+            if on_plan is not None:
+                on_plan(NewPlan(event=event, path=tick.new_plan))
             if log is not None:
                 log.plan(tick.t_s, tick.new_plan)
-                log.event(tick.t_s, plan_events[-1])
+                log.event(tick.t_s, event.to_dict())
         if log is not None:
             for ev in tick.events:
-                log.event(tick.t_s, _event_dict(ev))
+                log.event(tick.t_s, FailureReport.of(ev).to_dict())
             if tick.frame.lidar is not None and tick.t_s + 1e-9 >= next_scan:
                 next_scan = tick.t_s + SCAN_LOG_PERIOD_S
                 pts = np.asarray(tick.frame.lidar.points_sensor, dtype=float)
@@ -297,9 +278,7 @@ def _loop(config: MissionConfig, control: MissionControl,
         if tick.t_s + 1e-9 >= next_tele or nav.status is not None:
             next_tele = tick.t_s + TELEMETRY_PERIOD_S
             tele = _telemetry(tick, pose, speed, rec, nav, energy.total_j,
-                              float(truth.contacts_world[3, 2]), z4, plan_since_tele,
-                              reason_since_tele)
-            plan_since_tele = reason_since_tele = None
+                              float(truth.contacts_world[3, 2]), z4)
             if log is not None:
                 log.pose(tick.t_s, pose, tick.estimate)
                 log.telemetry(tick.t_s, tele.to_dict())

@@ -6,14 +6,23 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from server.autonomy.transforms import Pose
 from server.childproc import Channel
+from server.mission.messages import Telemetry, encode_live
 
 HANG_SEED = 13
 """Missions with this seed hang in ``quick_or_hang``."""
 
 
 def _sample(t_s: float) -> dict[str, Any]:
-    return {"t_s": t_s, "world_from_rover": {"x": 1.0 + t_s, "y": 2.0, "z": 0.1}}
+    """One live telemetry message, as ``mission_child`` streams it."""
+    pose = Pose(1.0 + t_s, 2.0, 0.1)
+    return encode_live(Telemetry(
+        t_s=t_s, world_from_rover=pose, estimate=pose, tracker_state="drive",
+        waypoint_index=0, goal_index=0, mode="active", speed_mps=0.2, distance_m=t_s,
+        energy_kj_per_m=0.0, failures=0, recoveries=0, localization_health="ok",
+        wheel4_contact_z_m=0.0, wheel4_planned_z_m=None, motor_current_max_a=1.0,
+        motor_current_mean_a=0.5))
 
 
 def hang_forever(channel: Channel, config: dict[str, Any]) -> dict[str, Any]:

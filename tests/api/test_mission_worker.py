@@ -27,7 +27,7 @@ def test_cancel_kills_a_hung_mission_after_its_grace() -> None:
                      target=mission_targets.hang_forever)
     run.start()
     stream = run.messages()
-    assert next(stream)[0] == "telemetry"
+    assert next(stream)[0] == "live"
     t0 = time.monotonic()
     run.send("cancel")
     rest = list(stream)
@@ -45,7 +45,7 @@ def test_the_wall_clock_limit_ends_a_hung_mission_as_an_error() -> None:
     run.start()
     msgs = list(run.messages())
     took = time.monotonic() - t0
-    assert [k for k, _ in msgs] == ["telemetry", "killed"]
+    assert [k for k, _ in msgs] == ["live", "killed"]
     end = msgs[-1][1]
     assert end.status == "error"
     assert end.message == ("the mission passed its wall-clock limit of 2 s "

@@ -12,6 +12,10 @@ import pytest
 
 from server.api.recorder import Recorder
 from server.api.store import Store, StoreLocked, json_safe
+from server.autonomy.navigator_types import PlanReason
+from server.autonomy.path import PlannedPath
+from server.autonomy.transforms import Pose
+from server.mission.messages import NewPlan, PlanEvent, Telemetry
 
 
 def test_mission_lifecycle_and_restart(tmp_path: Path) -> None:
@@ -128,10 +132,18 @@ def test_a_failed_begin_raises_its_own_error(tmp_path: Path) -> None:
     s.close()
 
 
-def _tel(t: float, x: float, failures: int = 0, plan: dict | None = None) -> dict:
-    return {"t_s": t, "world_from_rover": {"x": x, "y": 2.0, "z": 0.3}, "distance_m": x - 1.0,
-            "energy_kj_per_m": 1.5, "failures": failures, "recoveries": 0,
-            "localization_health": "ok", "new_plan": plan}
+def _tel(t: float, x: float, failures: int = 0) -> Telemetry:
+    pose = Pose(x, 2.0, 0.3)
+    return Telemetry(t_s=t, world_from_rover=pose, estimate=pose, tracker_state="drive",
+                     waypoint_index=0, goal_index=0, mode="passive", speed_mps=0.2,
+                     distance_m=x - 1.0, energy_kj_per_m=1.5, failures=failures, recoveries=0,
+                     localization_health="ok", wheel4_contact_z_m=0.0, wheel4_planned_z_m=None,
+                     motor_current_max_a=1.0, motor_current_mean_a=0.5)
+
+
+def _plan(t: float, x: float) -> NewPlan:
+    path = PlannedPath([], "exact", "abitstar", 4.0, 4.0, 0.1, 0.2)
+    return NewPlan(event=PlanEvent.of(t, PlanReason.START, 0, x, 2.0), path=path)
 
 
 def test_live_record_survives_as_a_partial_interrupted_mission(tmp_path: Path) -> None:
@@ -140,12 +152,13 @@ def test_live_record_survives_as_a_partial_interrupted_mission(tmp_path: Path) -
     mid = s.create_mission(1, {})
     s.set_status(mid, "running")
     rec = Recorder(s, flush_s=0.2)
-    rec.telemetry(mid, _tel(0.5, 1.0, plan={"status": "exact", "length_m": 4.0, "poses": []}))
-    rec.telemetry(mid, _tel(1.0, 1.5))
-    rec.telemetry(mid, _tel(1.5, 2.0, failures=1))
+    rec.live(mid, _plan(0.5, 1.0))
+    rec.live(mid, _tel(0.5, 1.0))
+    rec.live(mid, _tel(1.0, 1.5))
+    rec.live(mid, _tel(1.5, 2.0, failures=1))
     time.sleep(0.5)  # the flusher commits on its own (every flush_s / 2)
     assert len(s.track(mid)) == 3
-    rec.telemetry(mid, _tel(2.0, 2.5, failures=1))  # never flushed: the server "dies" now
+    rec.live(mid, _tel(2.0, 2.5, failures=1))  # never flushed: the server "dies" now
     s.close()
 
     s2 = Store(db)
@@ -157,6 +170,8 @@ def test_live_record_survives_as_a_partial_interrupted_mission(tmp_path: Path) -
     assert [p["x"] for p in s2.track(mid)] == [1.0, 1.5, 2.0]
     kinds = [e["kind"] for e in s2.events(mid)]
     assert kinds == ["created", "running", "plan", "disengagement", "interrupted"], kinds
+    plan = s2.events(mid)[2]["data"]
+    assert plan["reason"] == "start" and plan["replan"] is False and plan["x"] == 1.0
     s2.close()
 
 

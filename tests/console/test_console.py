@@ -7,8 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from server.autonomy.navigator_types import PlanReason
 from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.autonomy.transforms import Pose
 from server.console import Console
+from server.mission.messages import NewPlan, PlanEvent, Telemetry
 from server.mission.plan_options import PlanOptions
 from tests.console.conftest import free_port
 
@@ -60,7 +63,7 @@ def test_click_plan_and_shared_state(manager) -> None:
         assert console.panel.goal_list.content.startswith("1. (")
         # Plan through the manager (as the Plan button does); the console draws it.
         _, path = manager.plan_goal_list(PlanOptions(planner="abitstar", plan_time_s=2.0, modes=2))
-        assert path["status"] in ("exact", "approximate")
+        assert path.status in ("exact", "approximate")
         console.sync()
         assert console.layers.plans_drawn == 1
         # Execute drives the shown plan: made with other options than the panel's, it is
@@ -73,6 +76,21 @@ def test_click_plan_and_shared_state(manager) -> None:
         assert "Plan again" in console.panel.status.content
         assert "plan_time_s: 2.0 -> 5.0" in console.panel.status.content
         assert manager.snapshot().running_id is None
+        # A running mission's telemetry and re-plan (typed messages) are drawn too.
+        pose = Pose(gx, gy, z + 0.8)
+        manager._on_live(Telemetry(
+            t_s=3.5, world_from_rover=pose, estimate=pose, tracker_state="backing",
+            waypoint_index=1, goal_index=0, mode="active", speed_mps=0.1, distance_m=0.25,
+            energy_kj_per_m=4.0, failures=0, recoveries=1, localization_health="ok",
+            wheel4_contact_z_m=z, wheel4_planned_z_m=None, motor_current_max_a=3.0,
+            motor_current_mean_a=1.0))
+        manager._on_live(NewPlan(event=PlanEvent.of(3.5, PlanReason.RECOVERY, 0, gx, gy),
+                                 path=path))
+        console.sync()
+        assert "tracker: **backing**" in console.panel.telemetry.content
+        assert "recoveries: 1" in console.panel.telemetry.content
+        assert "**re-plan: recovery** 3.5 s" in console.panel.telemetry.content
+        assert console.layers.plans_drawn == 2
         # Another client (the REST API) clears the goal list: the console follows.
         manager.goals.clear()
         console.sync()

@@ -3,6 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from server.autonomy.path import Mode, PathPose, PlannedPath
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.transforms import Pose
 from server.console import (
@@ -15,13 +16,10 @@ from server.console import (
 )
 
 
-def _plan(modes: list[str]) -> dict:
-    poses = []
-    for k, m in enumerate(modes):
-        pose = Pose.from_xyz_rpy(float(k), 0.5 * k, 1.0, 0, 0, 0).to_dict()
-        poses.append({"pose": pose, "mode": m, "body_z_min_m": 0.8, "body_z_max_m": 1.3,
-                      "contacts_world": []})
-    return {"poses": poses}
+def _plan(modes: list[str]) -> PlannedPath:
+    poses = [PathPose(Pose.from_xyz_rpy(float(k), 0.5 * k, 1.0, 0, 0, 0), Mode(m), 0.8, 1.3,
+                      np.zeros((4, 3))) for k, m in enumerate(modes)]
+    return PlannedPath(poses, "exact", "abitstar", 0.0, 0.0, None, 0.0)
 
 
 def test_plan_segments_follow_poses_and_modes() -> None:

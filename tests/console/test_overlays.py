@@ -9,6 +9,8 @@ import time
 
 import pytest
 
+from server.autonomy.path import PlannedPath
+from server.autonomy.recovery import KeepOut
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.transforms import Pose
 from server.console import Console
@@ -20,20 +22,20 @@ from server.console._overlays import (
     new_markers,
     plan_summary,
 )
+from server.mission.messages import PlanProgress, Telemetry
 from server.mission.plan_options import PlanOptions
 from tests.console.conftest import free_port
 from tests.console.test_console import _settleable_goal
 
 
-def _pose(x: float, y: float, z: float = 0.3) -> dict[str, float]:
-    return {"x": x, "y": y, "z": z, "qw": 1.0, "qx": 0.0, "qy": 0.0, "qz": 0.0}
-
-
-def _tel(t: float, x: float, failures: int = 0, recoveries: int = 0) -> dict:
-    return {"t_s": t, "world_from_rover": _pose(x, 2.0), "estimate": _pose(x + 0.3, 2.4),
-            "failures": failures, "recoveries": recoveries, "tracker_state": "drive",
-            "mode": "passive", "distance_m": x, "energy_kj_per_m": 1.234,
-            "localization_health": "ok"}
+def _tel(t: float, x: float, failures: int = 0, recoveries: int = 0,
+         keep_outs: list[KeepOut] | None = None) -> Telemetry:
+    return Telemetry(t_s=t, world_from_rover=Pose(x, 2.0, 0.3), estimate=Pose(x + 0.3, 2.4, 0.3),
+                     tracker_state="drive", waypoint_index=0, goal_index=0, mode="passive",
+                     speed_mps=0.2, distance_m=x, energy_kj_per_m=1.234, failures=failures,
+                     recoveries=recoveries, localization_health="ok", wheel4_contact_z_m=0.0,
+                     wheel4_planned_z_m=None, motor_current_max_a=1.0, motor_current_mean_a=0.5,
+                     keep_outs=keep_outs or [])
 
 
 def test_markers_are_the_counter_increments() -> None:
@@ -48,7 +50,9 @@ def test_markers_are_the_counter_increments() -> None:
 
 def test_estimate_error_and_follow_view() -> None:
     assert estimate_error_m(_tel(0.0, 1.0)) == pytest.approx(0.5)
-    assert estimate_error_m({"world_from_rover": _pose(0, 0)}) is None
+    lost = _tel(0.0, 1.0)
+    lost.estimate = Pose(math.nan, 0.0, 0.0)
+    assert estimate_error_m(lost) is None
     pos, look = follow_view(Pose.from_xyz_rpy(1.0, 2.0, 0.5, 0.0, 0.0, math.pi / 2))
     assert look.tolist() == pytest.approx([1.0, 2.0, 0.5])
     assert pos.tolist() == pytest.approx([1.0, -4.0, 4.5])  # 6 m behind, 4 m up
@@ -74,16 +78,15 @@ def test_console_draws_what_the_telemetry_says(manager) -> None:  # type: ignore
         manager.store.finish_mission(mid, "completed", "", {"distance_m": 3.0}, [], [],
                                      {"status": "completed"})
         manager._last_mission_id = mid
-        manager._on_telemetry(_tel(1.0, 2.0))
+        manager._on_live(_tel(1.0, 2.0))
         console.sync()
-        manager._on_telemetry(_tel(5.0, 3.0, failures=1, recoveries=1))
+        manager._on_live(_tel(5.0, 3.0, failures=1, recoveries=1))
         console.sync()
         assert [m.kind for m in console.overlays.markers] == ["disengagement", "recovery"]
         assert console.overlays._keep_out_nodes == []
-        tel = _tel(6.0, 3.2, failures=1, recoveries=1)
-        tel["keep_outs"] = [{"x": 3.0, "y": 2.0, "radius_m": 0.4, "z_top_m": 0.5,
-                             "kind": "hub_snag"}]
-        manager._on_telemetry(tel)
+        tel = _tel(6.0, 3.2, failures=1, recoveries=1,
+                   keep_outs=[KeepOut(3.0, 2.0, 0.4, 0.5, "hub_snag")])
+        manager._on_live(tel)
         console.sync()
         assert console.overlays._keep_outs == [(3.0, 2.0, 0.4)]
         assert len(console.overlays._keep_out_nodes) == 2  # the disc and its label
@@ -94,7 +97,7 @@ def test_console_draws_what_the_telemetry_says(manager) -> None:  # type: ignore
 
         manager.goals.add(Goal(*_settleable_goal(manager)))
         seen: list[str] = []
-        out: list[dict] = []
+        out: list[PlannedPath] = []
         worker = threading.Thread(target=lambda: out.append(manager.plan_goal_list(
             PlanOptions(planner="abitstar", plan_time_s=2.5, modes=2, stop_at_first=False))[1]))
         worker.start()
@@ -105,24 +108,23 @@ def test_console_draws_what_the_telemetry_says(manager) -> None:  # type: ignore
         path = out[0]
         assert any(c.startswith("planning... leg 1: best cost") for c in seen), set(seen)
         version, planning, points = manager.plan_progress()
-        assert not planning and points and [p["leg"] for p in points] == [0] * len(points)
-        costs = [p["cost"] for p in points]
+        assert not planning and points and [p.leg for p in points] == [0] * len(points)
+        costs = [p.cost for p in points]
         assert costs == sorted(costs, reverse=True)  # each point improves on the last
         console.sync()
-        assert console.overlays.plan_summary.content.startswith(f"**{path['status']}**")
+        assert console.overlays.plan_summary.content.startswith(f"**{path.status}**")
         t, c = console.overlays.cost_plot.data[:2]
-        assert len(t) >= 2 and c[-1] == pytest.approx(path["history"][-1]["cost"])
+        assert len(t) >= 2 and c[-1] == pytest.approx(path.history[-1][1])
     finally:
         console.stop()
 
 
 def test_cost_steps_and_rounded_summary() -> None:
-    hist = [{"t_s": 0.0146, "cost": 30.0}, {"t_s": 1.5, "cost": 24.0}]
+    hist = [(0.0146, 30.0), (1.5, 24.0)]
     t, c = cost_steps(hist, 3.0)
     assert t.tolist() == [0.0146, 1.5, 1.5, 3.0] and c.tolist() == [30.0, 30.0, 24.0, 24.0]
     assert cost_steps([], 3.0) is None
-    plan = {"status": "exact", "length_m": 12.345, "cost": 24.0, "first_solution_s": 0.01463807,
-            "history": hist}
+    plan = PlannedPath([], "exact", "abitstar", 24.0, 12.345, 0.01463807, 3.0, {}, hist)
     assert plan_summary(plan) == ("**exact**: 12.3 m, cost 24.0, first solution 0.01 s, "
                                   "2 improvements")
 
@@ -140,7 +142,7 @@ def test_progress_line_while_planning() -> None:
     o.plan_summary, o.cost_plot = _Md(), _Plot()  # type: ignore[assignment]
     o.show_progress(True, [])
     assert o.plan_summary.content == "planning... no solution yet"
-    o.show_progress(True, [{"leg": 0, "cost": 20.0, "t_s": 0.2},
-                           {"leg": 0, "cost": 12.34, "t_s": 0.51}])
+    o.show_progress(True, [PlanProgress(leg=0, cost=20.0, t_s=0.2),
+                           PlanProgress(leg=0, cost=12.34, t_s=0.51)])
     assert o.plan_summary.content == "planning... leg 1: best cost 12.3 after 0.5 s"
     assert o.cost_plot.data[1].tolist() == [20.0, 20.0, 12.34]  # type: ignore[index]

@@ -33,12 +33,13 @@ def mission(tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("mission")
     cfg = MissionConfig(site_id=SITE, seed=SEED, size_m=SIZE, goals=[_goal_ahead(2.0)],
                         localizer="truth", plan_time_s=2.0, max_sim_s=120.0, out_dir=out)
-    tele = []
-    return cfg, run_mission(cfg, open_sim_world, on_telemetry=tele.append), tele
+    tele, plans = [], []
+    res = run_mission(cfg, open_sim_world, on_telemetry=tele.append, on_plan=plans.append)
+    return cfg, res, tele, plans
 
 
 def test_short_mission_completes_with_metrics(mission) -> None:
-    cfg, res, tele = mission
+    cfg, res, tele, plans = mission
     assert res.status == "completed", res.message
     m = res.metrics
     assert 1.5 <= m["distance_m"] <= 3.0  # 2 m goal within the 0.35 m tolerance
@@ -58,15 +59,17 @@ def test_short_mission_completes_with_metrics(mission) -> None:
     # the traverse RMSE covers every tick since the first plan (the stops too)
     assert m["rmse_wheel_contact_tracking_m"] == m["rmse_wheel_contact_m"]
     assert 0.0 < m["rmse_wheel_contact_traverse_m"] <= 0.11
-    # Telemetry ~2 Hz of sim time, the first plan attached once.
+    # Telemetry ~2 Hz of sim time; each plan is its own message, sent once when made.
     assert len(tele) >= m["loop_sim_s"] / 0.5 - 2
-    assert sum(t.new_plan is not None for t in tele) == len(res.plans)
+    assert [p.path for p in plans] == res.plans and plans[0].event.reason == "start"
+    assert [p.event for p in plans] == res.plan_events and not plans[0].event.replan
+    assert plans[0].event.t_s == tele[0].t_s and plans[0].event.goal_index == 0
     assert {t.tracker_state for t in tele} & {"steer", "drive"}
     assert {t.tracker_state for t in tele} <= set(TICK_STATES)
 
 
 def test_run_log_and_summary(mission) -> None:
-    cfg, res, _ = mission
+    cfg, res, _, _ = mission
     summary = json.loads((cfg.out_dir / "summary.json").read_text())
     for k in ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
               "recoveries", "energy_kj_per_m", "wall_s"):

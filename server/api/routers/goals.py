@@ -20,7 +20,9 @@ from server.api.schemas import (
     MissionModel,
     PlannedPathModel,
     PlanOptionsModel,
+    SharedStateModel,
 )
+from server.api.store import wire
 
 router = APIRouter(prefix="/goals", tags=["goals"])
 _ERRORS: dict[int | str, dict[str, Any]] = {422: {"model": ErrorModel}, 401: {"model": ErrorModel}}
@@ -78,7 +80,7 @@ async def plan_goals(manager: ManagerDep,
     answer's id is what Execute's ``plan_id`` approves."""
     o = body or PlanOptionsModel()
     plan_id, path = await run_in_threadpool(manager.plan_goal_list, o.plan_options())
-    return PlannedPathModel.model_validate({**path, "id": plan_id})
+    return PlannedPathModel.model_validate({**wire(path), "id": plan_id})
 
 
 @router.post("/execute", response_model=MissionModel, status_code=201,
@@ -94,13 +96,15 @@ async def execute_goals(manager: ManagerDep,
     return mission_model(manager.mission(mid))
 
 
-@router.get("/state", response_model=dict[str, Any])
-def shared_state(manager: ManagerDep) -> dict[str, Any]:
+@router.get("/state", response_model=SharedStateModel)
+def shared_state(manager: ManagerDep) -> SharedStateModel:
     """The manager's snapshot: goals, current plan, running/queued missions, telemetry."""
     s = manager.snapshot()
-    return {"goals": [GoalModel(x=g.x, y=g.y, yaw_rad=g.yaw_rad).model_dump() for g in s.goals],
-            "goals_version": s.goals_version, "plan": s.plan, "plan_version": s.plan_version,
-            "plan_id": s.plan_id, "plan_events": s.plan_events,
-            "running_id": s.running_id, "queued_ids": s.queued_ids,
-            "telemetry": s.telemetry, "telemetry_seq": s.telemetry_seq,
-            "track_points": len(s.track), "last_mission_id": s.last_mission_id}
+    return SharedStateModel.model_validate({
+        "goals": [GoalModel(x=g.x, y=g.y, yaw_rad=g.yaw_rad).model_dump() for g in s.goals],
+        "goals_version": s.goals_version, "plan": wire(s.plan),
+        "plan_version": s.plan_version, "plan_id": s.plan_id,
+        "plan_events": [wire(e) for e in s.plan_events],
+        "running_id": s.running_id, "queued_ids": s.queued_ids,
+        "telemetry": wire(s.telemetry), "telemetry_seq": s.telemetry_seq,
+        "track_points": len(s.track), "last_mission_id": s.last_mission_id})

@@ -21,6 +21,7 @@ from server.api.schemas import (
     TrackPointModel,
 )
 from server.api.security import TOKEN_QUERY, has_credentials
+from server.api.store import wire
 
 router = APIRouter(prefix="/missions", tags=["missions"])
 TELEMETRY_POLL_S = 0.05
@@ -160,7 +161,7 @@ async def _pump(ws: WebSocket, manager: MissionManager, mission_id: int | None,
         if live and snap.telemetry is not None and snap.telemetry_seq != last_seq:
             last_seq = snap.telemetry_seq
             await ws.send_json({"type": "telemetry", "mission_id": current,
-                                "seq": last_seq, "telemetry": snap.telemetry})
+                                "seq": last_seq, "telemetry": wire(snap.telemetry)})
         if mission_id is not None and snap.running_id != mission_id \
                 and mission_id not in snap.queued_ids:
             row = await run_in_threadpool(manager.store.get_mission, mission_id)

@@ -11,6 +11,7 @@ from server.api.deps import AuthDep, ManagerDep, StoreDep
 from server.api.errors import NotFound
 from server.api.goal_list import Goal
 from server.api.schemas import ErrorModel, PlannedPathModel, PlanRequest
+from server.api.store import wire
 
 router = APIRouter(prefix="/plans", tags=["plans"])
 _ERRORS: dict[int | str, dict[str, Any]] = {422: {"model": ErrorModel, "description": "bad start, goals or options"},
@@ -24,7 +25,7 @@ async def create_plan(req: PlanRequest, manager: ManagerDep) -> PlannedPathModel
     start = None if req.start is None else (req.start.x, req.start.y, req.start.yaw_rad)
     plan_id, path = await run_in_threadpool(
         manager.plan, goals, req.site_id, start, req.plan_options(), req.seed)
-    return PlannedPathModel.model_validate({**path, "id": plan_id})
+    return PlannedPathModel.model_validate({**wire(path), "id": plan_id})
 
 
 @router.get("/{plan_id}", response_model=PlannedPathModel, responses={404: {"model": ErrorModel}})
