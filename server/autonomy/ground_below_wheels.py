@@ -23,7 +23,7 @@ from scipy import ndimage
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.rover_spec import RoverSpec
-from server.autonomy.transforms import Pose
+from server.autonomy.transforms import Pose, wrap_angle
 
 
 class GroundBelowWheels:
@@ -70,3 +70,14 @@ class GroundBelowWheels:
             return None
         z = self.heights[i, j]
         return None if not np.all(np.isfinite(z)) else np.asarray(z, dtype=float)
+
+
+def planned_contact_z(path: Any, path_xy: np.ndarray, pose: Pose) -> np.ndarray:
+    """The planned (map-settled) wheel-contact heights (4,) at the path pose nearest the
+    rover (G, m): nearest in xy (``path_xy``, (N, 2)), then in yaw among the poses at that
+    spot (a turn on the spot holds many poses at one xy, each with its own contacts)."""
+    d = np.linalg.norm(path_xy - [pose.x, pose.y], axis=1)
+    near = np.flatnonzero(d <= d.min() + 0.05)
+    yaws = np.array([path.poses[int(k)].pose.yaw for k in near])
+    i = int(near[int(np.argmin(np.abs(wrap_angle(yaws - pose.yaw))))])
+    return np.asarray(path.poses[i].contacts_world, dtype=float)[:, 2]

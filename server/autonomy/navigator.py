@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from server.autonomy.errors import EuropaNavError, InvalidInput
-from server.autonomy.ground_below_wheels import GroundBelowWheels
-from server.autonomy.local_goal import local_subgoals
+from server.autonomy.errors import InvalidInput
+from server.autonomy.ground_below_wheels import GroundBelowWheels, planned_contact_z
+from server.autonomy.leg_planning import ReplanWatch, plan_leg, planning_map
 from server.autonomy.navigator_types import (
     LOCALIZING,
     TICK_STATES,
@@ -36,7 +36,7 @@ from server.autonomy.navigator_types import (
     PlanReason,
 )
 from server.autonomy.path import Mode, PlannedPath
-from server.autonomy.recovery import KeepOut, backoff_for_turn_m, clear_of_rover
+from server.autonomy.recovery import KeepOut, backoff_for_turn_m
 from server.autonomy.recovery_episode import (
     RECOVERABLE,
     SNAG_KINDS,
@@ -46,10 +46,9 @@ from server.autonomy.recovery_episode import (
 )
 from server.autonomy.rover_io import JointCommand, RoverIO, SensorFrame
 from server.autonomy.rover_spec import RoverSpec
-from server.autonomy.stance_ground import fill_stance_ground
 from server.autonomy.thermal_hold import ThermalHold
 from server.autonomy.tracker import PathTracker
-from server.autonomy.transforms import Pose, wrap_angle
+from server.autonomy.transforms import Pose
 
 __all__ = ["LOCALIZING", "RECOVERABLE", "SNAG_KINDS", "STALL_GRACE_S", "TICK_STATES",
            "FailureMonitorLike", "LocalizerLike", "MobilityLike", "NavPhase", "NavTick",
@@ -77,16 +76,6 @@ class _Tick:
     new_plan: PlannedPath | None = None
     plan_reason: PlanReason | None = None  # why new_plan was made
     plan_s: float = 0.0  # wall time spent planning (kept out of timings_s["control"])
-
-
-@dataclass
-class _PlanProgress:
-    """What decides the next replan: the plan-failure budget and the replan triggers."""
-
-    failures: int = 0  # consecutive failed plans
-    retry_t_s: float = -math.inf  # no plan before this (s)
-    dist_since_plan_m: float = 0.0  # odometry driven on the current plan (m)
-    path_approach_m: float = math.inf  # closest R has come to the current path (m)
 
 
 _HANDLER_ORDER = (NavPhase.WAIT_MAP, NavPhase.PLAN, NavPhase.TRACK, NavPhase.BACKING,
@@ -145,7 +134,7 @@ class Navigator:
         # The global map's ground under each wheel, for the monitor's collapse check.
         self._ground = GroundBelowWheels(global_map, spec) if \
             self.params.map_kind == "global" and hasattr(global_map, "elevation") else None
-        self._progress = _PlanProgress()
+        self._progress = ReplanWatch()
         self._track_xy: list[np.ndarray] = []  # executed track, 5 cm apart (G, m)
         self._last_xy: np.ndarray | None = None
         self._t0: float | None = None  # the first tick's time (s)
@@ -430,87 +419,37 @@ class Navigator:
 
     # ------------------------------------------------------------ planning
     def _planning_map(self, pose: Pose) -> Any:
-        """The global map, or the local map with the stance ground in the LiDAR's blind disk."""
-        if self.params.map_kind == "global":
-            return self.global_map
-        local = self.localizer.local_map()
-        return None if local is None else fill_stance_ground(local, pose, self.spec)
+        return planning_map(self.params, self.global_map, self.localizer, pose, self.spec)
 
     def _plan(self, pose: Pose) -> PlannedPath | None:
-        """Plan from pose to the current goal (local-only: to a sub-goal); None if none."""
-        goal = self.goals[self.goal_index]
-        start = (pose.x, pose.y, pose.yaw)
-        tmap = self._planning_map(pose)
-        if self.params.map_kind == "local":
-            targets = local_subgoals(tmap, start, goal, self.params.local_goal)
-        else:
-            targets = [goal]
-        last_err = "no reachable sub-goal on the local map"
-        rp = self.params.recovery
-        # Keep-outs are kept at full size; each plan sees them shrunk (or dropped) to stay
-        # off the rover where it stands (a pillar under the wheels: no settleable start).
-        cleared = (clear_of_rover(self.spec, k, pose, rp.clear_margin_m, rp.min_keep_out_radius_m)
-                   for k in self.keep_outs)
-        keep_outs = tuple(k for k in cleared if k is not None)
-        for target in targets:
-            try:
-                path = self.plan_fn(tmap, start, target, keep_outs)
-            except EuropaNavError as exc:
-                last_err = f"{type(exc).__name__}: {exc}"
-                continue
-            self.plan_wall_s += float(path.plan_time_s)
-            if path.poses and path.status == "approximate" and self.params.map_kind == "local":
-                end = path.poses[-1].pose
-                if math.hypot(end.x - start[0], end.y - start[1]) < self.params.goal_tolerance_m:
-                    last_err = f"partial path to {target} makes no progress"
-                    continue
-                return path
-            if path.poses and path.status == "exact":
-                return path
-            last_err = f"planner returned status {path.status!r} to {target}"
-        self.message = last_err
-        return None
+        """Plan from pose to the current goal (``plan_leg``); None (and why) if none."""
+        leg = plan_leg(self.plan_fn, self._planning_map(pose), pose,
+                       self.goals[self.goal_index], self.keep_outs, self.params, self.spec)
+        self.plan_wall_s += leg.plan_wall_s
+        if leg.path is None:
+            self.message = leg.message
+        return leg.path
 
     def _mapped_contact_z(self, pose: Pose) -> np.ndarray | None:
-        """The map's wheel-contact heights where the rover is (G, m), or None.
-
-        With a global TerrainMap: the lowest mapped ground near each wheel's own position
-        (GroundBelowWheels), valid off the path too (a detour, a back-off). Otherwise the
-        planned (map-settled) contacts at the path pose nearest the rover: nearest in xy,
-        then in yaw among the poses at that spot (a turn on the spot holds many poses at
-        one xy, each with its own contacts).
-        """
+        """The map's wheel-contact heights where the rover is (G, m), or None: with a global
+        TerrainMap the lowest mapped ground near each wheel (GroundBelowWheels, valid off
+        the path too), else the planned contacts at the nearest path pose while tracking."""
         if self._ground is not None:
             return self._ground.contact_z(pose)
         path = self.tracker.path
         if self.phase is not NavPhase.TRACK or path is None or not path.poses:
             return None
-        d = np.linalg.norm(self.tracker.path_xy - [pose.x, pose.y], axis=1)
-        near = np.flatnonzero(d <= d.min() + 0.05)
-        yaws = np.array([path.poses[int(k)].pose.yaw for k in near])
-        i = int(near[int(np.argmin(np.abs(wrap_angle(yaws - pose.yaw))))])
-        return np.asarray(path.poses[i].contacts_world, dtype=float)[:, 2]
+        return planned_contact_z(path, self.tracker.path_xy, pose)
 
     def _goal_reached(self, pose: Pose) -> bool:
         g = self.goals[self.goal_index]
         return math.hypot(pose.x - g[0], pose.y - g[1]) <= self.params.goal_tolerance_m
 
     def _off_path(self, pose: Pose) -> bool:
-        """R is ``off_path_replan_m`` farther from the path than it has come to it.
-
-        A plan may start away from R (at the nearest settleable pose when R's own pose does
-        not settle on the map, e.g. inside the LiDAR's blind disk on a local-only map); the
-        tracker drives there first. So the allowance is measured from the closest approach
-        to the path since it was planned, not from the path itself.
-        """
-        path = self.tracker.path
-        if path is None:
+        """R strayed ``off_path_replan_m`` from the path (``ReplanWatch.off_path``)."""
+        if self.tracker.path is None:
             return False
-        xy = self.tracker.path_xy
-        d = float(np.min(np.linalg.norm(xy - [pose.x, pose.y], axis=1)))
-        pr = self._progress
-        pr.path_approach_m = min(pr.path_approach_m, d)
-        return d > pr.path_approach_m + self.params.off_path_replan_m
+        return self._progress.off_path(self.tracker.path_xy, pose, self.params.off_path_replan_m)
 
     def _replan(self, reason: PlanReason) -> None:
         """Leave the tracked path: plan again (for ``reason``) from the next handler on."""
@@ -554,7 +493,7 @@ class Navigator:
         self._plan_reason = PlanReason.START
         self.tracker.clear()
         self.episode = None
-        self._progress = _PlanProgress()
+        self._progress = ReplanWatch()
         self._lost_since = None
         self._on_approved = False
         self._last_cmd = (0.0, 0.0, Mode.PASSIVE)
