@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import time
 from pathlib import Path
@@ -84,6 +85,7 @@ def _run(args: argparse.Namespace) -> int:
                       [(float(x), float(y)) for x, y in site.mission.goals])
     del site
     proc = psutil.Process()
+    load_start = [round(x, 2) for x in os.getloadavg()]
     samples: list[dict[str, float]] = []
     state: dict[str, Any] = {"next": 0.0, "telemetry": 0}
     wall0 = time.perf_counter()
@@ -119,6 +121,7 @@ def _run(args: argparse.Namespace) -> int:
         "growth_ok": None if growth["growth_pct_10min_to_end"] is None
         else growth["growth_pct_10min_to_end"] <= GROWTH_TARGET_PCT,
         "telemetry_callbacks": state["telemetry"], "samples": samples,
+        "load_start_1_5_15": load_start,  # the provenance block has the load at the end
         "provenance": provenance(getattr(args, "command_line", None)),
     }
     if res.log_path is not None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 from typing import Any
 
@@ -96,6 +97,7 @@ def _run(args: argparse.Namespace, **over: Any) -> dict[str, Any]:
 
 
 def _speed(args: argparse.Namespace) -> int:
+    load_start = [round(x, 2) for x in os.getloadavg()]
     runs = [_run(args, seed=args.seed, map_kind=args.map_kind) for _ in range(args.repeat)]
     rtf = [r["realtime_factor"] for r in runs if r["realtime_factor"] is not None]
     print(json.dumps({
@@ -104,6 +106,7 @@ def _speed(args: argparse.Namespace) -> int:
         "realtime_factor_median": statistics.median(rtf) if rtf else None,
         "realtime_factor_runs": rtf,
         "realtime_factor_cpu_runs": [r["realtime_factor_cpu"] for r in runs],
+        "load_start_1_5_15": load_start,  # the provenance block has the load at the end
         "runs": runs, **_stamp(args, [args.seed])}, indent=2, default=str))
     return 0
 
