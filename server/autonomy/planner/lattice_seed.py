@@ -136,11 +136,13 @@ def shortcut(states: list[State], checker: MotionChecker, max_skip: int = 12) ->
 
 
 def _attach(graph: TraversabilityGraph, checker: MotionChecker, state: State, radius_m: float,
-            to_graph: bool) -> tuple[np.ndarray, np.ndarray]:
+            to_graph: bool, allowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Nodes near ``state`` joined to it by a valid motion (state -> node, or node -> state
-    when ``to_graph`` is False), and those motions' costs."""
+    when ``to_graph`` is False), and those motions' costs; with ``allowed`` ((N,) bool), only
+    among those nodes (a goal joins only nodes the search reached: the others cannot end a
+    path, and checking their motions was most of a failed search's time)."""
     d = np.hypot(graph.poses[:, 0] - state[0], graph.poses[:, 1] - state[1])
-    near = np.flatnonzero(d <= radius_m)
+    near = np.flatnonzero((d <= radius_m) if allowed is None else (d <= radius_m) & allowed)
     near = near[np.argsort(d[near], kind="stable")]
     nodes, costs = [], []
     for n in near.tolist():
@@ -203,16 +205,20 @@ goes through (None: a direct motion)."""
 
 
 def _join(graph: TraversabilityGraph, checker: MotionChecker, state: State,
-          config: LatticeConfig, to_graph: bool, how: str) -> Joins:
+          config: LatticeConfig, to_graph: bool, how: str, allowed: np.ndarray | None = None) -> Joins:
     """Nodes joined to ``state`` by direct motions (``how`` "direct"), or through the fan's
-    ends (``fan_states``; "fan", or "arrive" for a goal reached at the fan's headings)."""
+    ends (``fan_states``; "fan", or "arrive" for a goal reached at the fan's headings);
+    ``allowed``: as ``_attach``."""
     if how == "direct":
-        nodes, costs = _attach(graph, checker, state, config.attach_radius_m, to_graph)
+        nodes, costs = _attach(graph, checker, state, config.attach_radius_m, to_graph, allowed)
         return nodes, costs, [None] * int(nodes.size)
     out: Joins = (np.zeros(0, dtype=np.int64), np.zeros(0), [])
+    if allowed is not None and not allowed[np.hypot(graph.poses[:, 0] - state[0], graph.poses[:, 1] - state[1])
+                                        <= max(config.fan_lengths_m, default=0.0) + config.attach_radius_m].any():
+        return out  # no reached node lies within any fan end's reach
     for via, fan_cost in fan_states(checker, state, config, outward=to_graph,
                                     arrive=how == "arrive"):
-        n_via, c_via = _attach(graph, checker, via, config.attach_radius_m, to_graph)
+        n_via, c_via = _attach(graph, checker, via, config.attach_radius_m, to_graph, allowed)
         out = _merge(out, (n_via, c_via + fan_cost, [via] * int(n_via.size)))
     return out
 
@@ -245,13 +251,12 @@ def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionC
     goals += [((goal[0], goal[1], float(a)), "direct") for a in goal_yaws]
     if goal_yaws:
         goals.append((goal, "arrive"))
-    goal_joins: dict[int, Joins] = {}
     direct = _join(graph, checker, start, config, to_graph=True, how="direct")
     for fan in (False, True):
         src = direct if not fan else _merge(direct, _join(graph, checker, start, config, True, "fan"))
         if src[0].size == 0 or (fan and len(src[0]) == len(direct[0])):
             continue  # nothing joins (or the fan added nothing to the direct try)
-        chain = _route(graph, checker, costs, src, goals, goal_joins, config, start)
+        chain = _route(graph, checker, costs, src, goals, config, start)
         if chain is not None:
             return chain
     return None
@@ -270,11 +275,11 @@ def _merge(a: Joins, b: Joins) -> Joins:
 
 
 def _route(graph: TraversabilityGraph, checker: MotionChecker, costs: sparse.csr_matrix,
-           src: Joins, goals: list[tuple[State, str]], goal_joins: dict[int, Joins],
-           config: LatticeConfig, start: State) -> list[State] | None:
+           src: Joins, goals: list[tuple[State, str]], config: LatticeConfig,
+           start: State) -> list[State] | None:
     """Dijkstra from the start's joins; the chain to the first of ``goals`` (pose, how it
-    joins) that it reaches, shortcut; None if none. ``goal_joins`` caches each goal's
-    joins."""
+    joins) that it reaches, shortcut; None if none. A goal joins only nodes the search
+    reached (the same chain as joining all: an unreached node's total is infinite)."""
     p = graph.poses
     n = graph.node_count
     nodes, join_cost, vias = src
@@ -283,10 +288,10 @@ def _route(graph: TraversabilityGraph, checker: MotionChecker, costs: sparse.csr
                                 shape=(1, n + 1))
     full = sparse.vstack([sparse.hstack([costs, sparse.csr_matrix((n, 1))]), src_row]).tocsr()
     dist, pred = csgraph.dijkstra(full, directed=True, indices=n, return_predecessors=True)
-    for i, (target, how) in enumerate(goals):
-        if i not in goal_joins:
-            goal_joins[i] = _join(graph, checker, target, config, to_graph=False, how=how)
-        dst, dst_cost, dst_via = goal_joins[i]
+    reached = np.isfinite(dist[:n])
+    for target, how in goals:
+        dst, dst_cost, dst_via = _join(graph, checker, target, config, to_graph=False, how=how,
+                                       allowed=reached)
         if dst.size == 0:
             continue
         total = dist[dst] + dst_cost

@@ -269,3 +269,15 @@ def test_planner_plans_round_keep_outs_on_its_own_grids(wall_map: TerrainMap) ->
     assert np.hypot(xy[:, 0] - 3.5, xy[:, 1] - 4.0).min() > 0.6  # the rover's centre stays out
     assert planner.settler_for(side).tables.sdf is planner.settler.tables.sdf  # no map copy
     assert planner.lattice_graphs.built == 1  # one graph for the map, patched per keep-out set
+
+
+def test_a_failed_search_joins_the_goal_only_to_nodes_it_reached() -> None:
+    planner = Planner(_wall_map(gap=False))
+    graphs = LatticeGraphs()
+    v, c = StateValidity(planner.settler, 2), MotionChecker(planner.settler, 2)
+    lattice_seed(v, c, (2.5, 7.0, 0.0), (3.0, 7.0, 0.0), planner.bounds_xy, graphs=graphs)  # the graph, held
+    v, c = StateValidity(planner.settler, 2), MotionChecker(planner.settler, 2)
+    assert lattice_seed(v, c, START, GOAL, planner.bounds_xy, graphs=graphs) is None
+    # Joining the goal's side (its yaws, its fan) to every node near it checked 3,060 motions
+    # here; the nodes beyond the wall were never reached, so none of those can end a path.
+    assert c.motions_checked <= 1600 and graphs.built == 1
