@@ -110,5 +110,6 @@ def plan_leg(plan_fn: PlanFn, tmap: Any, pose: Pose, goal: tuple[float, float],
             return LegPlan(path, "", wall_s)
         if path.poses and path.status == "exact":
             return LegPlan(path, "", wall_s)
-        last_err = f"planner returned status {path.status!r} to {target}"
+        last_err = f"planner returned status {path.status!r} to {target}" + (
+            f": {path.reason}" if path.reason else "")
     return LegPlan(None, last_err, wall_s)

@@ -17,6 +17,8 @@ the site's suggested start, each drawn with the campaign's goal drawing
   navigator shrinks it (``clear_of_rover``); then time the replan from there, and the RSS
   step it causes. ``--compare-copy`` also times the former way (a map copy with the pillar
   written in and a new Planner on it) on the same replan, for the ratio.
+- **inproc** (``--inproc``): the API's plan in this process, and the same with
+  ``lattice_first`` (the grid's path seeds the planner), goal by goal, for the ratio.
 
 p50/p95 are nearest-rank percentiles over all of a site's requests, failures included.
 """
@@ -44,6 +46,7 @@ from server.cli.bench import bench_subparsers
 from server.cli.bench_api_cmd import percentile, served
 from server.mission.config import MissionConfig
 from server.mission.plan_fn import make_plan_fn
+from server.mission.plan_options import PlanOptions
 
 TARGET_P95_S = 3.0
 STREAM = "bench api-plan/site{site}"
@@ -64,6 +67,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="leave a part out (repeatable)")
     p.add_argument("--compare-copy", action="store_true",
                    help="also time each replan the former way (map copy + new Planner)")
+    p.add_argument("--inproc", action="store_true",
+                   help="also plan each goal in this process with the API's options, with and "
+                        "without lattice_first (the ratio)")
     p.add_argument("--json", action="store_true", help="(output is always JSON)")
     p.set_defaults(func=_run)
 
@@ -179,6 +185,40 @@ def _replan_part(site_id: int, args: argparse.Namespace, start: tuple[float, flo
     return out
 
 
+def _inproc_part(site_id: int, args: argparse.Namespace, start: tuple[float, float, float],
+                 goals: list[tuple[float, float]]) -> dict[str, Any]:
+    """The API's plan (its default options, as its worker calls the Planner) in this process,
+    against the same plan with ``lattice_first``, goal by goal on one Planner (graph held)."""
+    # The planner (ompl) and the simulator's map: only for this benchmark.
+    from server.autonomy.planner import Planner
+    from server.sim.site_map import load_or_build_site_map
+
+    o = PlanOptions()
+    time_s, max_motions = o.budget()
+    planner = Planner(load_or_build_site_map(site_id, args.site_seed, args.size_m), DEFAULT_SPEC)
+    planner.plan(start, [goals[0]], time_s=time_s, max_motions=5, lattice_fallback=True)  # hold the graph
+    rows: list[dict[str, Any]] = []
+    for k, goal in enumerate(goals):
+        row: dict[str, Any] = {"goal": list(goal)}
+        for name, first in (("fallback", False), ("lattice_first", True)):
+            t0 = time.perf_counter()
+            try:
+                path = planner.plan(start, [goal], planner=o.planner, time_s=time_s, modes=o.modes,
+                                    single_mode=o.single_mode, stop_at_first=o.stop_at_first, seed=k,
+                                    lattice_fallback=True, max_motions=max_motions, lattice_first=first)
+                status = path.status
+            except EuropaNavError as exc:
+                status = f"error: {str(exc)[:200]}"
+            row[name] = {"s": round(time.perf_counter() - t0, 3), "status": status}
+        rows.append(row)
+    out: dict[str, Any] = {"rows": rows}
+    for name in ("fallback", "lattice_first"):
+        out[name] = _summary([r[name]["s"] for r in rows], [r[name]["status"] == "exact" for r in rows])
+    out["median_fallback_over_lattice_first"] = float(np.median(
+        [r["fallback"]["s"] / max(r["lattice_first"]["s"], 1e-6) for r in rows]))
+    return out
+
+
 def _run(args: argparse.Namespace) -> int:
     from server.sim.sites.generate import generate_site  # the simulator's sites: only here
 
@@ -198,9 +238,11 @@ def _run(args: argparse.Namespace) -> int:
             res["api"] = _api_part(site_id, args, goals, warm)
         if "replan" not in args.skip:
             res["replan"] = _replan_part(site_id, args, start, goals)  # type: ignore[arg-type]
+        if args.inproc:
+            res["inproc"] = _inproc_part(site_id, args, start, goals)  # type: ignore[arg-type]
         out["sites"][str(site_id)] = res
     out["load_end"] = os.getloadavg()
-    parts = [p for s in out["sites"].values() for p in (s.get("api"), s.get("replan")) if p]
+    parts = [p for s in out["sites"].values() for p in (s.get("api"), s.get("replan")) if p]  # inproc: informative
     out["pass"] = bool(parts) and all(p["pass"] for p in parts)
     print(json.dumps(out, indent=2))
     return 0

@@ -118,6 +118,7 @@ class Planner:
         lattice_fallback: bool = False,
         max_motions: int | None = None,
         keep_outs: Sequence[Any] = (),
+        lattice_first: bool = False,
     ) -> PlannedPath:
         """Plan start (x, y, yaw) -> goals [(x, y[, yaw]), ...], leg by leg.
 
@@ -148,6 +149,10 @@ class Planner:
             max_motions: End each leg's search once it has checked this many motions (a
                 budget that does not depend on machine speed, so the same seed plans the
                 same path on a loaded machine; ``time_s`` still caps it). None: time only.
+            lattice_first: Search the 0.5 m grid before the planner, and seed each leg with
+                its path (the planner then only improves on it; with ``stop_at_first`` it
+                returns it). A leg the grid does not connect is planned as without it. Fast
+                once the map's graph is held (``lattice_store``), else it builds it first.
             keep_outs: Keep-out pillars (``recovery.KeepOut``) this plan avoids, as if written
                 into the map (``apply_keep_outs``), applied as a local patch of this
                 Planner's grids and layers (``settler_for``): no map copy, no rebuilt lookup,
@@ -198,9 +203,20 @@ class Planner:
         for i in range(len(goals)):
             a, b = endpoints[i], endpoints[i + 1]
             self._leg = i
-            leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
-                                  sampler, validity, checker, warm_start, max_motions)
-            if not leg.exact and lattice_fallback:
+            leg = LegOutcome([], False, None, 0.0, [])
+            if lattice_first and warm_start is None:  # the grid's path seeds the leg's search
+                leg = self._lattice_retry(leg, a, b, planner, time_s, stop_at_first, allow_partial,
+                                          sampler, validity, checker, free_yaw=len(goals[i]) == 2,
+                                          max_motions=max_motions)
+                if leg.exact:
+                    endpoints[i + 1] = leg.states[-1]
+            if not leg.exact:
+                spent, tried = leg.plan_time_s, leg.lattice
+                leg = self._solve_leg(a, b, planner, time_s, stop_at_first, allow_partial,
+                                      sampler, validity, checker, warm_start, max_motions)
+                leg.plan_time_s += spent
+                leg.lattice = tried
+            if not leg.exact and lattice_fallback and not lattice_first:
                 leg = self._lattice_retry(leg, a, b, planner, time_s, stop_at_first, allow_partial,
                                           sampler, validity, checker, free_yaw=len(goals[i]) == 2,
                                           max_motions=max_motions)

@@ -281,3 +281,17 @@ def test_a_failed_search_joins_the_goal_only_to_nodes_it_reached() -> None:
     # Joining the goal's side (its yaws, its fan) to every node near it checked 3,060 motions
     # here; the nodes beyond the wall were never reached, so none of those can end a path.
     assert c.motions_checked <= 1600 and graphs.built == 1
+
+
+def test_lattice_first_seeds_the_leg_before_the_planner_searches(wall_map: TerrainMap) -> None:
+    planner = Planner(wall_map, SPEC)
+    path = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=10.0, stop_at_first=True, seed=0,
+                        lattice_first=True, max_motions=400)
+    assert path.status == "exact" and planner.lattice_graphs.built == 1
+    assert path.counters["motions_to_first_solution"] == 0  # the grid's path is the first solution
+    assert path.length_m > 2 * (GAP_Y[0] - START[1])  # through the gap
+    shut = planner.plan(START, [GOAL[:2]], planner="abitstar", time_s=10.0, stop_at_first=True, seed=0,
+                        lattice_first=True, max_motions=400,
+                        keep_outs=(KeepOut(5.2, 6.75, 0.9, 1.0, "hub_snag"),))
+    assert shut.status == "failed" and "lattice grid connects no path" in shut.reason
+    assert "budget of 400 motion checks" in shut.reason  # then ABIT* alone, which fails too
