@@ -62,7 +62,8 @@ class MotionRun:
         monitor_kinds: Kinds of the monitor's events, in order (``FailureKind`` values).
         collapses: Fragile patches broken.
         start_tilt_deg: Roll/pitch magnitude at the settled start (deg).
-        trace: (x, y) of R every ``TRACE_EVERY`` ticks, and hub-contact points (x, y).
+        trace: (x, y) of R every ``TRACE_EVERY`` ticks ("path"), and (x, y) of R at the ticks a
+            fork or hub touched the terrain ("hub", the first 50).
     """
 
     length_m: float

@@ -3,7 +3,7 @@ and mode, and example panels of false accepts and false rejects.
 
 An example panel is the true terrain around the motion (heightfield, top view, G), the
 rover's footprint at the start and at the planned end, the planned line, the driven path
-of R's origin and the points where a fork or hub touched the terrain.
+of R's origin and the positions of R while a fork or hub touched the terrain.
 """
 
 from __future__ import annotations
@@ -120,7 +120,7 @@ def examples_figure(site: Site, spec: RoverSpec, rows: Sequence[dict[str, Any]],
     for ax, r in zip(axes.ravel(), cases, strict=False):
         _panel(ax, site, spec, r)
     fig.suptitle({"FA": "false accepts", "FR": "false rejects"}.get(cell, cell)
-                 + " (black: footprint at start / end, magenta: driven, red x: hub contact, "
+                 + " (black: footprint at start / end, magenta: driven, red x: R while a hub touched, "
                  "white: fragile crust, orange: overhang slab)", fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)

@@ -139,7 +139,9 @@ def markdown(meta: dict[str, Any], summary: dict[str, Any], rows: Sequence[dict[
              f"Site {meta['site']}, {meta['size_m']:g} m, site seed {meta['site_seed']}, sampler seed "
              f"{meta['sample_seed']} (seed index {meta['index']}, {meta['seeds_kind']}). {meta['samples']} "
              f"motions, each judged and driven in {', '.join(meta['modes'])} mode: {meta['rows']} rows.",
-             f"Command: `{meta.get('command', '')}`. Commit {meta.get('commit', '?')}.", "",
+             f"Command: `{meta.get('command', '')}`. Commit {meta.get('commit', '?')}."
+             + (f" Report rewritten by `{meta['rewritten_by']['command']}` at commit "
+                f"{meta['rewritten_by']['commit']}." if meta.get("rewritten_by") else ""), "",
              "TA/FA: the planner accepted and the physics drove it cleanly / failed; FR/TR: it rejected "
              "and the physics drove it cleanly / failed. Only a `clean` outcome is a physics pass.", "",
              "## Confusion by mode", "", head, rule]

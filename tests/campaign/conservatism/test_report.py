@@ -126,6 +126,9 @@ def test_a_stored_run_is_read_back(tiny_run: ConservatismRun, tmp_path: Path) ->
     assert meta["commit"] == "abc" and run.site is None  # a scenario site is not regenerated
     with pytest.raises(InvalidInput, match="not a conservatism run.json"):
         load_run(tmp_path / "nowhere")
+    write_report(run, tmp_path / "again", {**meta, "rewritten_by": {"command": "rover x", "commit": "def"}},
+                 figures=False)
+    assert "Commit abc. Report rewritten by `rover x` at commit def." in (tmp_path / "again" / "report.md").read_text()
 
 
 def test_examples_show_each_kind_first() -> None:
