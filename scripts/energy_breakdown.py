@@ -71,7 +71,8 @@ def decompose(result: dict[str, Any]) -> dict[str, float]:
         "distance_m": d, "sim_s": t_all, "speed_mps": d / t_all if t_all else math.nan,
         "total_kj_m": sum(v for a in acts.values() for k, v in a.items() if k != "time_s")
         / 1000.0 / d,
-        "limb_copper_drive_kj_m": kj_m(DRIVE | MOVING_BACK, "limb_copper_j"),
+        "limb_copper_drive_kj_m": kj_m(DRIVE, "limb_copper_j"),
+        "limb_copper_back_kj_m": kj_m(MOVING_BACK, "limb_copper_j"),
         "limb_copper_turn_kj_m": kj_m(TURN, "limb_copper_j"),
         "limb_copper_stand_kj_m": kj_m(standing, "limb_copper_j"),
         "limb_mech_kj_m": kj_m(None, "limb_mech_pos_j") + kj_m(None, "limb_mech_neg_j"),
@@ -133,25 +134,44 @@ def _find(per_rep: dict[str, dict[int, float]], site: str, modes: int) -> dict[i
     return {}
 
 
-def _ratio(paper: float, num: dict[int, float], den: dict[int, float]) -> dict[str, Any]:
-    return {"paper": paper,
-            "ratio_of_means": statistics.fmean(num.values()) / statistics.fmean(den.values()),
-            "ratio_of_medians": statistics.median(num.values()) / statistics.median(den.values()),
-            "paired": _spread([num[k] / den[k] for k in den if k in num])}
+BOOTSTRAP = 2000
+"""Resamples of the 90 % bootstrap interval of a ratio of means (fixed seed: repeatable)."""
+
+
+def _bootstrap(num: list[float], den: list[float]) -> list[float]:
+    import numpy as np
+
+    rng = np.random.default_rng(19)
+    a, b = np.asarray(num), np.asarray(den)
+    r = [a[rng.integers(0, len(a), len(a))].mean() / b[rng.integers(0, len(b), len(b))].mean()
+         for _ in range(BOOTSTRAP)]
+    return [float(np.percentile(r, 5)), float(np.percentile(r, 95))]
+
+
+def _ratio(paper: float, num: dict[int, float], den: dict[int, float],
+           paired: bool) -> dict[str, Any]:
+    """Ratio of cell means and medians, its 90 % bootstrap interval and, for two cells of
+    one site (trial k of both on the same seed, site and goal), the per-pair ratios."""
+    out = {"paper": paper, "n_num": len(num), "n_den": len(den),
+           "ratio_of_means": statistics.fmean(num.values()) / statistics.fmean(den.values()),
+           "ratio_of_medians": statistics.median(num.values()) / statistics.median(den.values()),
+           "bootstrap_90": _bootstrap(list(num.values()), list(den.values())),
+           "paired": _spread([num[k] / den[k] for k in den if k in num]) if paired else {"n": 0}}
+    return out
 
 
 def _ratios(per_rep: dict[str, dict[int, float]]) -> dict[str, Any]:
     s1, s1m2, s2 = _find(per_rep, "site1", 1), _find(per_rep, "site1", 2), _find(per_rep, "site2", 1)
     out: dict[str, Any] = {}
     if s1 and s2:
-        out["site2_over_site1"] = _ratio(PAPER["site2_over_site1"], s2, s1)
+        out["site2_over_site1"] = _ratio(PAPER["site2_over_site1"], s2, s1, paired=False)
     if s1 and s1m2:
-        out["two_over_one_site1"] = _ratio(PAPER["two_over_one_site1"], s1m2, s1)
+        out["two_over_one_site1"] = _ratio(PAPER["two_over_one_site1"], s1m2, s1, paired=True)
     return out
 
 
 def _print(summary: dict[str, Any]) -> None:
-    show = ["total_kj_m", "limb_copper_drive_kj_m", "limb_copper_turn_kj_m",
+    show = ["total_kj_m", "limb_copper_drive_kj_m", "limb_copper_back_kj_m", "limb_copper_turn_kj_m",
             "limb_copper_stand_kj_m", "limb_mech_kj_m", "wheel_kj_m", "steer_kj_m",
             "speed_mps", "time_turn", "time_stand", "hold_w", "hotel_kj_m",
             "plan_stand_45s_kj_m", "plan_stand_120s_kj_m"]
@@ -165,8 +185,10 @@ def _print(summary: dict[str, Any]) -> None:
     for name, r in summary["ratios"].items():
         p = r["paired"]
         paired = f"paired median {p['median']:.2f} [{p['min']:.2f}, {p['max']:.2f}] (n={p['n']})" \
-            if p.get("n") else "no pairs"
-        print(f"\n{name}: ratio of means {r['ratio_of_means']:.2f}, of medians "
+            if p.get("n") else "unpaired"
+        lo, hi = r["bootstrap_90"]
+        print(f"\n{name} ({r['n_num']} / {r['n_den']} trials): ratio of means "
+              f"{r['ratio_of_means']:.2f} (90 % bootstrap {lo:.2f}-{hi:.2f}), of medians "
               f"{r['ratio_of_medians']:.2f}, {paired}; paper {r['paper']:.2f}")
 
 

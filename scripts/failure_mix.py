@@ -70,7 +70,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:34s} {mode:8s} -> {kind:15s} ({row['paper_class']}) after "
               f"{res.distance_m:.2f} m, hub touched {res.peak_hub_contact}  {row['detail']}")
     if args.json is not None:
+        headline = {"cases": len(rows),
+                    "read_as_hub_snag": sum(r["first_failure"] == "hub_snag" for r in rows),
+                    "hub_touched": sum(bool(r["hub_touched"]) for r in rows)}
         args.json.write_text(json.dumps({"bench": "failure_mix", "seeds_kind": "tuning",
+                                         "headline": headline,
                                          "provenance": provenance("scripts/failure_mix.py"),
                                          "cases": rows}, indent=1) + "\n")
     return 0
