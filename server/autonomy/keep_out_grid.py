@@ -25,7 +25,6 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
-from server.autonomy.sdf_lookup import OCCUPIED_STATE, column_grids
 
 KO_X, KO_Y, KO_R, KO_ZTOP, KO_ILO, KO_IHI, KO_JLO, KO_JHI = range(8)
 KO_FIELDS = 8
@@ -137,6 +136,10 @@ def patched_column_grids(lookup: Any, keep_outs: Sequence[Any]) -> tuple[np.ndar
     again with the pillars written into the block: equal to the grids of a lookup built on
     ``apply_keep_outs(map, keep_outs)``, without copying the 3-D grids.
     """
+    # scipy (the column filters) loads only when a plan patches: ``recovery`` imports this
+    # module, and ``server.autonomy`` imports ``recovery`` (a light import for every process).
+    from server.autonomy.sdf_lookup import OCCUPIED_STATE, column_grids
+
     h = int(lookup.column_filter_cells)
     shape = np.asarray(lookup.shape[:2])
     res, trunc, origin = float(lookup.resolution_m), float(lookup.truncation_m), lookup.origin
