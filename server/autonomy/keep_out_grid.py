@@ -9,7 +9,7 @@ with d < 0 becomes OCCUPIED. Two users, which must agree bit for bit:
 - ``recovery.apply_keep_outs``: a copy of the map with the pillars written in (tests, tools);
 - the compiled settle's overlay (``settle_kernel``: ``keep_out_params`` appends each pillar
   to the kernel's parameter vector and ``distance`` / ``state_at`` apply it on the fly), with
-  the column grids patched locally (``patched_column_grids``): a plan sees the keep-outs
+  the column grids patched locally (``sdf_lookup.patched_column_grids``): a plan sees the keep-outs
   without a copy of the map or a rebuilt lookup.
 
 rho is computed as sqrt(dx * dx + dy * dy) in float64 in both (correctly rounded, so the
@@ -126,35 +126,6 @@ def changed_columns(keep_outs: Sequence[Any], origin: np.ndarray, res: float, tr
         if win is not None:
             out.append((np.maximum(win[0] - grow, 0), np.minimum(win[1] + grow, np.asarray(shape_xy[:2]))))
     return out
-
-
-def patched_column_grids(lookup: Any, keep_outs: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
-    """``lookup``'s (sphere_rest_z, undercut_xy) as they are with the pillars written in.
-
-    Copies of the two (nx, ny) grids, recomputed (``sdf_lookup.column_grids``) only over each
-    pillar's window grown by the filters' half-width, from a block of the states grown by it
-    again with the pillars written into the block: equal to the grids of a lookup built on
-    ``apply_keep_outs(map, keep_outs)``, without copying the 3-D grids.
-    """
-    # scipy (the column filters) loads only when a plan patches: ``recovery`` imports this
-    # module, and ``server.autonomy`` imports ``recovery`` (a light import for every process).
-    from server.autonomy.sdf_lookup import OCCUPIED_STATE, column_grids
-
-    h = int(lookup.column_filter_cells)
-    shape = np.asarray(lookup.shape[:2])
-    res, trunc, origin = float(lookup.resolution_m), float(lookup.truncation_m), lookup.origin
-    rest, under = lookup.sphere_rest_z.copy(), lookup.undercut_xy.copy()
-    state = lookup.state_grid()
-    for lo, hi in changed_columns(keep_outs, origin, res, trunc, shape, grow=h):
-        blo, bhi = np.maximum(lo - h, 0), np.minimum(hi + h, shape)
-        block = state[blo[0]:bhi[0], blo[1]:bhi[1], :].copy()
-        write_pillars(None, block, int(blo[0]), int(blo[1]), keep_outs, origin, res, trunc, shape,
-                      OCCUPIED_STATE)
-        r, u = column_grids(block, float(origin[2]), res, float(lookup.top_filter_radius_m))
-        a, b = lo - blo, hi - blo
-        rest[lo[0]:hi[0], lo[1]:hi[1]] = r[a[0]:b[0], a[1]:b[1]]
-        under[lo[0]:hi[0], lo[1]:hi[1]] = u[a[0]:b[0], a[1]:b[1]]
-    return rest, under
 
 
 def settle_reach_m(settler: Any) -> float:

@@ -11,10 +11,13 @@ All points are in the map frame G (m); voxel (i, j, k) has its centre at
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from scipy.ndimage import grey_dilation, maximum_filter
+
+from server.autonomy.keep_out_grid import changed_columns, write_pillars
 
 UNOBSERVED_STATE = 0
 FREE_STATE = 1
@@ -224,3 +227,28 @@ def column_grids(state: np.ndarray, origin_z: float, res: float, radius_m: float
     undercut = has & free.any(axis=2) & (k_free <= k_top)
     grow = 2 * (k + 1) + 1
     return sphere_rest_z, maximum_filter(undercut, size=grow, mode="nearest")
+
+
+def patched_column_grids(lookup: Any, keep_outs: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """``lookup``'s (sphere_rest_z, undercut_xy) as they are with the pillars written in.
+
+    Copies of the two (nx, ny) grids, recomputed (``sdf_lookup.column_grids``) only over each
+    pillar's window grown by the filters' half-width, from a block of the states grown by it
+    again with the pillars written into the block: equal to the grids of a lookup built on
+    ``apply_keep_outs(map, keep_outs)``, without copying the 3-D grids.
+    """
+    h = int(lookup.column_filter_cells)
+    shape = np.asarray(lookup.shape[:2])
+    res, trunc, origin = float(lookup.resolution_m), float(lookup.truncation_m), lookup.origin
+    rest, under = lookup.sphere_rest_z.copy(), lookup.undercut_xy.copy()
+    state = lookup.state_grid()
+    for lo, hi in changed_columns(keep_outs, origin, res, trunc, shape, grow=h):
+        blo, bhi = np.maximum(lo - h, 0), np.minimum(hi + h, shape)
+        block = state[blo[0]:bhi[0], blo[1]:bhi[1], :].copy()
+        write_pillars(None, block, int(blo[0]), int(blo[1]), keep_outs, origin, res, trunc, shape,
+                      OCCUPIED_STATE)
+        r, u = column_grids(block, float(origin[2]), res, float(lookup.top_filter_radius_m))
+        a, b = lo - blo, hi - blo
+        rest[lo[0]:hi[0], lo[1]:hi[1]] = r[a[0]:b[0], a[1]:b[1]]
+        under[lo[0]:hi[0], lo[1]:hi[1]] = u[a[0]:b[0], a[1]:b[1]]
+    return rest, under

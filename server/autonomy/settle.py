@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import InvalidInput
-from server.autonomy.keep_out_grid import keep_out_params, patched_column_grids
+from server.autonomy.keep_out_grid import keep_out_params
 from server.autonomy.rover_spec import RoverSpec
-from server.autonomy.sdf_lookup import OCCUPIED_STATE, SdfLookup
+from server.autonomy.sdf_lookup import OCCUPIED_STATE, SdfLookup, patched_column_grids
 from server.autonomy.settle_kernel import KernelTables, build_tables, settle_batch
 from server.autonomy.settle_types import (
     MODE_ACTIVE,
