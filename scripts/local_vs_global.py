@@ -14,6 +14,7 @@ it prints the local / global ratio of rotational distance with its spread.
 
 Usage:
     PYTHONPATH=. python scripts/local_vs_global.py runs/local19 [--json docs/results/local19.json]
+    PYTHONPATH=. python scripts/local_vs_global.py runs/g/summary.json runs/l/summary.json
     (docs/campaigns/local19.yaml: 6 + 6 site-1 trials, table1's settings)
 """
 
@@ -51,13 +52,21 @@ def trial_numbers(result: dict[str, Any]) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("runs", nargs="+", type=Path, help="campaign output folders")
+    ap.add_argument("runs", nargs="+", type=Path,
+                    help="campaign output folders, or summary.json files of single missions")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args(argv)
     by_kind: dict[str, dict[int, dict[str, float]]] = {}
     seeds: list[int] = []
     provs: list[dict[str, Any]] = []
     for run in args.runs:
+        if run.is_file():  # a `rover mission run --out DIR` summary.json: replicate 0
+            d = json.loads(run.read_text())
+            cfg = d.get("config") or {}
+            by_kind.setdefault(str(cfg.get("map_kind")), {})[0] = trial_numbers(d)
+            seeds.append(int(cfg.get("seed", 0)))
+            provs.append(d.get("provenance") or {})
+            continue
         with CampaignStore(run) as store:
             for r in store.records():
                 if r.state != "done" or not r.result:
