@@ -34,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default=None,
                    help="report directory (default conservatism-site<N>-<seeds><index> here)")
     p.add_argument("--no-figures", action="store_true", help="skip the matplotlib figures")
+    p.add_argument("--level-start", action="store_true",
+                   help="set the simulated rover down level at each start (default: in the planner's settled tilt)")
     p.add_argument("--from-run", default=None, metavar="DIR",
                    help="rewrite the report of the run stored in DIR (its run.json) instead of running")
     p.add_argument("--json", action="store_true", help="(output is always JSON)")
@@ -49,7 +51,7 @@ def _bench(args: argparse.Namespace) -> int:
         return _rewrite(args, Path(args.from_run))
     t0 = time.perf_counter()
     run = run_conservatism(args.site, args.samples, args.seeds, args.index, args.size, args.workers,
-                           args.ray_address, args.chunk)
+                           args.ray_address, args.chunk, settled_start=not args.level_start)
     wall = time.perf_counter() - t0
     prov = provenance(getattr(args, "command_line", None))
     out = Path(args.out or f"conservatism-site{args.site}-{args.seeds}{args.index}")

@@ -1,7 +1,8 @@
 """One short planner motion driven in PyBullet from a settled start, with what went wrong.
 
-Used by the conservatism report (``server.campaign.conservatism``): a straight motion of
-0.5-1.5 m is driven the way the path tracker drives a straight segment (heading to the end
+Used by the conservatism report (``server.campaign.conservatism``): the rover is set down at
+the start (level, or tilted as the planner settles it) and a straight motion of 0.5-1.5 m is
+driven the way the path tracker drives a straight segment (heading to the end
 point on the TRUE pose, the mobility controller in the given mode, the failure monitor
 watching) on a crop of the site around the motion, so each run is independent of the others
 (a collapsed crust patch stays broken only in its own run) and cheap to set up.
@@ -112,7 +113,8 @@ def crop_site(site: Site, xy_min: tuple[float, float], xy_max: tuple[float, floa
 
 
 def run_motion(site: Site, spec: RoverSpec, start_xy: tuple[float, float], end_xy: tuple[float, float],
-               mode: Mode | str, seed: int, crop: bool = True) -> MotionRun:
+               mode: Mode | str, seed: int, crop: bool = True,
+               start_tilt_rad: tuple[float, float] | None = None) -> MotionRun:
     """Settle the rover at ``start_xy`` facing ``end_xy`` and drive the straight motion.
 
     Args:
@@ -122,6 +124,8 @@ def run_motion(site: Site, spec: RoverSpec, start_xy: tuple[float, float], end_x
         mode: Mobility mode of the whole drive (passive: locked limbs; active: eq. (1)).
         seed: Simulator seed (IMU noise).
         crop: Drive on a crop of ``CROP_MARGIN_M`` around the motion (much faster set-up).
+        start_tilt_rad: (roll, pitch) to set the rover down with (the planner's settled
+            stance); None: level (``SimRover.settle_start``).
 
     Raises:
         InvalidInput: Ends not finite, too close together, or off the site.
@@ -143,7 +147,8 @@ def run_motion(site: Site, spec: RoverSpec, start_xy: tuple[float, float], end_x
     caster = MeshRaycaster(site.vertices, site.triangles)
     down = np.tile([0.0, 0.0, -1.0], (4, 1))
     r = spec.wheel_radius_m
-    with SimRover(site, spec, start=(float(p0[0]), float(p0[1]), heading), seed=seed, lidar=False) as rover:
+    with SimRover(site, spec, start=(float(p0[0]), float(p0[1]), heading), seed=seed, lidar=False,
+                  start_tilt_rad=start_tilt_rad) as rover:
         ctrl = MobilityController(spec)
         monitor = FailureMonitor(spec)
         t0 = rover.t_s

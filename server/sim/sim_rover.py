@@ -105,11 +105,14 @@ class SimRover:
         lidar: Simulate the LiDAR at its rate (costs time).
         faults: Injected faults, or None.
         settle: Place the rover at rest on the terrain at construction (``settle_start``).
+        start_tilt_rad: (roll, pitch) of R in G (rad) to set the rover down with, e.g. the
+            planner's settled stance; None sets it down level.
     """
 
     def __init__(self, site: Site, spec: RoverSpec = DEFAULT_SPEC,
                  start: tuple[float, float, float] | None = None, seed: int = 0,
-                 lidar: bool = True, faults: SimFaults | None = None, settle: bool = True) -> None:
+                 lidar: bool = True, faults: SimFaults | None = None, settle: bool = True,
+                 start_tilt_rad: tuple[float, float] | None = None) -> None:
         if start is None:
             start = site.mission.start if site.mission is not None else (site.size_m / 2, site.size_m / 2, 0.0)
         if not all(math.isfinite(v) for v in start):
@@ -119,6 +122,9 @@ class SimRover:
         self.site = site
         self.spec = spec
         self.start = (float(start[0]), float(start[1]), float(start[2]))
+        if start_tilt_rad is not None and not all(math.isfinite(v) and abs(v) < math.pi / 2 for v in start_tilt_rad):
+            raise InvalidInput(f"start tilt must be finite (roll, pitch) under 90 deg, got {start_tilt_rad}")
+        self.start_tilt = None if start_tilt_rad is None else (float(start_tilt_rad[0]), float(start_tilt_rad[1]))
         self.faults = faults or SimFaults()
         self.rng = np.random.default_rng(seed)
         self.dt_phys = 1.0 / PHYSICS_HZ
@@ -179,8 +185,10 @@ class SimRover:
 
     # ----------------------------------------------------------------------------- placing
     def settle_start(self, duration_s: float = SETTLE_S) -> None:
-        """Put the rover, level, limbs nominal, just above the terrain at ``start`` and let it
-        come to rest (limbs held, wheels braked) for ``duration_s`` of sim time."""
+        """Put the rover, level (or at ``start_tilt``), limbs nominal, just above the terrain at
+        ``start`` and let it come to rest (limbs held, wheels braked) for ``duration_s`` of sim
+        time. Tilted, the chassis is raised until no wheel's nominal contact is below the ground
+        under it."""
         x, y, yaw = self.start
         rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
         contacts = (rot @ self.spec.footprint_array.T).T + np.array([x, y])
@@ -188,9 +196,14 @@ class SimRover:
         rng_m, _ = self._caster.cast(origins, np.tile([0.0, 0.0, -1.0], (4, 1)))
         if not np.all(np.isfinite(rng_m)):
             raise InvalidInput(f"no terrain under the start ({x:.2f}, {y:.2f}); pick a start on the site")
-        ground_z = float(np.max(1e3 - rng_m))
-        z0 = ground_z - self.spec.contact_z_nominal_m + 0.02
-        quat = p.getQuaternionFromEuler([0.0, 0.0, yaw])
+        roll, pitch = self.start_tilt or (0.0, 0.0)
+        quat = p.getQuaternionFromEuler([roll, pitch, yaw])
+        # Height of each nominal wheel contact below R's origin, at this attitude (level: the
+        # nominal contact height for all four).
+        fp = self.spec.footprint_array
+        nominal = np.column_stack([fp, np.full(4, self.spec.contact_z_nominal_m)])
+        drop = (_rot(quat) @ nominal.T).T[:, 2]
+        z0 = float(np.max((1e3 - rng_m) - drop)) + 0.02
         p.resetBasePositionAndOrientation(self.body, [x, y, z0], quat, physicsClientId=self.client)
         p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
         self._hold_limbs = self.table.nominal_angles(self.spec)
@@ -218,6 +231,7 @@ class SimRover:
                 and 0.0 <= y <= self.site.size_m):
             raise InvalidInput(f"set-down pose ({x}, {y}, {yaw}) must be finite and on the site")
         self.start = (float(x), float(y), float(yaw))
+        self.start_tilt = None  # an operator sets the rover down level
         self.settle_start(duration_s)
 
     # ----------------------------------------------------------------------------- RoverIO

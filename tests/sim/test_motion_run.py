@@ -54,3 +54,20 @@ def test_bad_motions() -> None:
         run_motion(site, SPEC, (3.0, 3.0), (3.01, 3.0), "passive", seed=0)
     with pytest.raises(InvalidInput, match="finite"):
         run_motion(site, SPEC, (3.0, float("nan")), (4.0, 3.0), "passive", seed=0)
+
+
+def test_a_tilted_set_down_on_a_ramp() -> None:
+    from server.sim.sim_rover import SimRover
+    from tests.sim.meshes import make_site
+
+    res = 0.05
+    n = 161
+    slope = np.tan(np.radians(12.0))
+    h = np.repeat((np.arange(n) * res * slope)[:, None], n, axis=1)  # rising along +x
+    site = make_site(h, res)
+    with SimRover(site, SPEC, start=(4.0, 4.0, 0.0), lidar=False, start_tilt_rad=(0.0, -np.radians(12.0))) as rover:
+        _, pitch, _ = rover.truth().world_from_rover.rpy()
+        assert np.degrees(pitch) == pytest.approx(-12.0, abs=1.0)
+        assert rover.truth().in_contact.all() and not rover.hub_contacts().any()
+    with pytest.raises(InvalidInput, match="start tilt"):
+        SimRover(site, SPEC, start=(4.0, 4.0, 0.0), lidar=False, start_tilt_rad=(0.0, 2.0))

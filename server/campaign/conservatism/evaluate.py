@@ -13,9 +13,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from server.autonomy.path import Mode
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.settle import Settler
+from server.autonomy.transforms import matrix_to_rpy
 from server.campaign.conservatism.outcome import SEVERE, OutcomeThresholds, classify_outcome
 from server.campaign.conservatism.sampler import MotionSample
 from server.campaign.conservatism.verdict import MODES, mode_checkers, planner_verdict
@@ -36,6 +39,7 @@ class ConservatismJob:
         site_id, site_seed, size_m: The generated site (and its cached map).
         samples: The chunk's samples (``MotionSample.to_dict()``).
         sim_seeds: Simulator seed per sample, same order.
+        settled_start: Set the rover down in the planner's settled tilt (else level).
     """
 
     trial_id: str
@@ -45,19 +49,38 @@ class ConservatismJob:
     size_m: float
     samples: tuple[dict[str, Any], ...]
     sim_seeds: tuple[int, ...]
+    settled_start: bool = True
+
+
+def settled_tilt(settler: Settler, sample: MotionSample) -> tuple[float, float] | None:
+    """(roll, pitch) of the planner's settled start (rad), or None where the start does not
+    settle (the simulator then sets the rover down level)."""
+    res = settler.settle(np.array([sample.start_xy[0]]), np.array([sample.start_xy[1]]),
+                         np.array([sample.heading_rad]))
+    if not bool(res.ok[0]):
+        return None
+    roll, pitch, _ = matrix_to_rpy(res.world_from_rover[0, :3, :3])
+    return float(roll), float(pitch)
 
 
 def evaluate_samples(site: Site, terrain_map: Any, samples: Sequence[MotionSample], sim_seeds: Sequence[int],
-                     spec: RoverSpec = DEFAULT_SPEC, modes: Sequence[str] = MODES) -> list[dict[str, Any]]:
-    """One row per (sample, mode): the sample, the planner's verdict and the driven outcome."""
-    checkers = mode_checkers(Settler(terrain_map, spec))
+                     spec: RoverSpec = DEFAULT_SPEC, modes: Sequence[str] = MODES,
+                     settled_start: bool = True) -> list[dict[str, Any]]:
+    """One row per (sample, mode): the sample, the planner's verdict and the driven outcome.
+
+    With ``settled_start`` the simulated rover is set down at the planner's settled roll and
+    pitch where the start settles (``start_placed`` "settled"), else level ("level")."""
+    settler = Settler(terrain_map, spec)
+    checkers = mode_checkers(settler)
     thresholds = OutcomeThresholds.of(spec)
     rows: list[dict[str, Any]] = []
     for sample, sim_seed in zip(samples, sim_seeds, strict=True):
+        tilt = settled_tilt(settler, sample) if settled_start else None
         for mode in modes:
             v = planner_verdict(checkers[mode], sample)
             t0 = time.perf_counter()
-            driven = run_motion(site, spec, sample.start_xy, sample.end_xy, Mode(mode), seed=int(sim_seed))
+            driven = run_motion(site, spec, sample.start_xy, sample.end_xy, Mode(mode), seed=int(sim_seed),
+                                start_tilt_rad=tilt)
             run = driven.to_dict()
             outcome = classify_outcome(run, thresholds)
             rows.append({
@@ -73,6 +96,7 @@ def evaluate_samples(site: Site, terrain_map: Any, samples: Sequence[MotionSampl
                 **{k: run[k] for k in ("progress_m", "reached", "lateral_m", "sim_s", "peak_tilt_deg",
                                        "hub_contact_s", "hub_contact_at_start", "max_wheel_lift_m",
                                        "wheel_lift_s", "collapses", "start_tilt_deg")},
+                "start_placed": "level" if tilt is None else "settled",
                 "monitor_kinds": ";".join(driven.monitor_kinds),
                 "trace": driven.trace,
             })
@@ -84,4 +108,4 @@ def run_job(job: ConservatismJob) -> dict[str, Any]:
     site = generate_site(job.site_id, job.site_seed, job.size_m)
     tmap = load_or_build_site_map(job.site_id, job.site_seed, job.size_m)
     samples = [MotionSample.from_dict(d) for d in job.samples]
-    return {"rows": evaluate_samples(site, tmap, samples, job.sim_seeds)}
+    return {"rows": evaluate_samples(site, tmap, samples, job.sim_seeds, settled_start=job.settled_start)}

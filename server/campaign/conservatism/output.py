@@ -77,5 +77,6 @@ def load_run(run_dir: Path) -> tuple[ConservatismRun, dict[str, Any]]:
     run = ConservatismRun(int(meta["site"]), float(meta["size_m"]), str(meta["seeds_kind"]), int(meta["index"]),
                           int(meta["site_seed"]), int(meta["sample_seed"]),
                           [MotionSample.from_dict(d) for d in doc["samples"]], list(doc["rows"]),
-                          dict(meta["hazard_fractions"]), list(meta["errors"]), site, None)
+                          dict(meta["hazard_fractions"]), list(meta["errors"]), site, None,
+                          str(meta.get("start", "level")))  # runs before the settled start set down level
     return run, meta

@@ -27,6 +27,8 @@ from server.campaign.conservatism.outcome import OUTCOMES, OutcomeThresholds
 from server.campaign.conservatism.verdict import MODES, REASONS
 
 CELLS: tuple[str, ...] = ("TA", "FA", "FR", "TR")
+START_TEXT = {"settled": "in the planner's settled tilt", "level": "level"}
+"""How the simulated rover was set down at each start (``ConservatismRun.start``)."""
 CSV_SKIP: frozenset[str] = frozenset({"trace"})
 """Row keys left out of the CSV (the traces go to the JSON and the figures)."""
 
@@ -138,7 +140,8 @@ def markdown(meta: dict[str, Any], summary: dict[str, Any], rows: Sequence[dict[
     lines = [f"# Conservatism report: site {meta['site']} ({meta['seeds_kind']} seeds)", "",
              f"Site {meta['site']}, {meta['size_m']:g} m, site seed {meta['site_seed']}, sampler seed "
              f"{meta['sample_seed']} (seed index {meta['index']}, {meta['seeds_kind']}). {meta['samples']} "
-             f"motions, each judged and driven in {', '.join(meta['modes'])} mode: {meta['rows']} rows.",
+             f"motions, each judged and driven in {', '.join(meta['modes'])} mode: {meta['rows']} rows. "
+             f"Simulated starts set down {START_TEXT.get(str(meta.get('start')), 'level')}.",
              f"Command: `{meta.get('command', '')}`. Commit {meta.get('commit', '?')}."
              + (f" Report rewritten by `{meta['rewritten_by']['command']}` at commit "
                 f"{meta['rewritten_by']['commit']}." if meta.get("rewritten_by") else ""), "",

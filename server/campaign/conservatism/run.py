@@ -56,16 +56,17 @@ class ConservatismRun:
     errors: list[str] = field(default_factory=list)
     site: Site | None = None
     hmap: HazardMap | None = None
+    start: str = "settled"
 
     def meta(self) -> dict[str, Any]:
         return {"site": self.site_id, "size_m": self.size_m, "seeds_kind": self.seeds_kind,
                 "index": self.index, "site_seed": self.site_seed, "sample_seed": self.sample_seed,
                 "samples": len(self.samples), "rows": len(self.rows), "modes": list(MODES),
-                "hazard_fractions": self.hazard_fractions, "errors": self.errors}
+                "hazard_fractions": self.hazard_fractions, "errors": self.errors, "start": self.start}
 
 
 def _chunks(samples: Sequence[MotionSample], sim_seeds: Sequence[int], size: int, site_id: int,
-            site_seed: int, size_m: float) -> list[ConservatismJob]:
+            site_seed: int, size_m: float, settled_start: bool) -> list[ConservatismJob]:
     jobs = []
     for k in range(0, len(samples), size):
         part = samples[k:k + size]
@@ -73,7 +74,8 @@ def _chunks(samples: Sequence[MotionSample], sim_seeds: Sequence[int], size: int
             trial_id=f"chunk{k // size:04d}",
             wall_timeout_s=CHUNK_START_WALL_S + CHUNK_WALL_S_PER_RUN * len(part) * len(MODES),
             site_id=site_id, site_seed=site_seed, size_m=size_m,
-            samples=tuple(s.to_dict() for s in part), sim_seeds=tuple(sim_seeds[k:k + size])))
+            samples=tuple(s.to_dict() for s in part), sim_seeds=tuple(sim_seeds[k:k + size]),
+            settled_start=settled_start))
     return jobs
 
 
@@ -92,7 +94,8 @@ def _error_rows(job: ConservatismJob, error: str) -> list[dict[str, Any]]:
 
 def run_conservatism(site_id: int, samples: int, seeds_kind: SeedKind = "evaluation", index: int = 0,
                      size_m: float = 40.0, workers: int = 2, ray_address: str | None = None,
-                     chunk: int = 4, progress: Callable[[str], None] | None = None) -> ConservatismRun:
+                     chunk: int = 4, progress: Callable[[str], None] | None = None,
+                     settled_start: bool = True) -> ConservatismRun:
     """Sample ``samples`` motions on the seeded site and judge each in both modes.
 
     Raises:
@@ -115,7 +118,7 @@ def run_conservatism(site_id: int, samples: int, seeds_kind: SeedKind = "evaluat
     hmap = hazard_map(site, DEFAULT_SPEC)
     chosen = stratified_samples(hmap, DEFAULT_SPEC, samples, sample_seed)
     sim_seeds = protocol_seeds(seeds_kind, f"{streams['sim']}/{index}", len(chosen))
-    jobs = _chunks(chosen, sim_seeds, chunk, site_id, site_seed, size_m)
+    jobs = _chunks(chosen, sim_seeds, chunk, site_id, site_seed, size_m, settled_start)
     backend = make_backend(workers=workers, ray_address=ray_address)
     rows: list[dict[str, Any]] = []
     errors: list[str] = []
@@ -133,4 +136,4 @@ def run_conservatism(site_id: int, samples: int, seeds_kind: SeedKind = "evaluat
             say(f"{job.trial_id}: error: {(rec.error or '').splitlines()[-1:]}")
     rows.sort(key=lambda r: (int(r["index"]), MODES.index(str(r["mode"]))))
     return ConservatismRun(site_id, float(size_m), seeds_kind, int(index), site_seed, sample_seed, chosen,
-                           rows, hmap.fractions(), errors, site, hmap)
+                           rows, hmap.fractions(), errors, site, hmap, "settled" if settled_start else "level")

@@ -72,6 +72,7 @@ def tiny_run() -> ConservatismRun:
 
 def test_a_tiny_run_on_a_step(tiny_run: ConservatismRun) -> None:
     got = [(r["index"], r["mode"], r["hazard"], r["accepted"], r["reason"], r["outcome"]) for r in tiny_run.rows]
+    assert {r["start_placed"] for r in tiny_run.rows} == {"settled"}
     assert got == [(0, "passive", "flat", True, "", "clean"), (0, "active", "flat", True, "", "clean"),
                    (1, "passive", "face", False, "mode", "hub_snag"),
                    (1, "active", "face", False, "face", "hub_contact")]

@@ -57,3 +57,14 @@ def test_driving_under_the_plate_is_an_overhang() -> None:
     v = planner_verdict(checkers["active"], _sample((ex - 1.0, c), (ex + 0.2, c)))
     assert (v.accepted, v.reason, v.code) == (False, "overhang", mk.F_OVERHANG)
     assert checkers["active"].verdict((ex - 1.0, c, 0.0), (ex + 0.2, c, 0.0))[2] == v.detail
+
+
+def test_the_settled_start_tilt(step_checkers) -> None:  # type: ignore[no-untyped-def]
+    from server.campaign.conservatism.evaluate import settled_tilt
+
+    settler = step_checkers["active"].settler
+    roll, pitch = settled_tilt(settler, _sample((1.5, 4.0), (2.5, 4.0)))  # type: ignore[misc]
+    assert abs(roll) < 0.01 and abs(pitch) < 0.01  # flat ground
+    _, pitch_up = settled_tilt(settler, _sample((3.7, 4.0), (4.5, 4.0)))  # type: ignore[misc]
+    assert pitch_up < -0.1  # front wheels on the 0.3 m step: nose up (negative pitch)
+    assert settled_tilt(settler, _sample((0.2, 4.0), (-0.5, 4.0))) is None  # off the map
