@@ -28,8 +28,9 @@ from server.sim.site import Site
 from server.sim.site_map import load_or_build_site_map
 from server.sim.sites import generate_site
 
-CHUNK_WALL_S_PER_RUN = 120.0
-"""Wall-clock allowance of one driven run in a chunk (s; a run is ~5-10 s at load 3)."""
+CHUNK_WALL_S_PER_RUN = 300.0
+"""Wall-clock allowance of one driven run in a chunk (s): a run took 5-10 s at load 3 and
+85 s to over 170 s at load 15, where 120 s timed a chunk of 3 samples out (session 7)."""
 CHUNK_START_WALL_S = 300.0
 """Wall-clock allowance of a chunk's start: imports, site generation, map load (s)."""
 
