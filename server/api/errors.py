@@ -63,6 +63,21 @@ class TooManyRequests(ApiError):
         self.retry_after_s = retry_after_s
 
 
+def error_detail(exc: BaseException) -> tuple[int, str]:
+    """The HTTP status and the message a client is shown for ``exc``: REST's ``detail``, and
+    the console's status line, so a click and a request that fail alike read alike.
+
+    ApiError: its own status and message; an engine error (a client's fault by contract):
+    422 and ``"<TypeName>: <message>"``; anything else: 500 and its type and message.
+    Absolute file paths are cut to their last part.
+    """
+    if isinstance(exc, ApiError):
+        return exc.status_code, redact_paths(str(exc))
+    if isinstance(exc, EuropaNavError):
+        return 422, redact_paths(f"{type(exc).__name__}: {exc}")
+    return 500, redact_paths(f"{type(exc).__name__}: {exc}")
+
+
 def install_error_handlers(app: FastAPI) -> None:
     """Map ApiError and engine errors to ``{"detail": message}`` JSON responses."""
 
@@ -71,12 +86,12 @@ def install_error_handlers(app: FastAPI) -> None:
         headers = {"WWW-Authenticate": "Bearer"} if isinstance(exc, Unauthorized) else None
         if isinstance(exc, TooManyRequests):
             headers = {"Retry-After": str(max(1, math.ceil(exc.retry_after_s)))}
-        return JSONResponse({"detail": redact_paths(str(exc))}, status_code=exc.status_code,
-                            headers=headers)
+        status, detail = error_detail(exc)
+        return JSONResponse({"detail": detail}, status_code=status, headers=headers)
 
     async def _engine_error(_: Request, exc: Exception) -> JSONResponse:
-        return JSONResponse({"detail": redact_paths(f"{type(exc).__name__}: {exc}")},
-                            status_code=422)
+        status, detail = error_detail(exc)
+        return JSONResponse({"detail": detail}, status_code=status)
 
     async def _validation_error(_: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, RequestValidationError)

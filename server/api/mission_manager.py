@@ -67,10 +67,11 @@ class MissionOptionsSpec:
 
 @dataclass(frozen=True)
 class TerrainView:
-    """What a client draws and picks goals on: the site's surface and the rover's start.
+    """What a client draws and picks goals on: the top surface of the map the rover plans
+    on (not the simulator's truth), and the rover's start.
 
     Attributes:
-        vertices: (N, 3) surface mesh vertices in G (m); triangles: (M, 3) vertex indices.
+        vertices: (N, 3) map-surface mesh vertices in G (m); triangles: (M, 3) indices.
         size_m: Side of the square site (m).
         start: (x m, y m, yaw rad) where a mission's rover starts.
     """
@@ -215,13 +216,14 @@ class MissionManager:
                                f"[{lo}, {hi}] s; pick a value within it")
 
     def terrain_view(self) -> TerrainView:
-        """The server's site for display and goal picking (the console's terrain)."""
+        """The server's map for display and goal picking (the console's terrain): the served
+        map's surface (built in the site worker first if needed), where goals are checked."""
         site_id = self.settings.site
-        site = self.site_maps.site(site_id)
-        c = site.size_m / 2.0
-        start = self.site_maps.suggested_start(site_id) if site.mission is not None else \
-            (c, c, 0.0)
-        return TerrainView(site.vertices, site.triangles, float(site.size_m), start)
+        info = self.site_maps.site_info(site_id)
+        c = info.size_m / 2.0
+        start = info.start if info.start is not None else (c, c, 0.0)
+        mesh = self.site_maps.terrain(site_id)
+        return TerrainView(mesh.vertices, mesh.triangles, info.size_m, start)
 
     # ---- the goal list (REST's /goals and the console's clicks and edits) ------------------
     def add_goal(self, x: float, y: float, yaw_rad: float | None = None) -> int:
@@ -557,4 +559,5 @@ class MissionManager:
             self.wait_idle(self.settings.mission_stop_timeout_s + 5.0)
             running[1].kill()
         self._planner.close()
+        self.site_maps.close()
         self.recorder.close()

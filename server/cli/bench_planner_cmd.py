@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from server.autonomy.planner_names import PLANNER_NAMES
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.seeds import seeds_kind
 from server.autonomy.settle import Settler
@@ -28,9 +29,6 @@ from server.cli.bench import bench_subparsers
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    # ompl: the planner package, its names included, loads only for this command
-    from server.autonomy.planner import PLANNER_NAMES
-
     group = bench_subparsers(subparsers)
     p = group.add_parser("planner", help="planners on feasible site queries (success, times, costs)")
     p.add_argument("--sites", default="1,2,3", help="comma-separated site ids (default 1,2,3)")

@@ -101,7 +101,7 @@ def serve(args: argparse.Namespace, banner: str = "rover serve") -> int:
     manager.site_maps.check_site_id(settings.site)
     if not args.no_prebuild:
         log.info("loading (or building) the map of site %d ...", settings.site)
-        manager.site_maps.terrain_map(settings.site)
+        manager.site_maps.ensure_map(settings.site)
     console = None if args.no_console else start_console(manager, settings.host,
                                                          settings.console_port)
     console_port = None if console is None else settings.console_port

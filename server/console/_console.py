@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from server.api.errors import error_detail
 from server.api.security import WILDCARD_HOSTS, allowed_hosts
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
@@ -30,6 +31,8 @@ from server.mission.messages import PlanEvent, Telemetry
 
 log = logging.getLogger(__name__)
 PLOT_KEEP = 600  # telemetry samples kept for the plots
+NOT_ADDED = "**goal not added:** "
+"""The status line of a refused click, before the error's text (POST /goals' ``detail``)."""
 
 
 class Console:
@@ -86,7 +89,7 @@ class Console:
             self.manager.add_goal(hit[0], hit[1])
             self.panel.status.content = f"goal added at ({hit[0]:.2f}, {hit[1]:.2f}) m"
         except Exception as exc:  # typed errors carry the reason and what to do
-            self.panel.status.content = f"**goal not added:** {exc}"
+            self.panel.status.content = f"{NOT_ADDED}{error_detail(exc)[1]}"
 
     # ---- sync loop ------------------------------------------------------------------------
     def _load_terrain(self) -> None:

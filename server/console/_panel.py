@@ -14,6 +14,7 @@ import numpy as np
 import viser
 import viser.uplot
 
+from server.api.errors import error_detail
 from server.api.mission_manager import MissionOptionsSpec
 from server.console._colors import legend_markdown
 from server.console._overlays import SECONDS_AXIS
@@ -158,7 +159,7 @@ class ControlPanel:
                     self.goal_index.value = j + 1  # type: ignore[misc]
             self.status.content = f"goals: {what} done"
         except Exception as exc:  # shown to the operator, the state is unchanged
-            self.status.content = f"**{what} failed:** {exc}"
+            self.status.content = f"**{what} failed:** {error_detail(exc)[1]}"
 
     def _background(self, action: Callable[[], str]) -> None:
         def run() -> None:
@@ -166,6 +167,6 @@ class ControlPanel:
             try:
                 self.status.content = action()
             except Exception as exc:  # typed engine/API errors carry actionable messages
-                self.status.content = f"**failed:** {exc}"
+                self.status.content = f"**failed:** {error_detail(exc)[1]}"
 
         threading.Thread(target=run, name="console-action", daemon=True).start()

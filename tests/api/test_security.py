@@ -163,13 +163,13 @@ def test_elevation_never_builds_and_is_cached(client: TestClient,
     assert r.status_code == 503 and "POST /api/v1/sites/2/map" in r.json()["detail"]
     assert client.get("/api/v1/sites/2/map").json()["state"] == "absent"
     assert client.post("/api/v1/sites/1/map", json={}).status_code == 200
-    tmap = client.app.state.manager.site_maps.loaded_map(1)  # type: ignore[attr-defined]
+    worker = client.app.state.manager.site_maps.worker  # type: ignore[attr-defined]
     calls = []
-    real = tmap.elevation
-    monkeypatch.setattr(tmap, "elevation", lambda res: calls.append(res) or real(res))
+    real = worker.ask
+    monkeypatch.setattr(worker, "ask", lambda req: calls.append(req.kind) or real(req))
     first = client.get("/api/v1/sites/1/map/elevation", params={"resolution_m": 1.0}).json()
     again = client.get("/api/v1/sites/1/map/elevation", params={"resolution_m": 1.0}).json()
-    assert first == again and len(calls) == 1 and first["nx"] == 13
+    assert first == again and calls == ["elevation"] and first["nx"] == 13
 
 
 def test_map_metadata_shows_no_server_paths(client: TestClient) -> None:

@@ -13,8 +13,19 @@ def _rover(*argv: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+def test_building_the_parser_loads_no_ompl() -> None:
+    """``rover --help`` builds every subcommand's parser; none of them loads the planner."""
+    result = subprocess.run([sys.executable, "-X", "importtime", "-m", "server.cli.main",
+                             "--help"], capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stderr[-2000:]
+    loaded = {line.rsplit("|", 1)[-1].strip() for line in result.stderr.splitlines()
+              if line.startswith("import time:")}
+    assert "server.cli.serve_cmd" in loaded  # the parsers were built
+    assert not {m for m in loaded if m == "ompl" or m.startswith("ompl.")}
+
+
 def test_help_exits_zero_after_heavy_imports() -> None:
-    # ``mission run`` imports the planner (ompl) at registration; --help must still exit 0.
+    # a subcommand's --help exits 0 whatever its command loads when it runs.
     result = _rover("mission", "run", "--help")
     assert result.returncode == 0, result.stderr
     assert "--localizer" in result.stdout

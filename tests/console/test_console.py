@@ -97,3 +97,59 @@ def test_click_plan_and_shared_state(manager) -> None:
         assert "click the terrain" in console.panel.goal_list.content
     finally:
         console.stop()
+
+
+def test_a_bad_click_and_a_bad_post_give_the_same_error(console_settings) -> None:
+    """A click goes through POST /goals' service call: the same checks, the same text."""
+    from fastapi.testclient import TestClient
+
+    from server.api.app import create_app
+    from server.console._console import NOT_ADDED
+
+    with TestClient(create_app(console_settings)) as client:
+        manager = client.app.state.manager  # type: ignore[attr-defined]
+        console = Console(manager, DEFAULT_SPEC, host="127.0.0.1", port=free_port())
+        try:
+            assert console.ready.wait(120.0) and console.picker is not None
+
+            def ray_at(x: float, y: float) -> ClickEvent:
+                hit = console.picker.pick((x, y, 50.0), (0.0, 0.0, -1.0))  # type: ignore[union-attr]
+                assert hit is not None, (x, y)
+                origin = (hit[0] - 2.0, hit[1] - 2.0, hit[2] + 4.0)
+                return ClickEvent(origin, (2.0, 2.0, -4.0))
+
+            def both(event: ClickEvent) -> tuple[int, str, str]:
+                hit = console.picker.pick(event.ray_origin, event.ray_direction)  # type: ignore[union-attr]
+                assert hit is not None
+                before = manager.goals.snapshot()[0]
+                r = client.post("/api/v1/goals", json={"x": hit[0], "y": hit[1]})
+                console._on_click(event)
+                assert manager.goals.snapshot()[0] == before  # neither added it
+                return r.status_code, r.json()["detail"], console.panel.status.content
+
+            # A point of the map where the rover cannot settle (scanned by the REST call).
+            bad = None
+            size = console_settings.site_size_m
+            for x in np.arange(0.5, size, 0.75):
+                for y in np.arange(0.5, size, 1.5):
+                    if console.picker.pick((x, y, 50.0), (0.0, 0.0, -1.0)) is None:
+                        continue
+                    r = client.post("/api/v1/goals", json={"x": float(x), "y": float(y)})
+                    if r.status_code == 422:
+                        bad = (float(x), float(y))
+                        break
+                    client.delete("/api/v1/goals")
+                if bad is not None:
+                    break
+            assert bad is not None, "every point of the map settles"
+            status, detail, shown = both(ray_at(*bad))
+            assert status == 422 and detail.startswith(("GoalNotTraversable", "OutsideMap"))
+            assert shown == NOT_ADDED + detail
+            # A full goal list: the same refusal, word for word.
+            gx, gy = _settleable_goal(manager)
+            for _ in range(console_settings.max_goals):
+                assert client.post("/api/v1/goals", json={"x": gx, "y": gy}).status_code == 200
+            status, detail, shown = both(ray_at(gx, gy))
+            assert status == 422 and "is full" in detail and shown == NOT_ADDED + detail
+        finally:
+            console.stop()

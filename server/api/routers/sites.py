@@ -38,16 +38,16 @@ def _site_model(site_maps: SiteMaps, site_id: int) -> SiteModel:
 
 def _metadata(site_maps: SiteMaps, site_id: int) -> MapMetadataModel:
     state, detail = site_maps.state(site_id)
-    tmap = site_maps.loaded_map(site_id)
-    if tmap is None:
+    info = site_maps.map_info(site_id)
+    if info is None:
         return MapMetadataModel(site_id=site_id, state=state, detail=detail)  # type: ignore[arg-type]
-    lo, hi = np.asarray(tmap.bounds_min, float), np.asarray(tmap.bounds_max, float)
+    lo, hi = info.bounds_min, info.bounds_max
     return MapMetadataModel(
         site_id=site_id, state=state, detail=detail,  # type: ignore[arg-type]
-        resolution_m=float(tmap.resolution_m), shape=[int(n) for n in tmap.shape],
+        resolution_m=info.resolution_m, shape=list(info.shape),
         bounds_min=PointModel(x=lo[0], y=lo[1], z=lo[2]),
         bounds_max=PointModel(x=hi[0], y=hi[1], z=hi[2]),
-        metadata=json_safe(public_metadata(tmap.metadata)),
+        metadata=json_safe(public_metadata(info.metadata)),
     )
 
 
@@ -80,12 +80,12 @@ def get_site(site_id: int, site_maps: SiteMapsDep) -> SiteModel:
 async def suggested_mission(site_id: int, site_maps: SiteMapsDep) -> dict[str, Any]:
     """The site's suggested start and goals (used when a mission gives no goals)."""
     site_maps.check_site_id(site_id)
-    site = await run_in_threadpool(site_maps.site, site_id)
-    if site.mission is None:
+    info = await run_in_threadpool(site_maps.site_info, site_id)
+    if info.start is None:
         return {"start": None, "goals": []}
-    x, y, yaw = site.mission.start
+    x, y, yaw = info.start
     return {"start": StartModel(x=x, y=y, yaw_rad=yaw).model_dump(),
-            "goals": [GoalModel(x=gx, y=gy).model_dump() for gx, gy in site.mission.goals]}
+            "goals": [GoalModel(x=gx, y=gy).model_dump() for gx, gy in info.goals]}
 
 
 @router.get("/{site_id}/map", response_model=MapMetadataModel)
@@ -101,7 +101,7 @@ async def build_map(
 ) -> MapMetadataModel:
     """Build the site's map (or load it from the cache); returns when it is ready."""
     site_maps.check_site_id(site_id)
-    await run_in_threadpool(site_maps.terrain_map, site_id)
+    await run_in_threadpool(site_maps.ensure_map, site_id)
     return _metadata(site_maps, site_id)
 
 

@@ -30,6 +30,19 @@ def dem_mesh(heights: np.ndarray, resolution_m: float, origin_xy: tuple[float, f
     return verts, tris.astype(np.int64)
 
 
+def observed_dem_mesh(heights: np.ndarray, resolution_m: float,
+                      origin_xy: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """``dem_mesh`` of a height grid with NaN (unobserved) nodes: only the triangles whose
+    three corners are observed, and only the vertices they use (renumbered)."""
+    h = np.asarray(heights, dtype=float)
+    verts, tris = dem_mesh(np.nan_to_num(h, nan=0.0), resolution_m, origin_xy)
+    tris = tris[np.isfinite(h).ravel()[tris].all(axis=1)]
+    used = np.unique(tris)
+    index = np.full(len(verts), -1, dtype=np.int64)
+    index[used] = np.arange(len(used))
+    return verts[used], index[tris]
+
+
 def _carry_band_offset(
     sdf: np.ndarray, ii: np.ndarray, jj: np.ndarray, kk: np.ndarray, diff: np.ndarray, trunc: float
 ) -> None:
