@@ -21,6 +21,7 @@ from typing import Any
 import numba
 import numpy as np
 
+from server.autonomy.jit import JIT
 from server.autonomy.keep_out_grid import (
     KO_FIELDS,
     KO_IHI,
@@ -46,7 +47,6 @@ R_OK, R_UNOBSERVED, R_LIMB, R_BODY, R_OVERHANG, R_STEEP, R_OUTSIDE = 0, 1, 2, 3,
 
 OCC = 2
 UNOBS = 0
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ def build_tables(settler: Any) -> KernelTables:
         fine=np.ascontiguousarray(settler.body_centres, dtype=float), p=p)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def distance(sdf: Any, shape: Any, strides: Any, p: Any, px: float, py: float, pz: float) -> float:
     """Trilinear signed distance (m) at one point, as ``SdfLookup.distance``."""
     inv = 1.0 / p[P_RES]
@@ -143,7 +143,7 @@ def distance(sdf: Any, shape: Any, strides: Any, p: Any, px: float, py: float, p
     return float(c0 * (one - fz) + c1 * fz)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def state_at(state: Any, shape: Any, strides: Any, p: Any, px: float, py: float, pz: float) -> int:
     """Nearest-voxel state at one point (UNOBSERVED outside), as ``SdfLookup.state``."""
     res = p[P_RES]
@@ -162,7 +162,7 @@ def state_at(state: Any, shape: Any, strides: Any, p: Any, px: float, py: float,
     return st
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _keep_out_near(p: Any, ix: int, iy: int) -> bool:
     """True when a keep-out pillar's column window (``keep_out_grid``) holds a column of the
     2 x 2 block from (ix, iy)."""
@@ -172,7 +172,7 @@ def _keep_out_near(p: Any, ix: int, iy: int) -> bool:
     return False
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _keep_out_sdf(p: Any, v: Any, ix: int, iy: int, iz: int) -> Any:
     """Voxel (ix, iy, iz)'s float32 distance ``v`` with every keep-out pillar written in, as
     ``keep_out_grid.write_pillars`` writes it (min with the clipped pillar distance)."""
@@ -191,7 +191,7 @@ def _keep_out_sdf(p: Any, v: Any, ix: int, iy: int, iz: int) -> Any:
     return v
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def trace_wheel(sdf: Any, shape: Any, strides: Any, rest: Any, p: Any, wx: float, wy: float) -> tuple[float, bool]:
     """Sphere-trace one wheel at (wx, wy) to contact: (centre z, found), as ``_trace_wheels``."""
     res = p[P_RES]
@@ -221,7 +221,7 @@ def trace_wheel(sdf: Any, shape: Any, strides: Any, rest: Any, p: Any, wx: float
     return z, False
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def ground_seen(state: Any, shape: Any, strides: Any, p: Any, cx: float, cy: float, cz: float) -> bool:
     """The ground at a wheel contact was observed (``Settler._ground_seen``, block look-up)."""
     res = p[P_RES]
@@ -238,7 +238,7 @@ def ground_seen(state: Any, shape: Any, strides: Any, p: Any, cx: float, cy: flo
     return False
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _cover_clearance(sdf: Any, shape: Any, strides: Any, p: Any, centres: Any, radius: float,
                      x: float, y: float, rot: Any, h: float) -> float:
     """Smallest ESDF clearance (m) of spheres at ``centres`` (M, 3) in R, R at (x, y, h)."""
@@ -252,7 +252,7 @@ def _cover_clearance(sdf: Any, shape: Any, strides: Any, p: Any, centres: Any, r
     return best
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def body_clearance(sdf: Any, shape: Any, strides: Any, coarse: Any, fine: Any, p: Any,
                    x: float, y: float, rot: Any, h: float) -> float:
     """Smallest chassis sphere clearance (m) at body height h, as ``Settler.body_clearance``:
@@ -263,7 +263,7 @@ def body_clearance(sdf: Any, shape: Any, strides: Any, coarse: Any, fine: Any, p
     return _cover_clearance(sdf, shape, strides, p, fine, p[P_BODY_R], x, y, rot, h)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def settle_wheels(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, footprint: Any, p: Any,
                   x: float, y: float, yaw: float, centres: Any) -> int:
     """Steps 1 of settling for one pose: wheel centres into ``centres`` (4, 3); reason code.
@@ -292,7 +292,7 @@ def settle_wheels(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, foo
     return reason
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def settle_frame(u: Any, v: Any, p: Any, x: float, y: float, yaw: float, centres: Any,
                  rot: Any, a: Any) -> tuple[float, float, float, float]:
     """Steps 2-3 (plane fit, limb window) of one pose from its wheel centres.
@@ -334,7 +334,7 @@ def settle_frame(u: Any, v: Any, p: Any, x: float, y: float, yaw: float, centres
     return cos_tilt, (amax - p[P_RETRACT]) / r22, (amin - p[P_EXTEND]) / r22, zmax - zmin
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def raise_until_free(sdf: Any, shape: Any, strides: Any, coarse: Any, fine: Any, p: Any,
                      x: float, y: float, rot: Any, h0: float, h_ext: float) -> tuple[float, bool]:
     """Lowest collision-free body height from h0 (``Settler._raise_until_free``): (h_min, ok)."""
@@ -351,7 +351,7 @@ def raise_until_free(sdf: Any, shape: Any, strides: Any, coarse: Any, fine: Any,
     return h, free and h <= h_ext
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def upper_limit(sdf: Any, shape: Any, strides: Any, coarse: Any, fine: Any, p: Any,
                 x: float, y: float, rot: Any, h_min: float, h_ext: float) -> float:
     """Highest safe body height (``Settler._upper_limit``)."""
@@ -367,7 +367,7 @@ def upper_limit(sdf: Any, shape: Any, strides: Any, coarse: Any, fine: Any, p: A
             return h
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def settle_batch(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, undercut: Any,
                  footprint: Any, u: Any, v: Any, coarse: Any, fine: Any, p: Any,
                  x: Any, y: Any, yaw: Any, reason: Any, world: Any, centres: Any,

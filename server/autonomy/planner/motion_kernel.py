@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from server.autonomy import settle_kernel as sk
+from server.autonomy.jit import JIT
 
 # Motion parameters (float64 vector ``m``).
 M_LIN, M_ANG, M_CONFORM, M_MAX_RUN, M_STEEP_RISE, M_STEEP_RUN = 0, 1, 2, 3, 4, 5
@@ -46,10 +47,9 @@ FAILURE_TEXT = {
     F_OVERHANG: "overhang: a wheel would drive under it",
     F_FACE: "a wheel would climb a face taller than the step it can climb",
 }
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _linspace(n: int) -> Any:
     """``np.linspace(0, 1, n + 1)`` operation for operation (step, then the exact end)."""
     f = np.empty(n + 1)
@@ -60,7 +60,7 @@ def _linspace(n: int) -> Any:
     return f
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _turn(yaw_from: float, yaw_to: float, res: float) -> Any:
     """``motion.turn_yaws``: yaws the short way round, both ends included."""
     delta = (yaw_to - yaw_from + np.pi) % (2 * np.pi) - np.pi
@@ -69,7 +69,7 @@ def _turn(yaw_from: float, yaw_to: float, res: float) -> Any:
     return yaw_from + delta * f
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def discretise(x0: float, y0: float, a0: float, x1: float, y1: float, a1: float,
                lin: float, ang: float) -> tuple[Any, Any, Any, Any]:
     """``MotionChecker.discretise``: (x, y, yaw, kind) in driving order."""
@@ -98,7 +98,7 @@ def discretise(x0: float, y0: float, a0: float, x1: float, y1: float, a1: float,
     return x, y, yaw, kind
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _under_overhang(sdf: Any, state: Any, shape: Any, strides: Any, p: Any, m: Any,
                     px: float, py: float, pz: float) -> bool:
     """``hazards.under_overhang`` at one point."""
@@ -116,7 +116,7 @@ def _under_overhang(sdf: Any, state: Any, shape: Any, strides: Any, p: Any, m: A
     return seen and d > m[M_OH_MARGIN] and gzn < -m[M_OH_DOWN_COS]
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _overhang(sdf: Any, state: Any, shape: Any, strides: Any, undercut: Any, p: Any, m: Any,
               c: Any, kind: Any) -> bool:
     """``hazards.overhang_steps`` over the straight poses: any step under an overhang."""
@@ -149,7 +149,7 @@ def _overhang(sdf: Any, state: Any, shape: Any, strides: Any, undercut: Any, p: 
     return False
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def faces(c: Any, limit: Any, max_run: float, steep_rise: float, steep_run: float, max_lag: int) -> int:
     """``wheel_climb.steep_climbs`` of one motion: first offending pose, or -1."""
     k = c.shape[0]
@@ -184,7 +184,7 @@ def faces(c: Any, limit: Any, max_run: float, steep_rise: float, steep_run: floa
     return -1
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def motion_verdict(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, undercut: Any,
                    footprint: Any, u: Any, v: Any, coarse: Any, fine: Any, p: Any, m: Any,
                    x0: float, y0: float, a0: float, x1: float, y1: float, a1: float) -> tuple[bool, float, int, int, int]:
@@ -251,7 +251,7 @@ def motion_verdict(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, un
     return True, cost, 0, -1, n
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def motion_verdicts(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, undercut: Any,
                     footprint: Any, u: Any, v: Any, coarse: Any, fine: Any, p: Any, m: Any,
                     starts: Any, ends: Any, valid: Any, cost: Any, code: Any) -> int:
