@@ -143,6 +143,36 @@ def recovery_spec() -> CampaignSpec:
     )
 
 
+MODECOST_SITES: list[dict[str, object]] = [
+    {"name": "site1", "site_id": 1, "leg_m": list(TABLE1_LEG_M)},
+    {"name": "site2", "site_id": 2, "leg_m": list(TABLE1_LEG_M)},
+]
+MODECOST_DEFAULTS: dict[str, object] = {
+    "size_m": 40.0, "localizer": "truth", "planner": "abitstar", "plan_time_s": 5.0,
+    "max_sim_s": 600.0, "wall_timeout_s": 900.0, "recovery": True,
+}
+"""Issue 21's mode-cost campaigns: table1's sites 1 and 2 and legs, ground-truth localization
+(only the plan's modes differ between cells; SLAM would triple the CPU of each trial)."""
+
+
+def modecost_train_spec() -> CampaignSpec:
+    """The energy learner's training data (issue 21), on tuning seeds: sites 1 and 2, each
+    trial driven in active suspension throughout, locked limbs only and two modes (fixed
+    5x), so both modes are driven over every terrain the sites offer.
+    ``rover energy learn --runs <out>`` learns the mode costs from it."""
+    cells = [{"site": s, "map": "global", "goals": "single", "modes": m, "single_mode": sm,
+              "trials": 3}
+             for s in ("site1", "site2") for m, sm in ((1, "active"), (1, "passive"), (2, "active"))]
+    return parse_spec(
+        {"name": "modecost-train", "seed": 21, "seeds": "tuning",
+         "description": "Issue 21 training data: sites 1-2, one mode (active, passive) and "
+                        "two modes, truth localization, tuning seeds.",
+         "defaults": MODECOST_DEFAULTS, "sites": MODECOST_SITES, "cells": cells},
+        "modecost-train (built-in)",
+    )
+
+
 BUILTIN_SPECS: Mapping[str, Callable[[], CampaignSpec]] = MappingProxyType(
-    {"table1": table1_spec, "recovery": recovery_spec, "smoke": smoke_spec}
+    {"table1": table1_spec, "recovery": recovery_spec, "smoke": smoke_spec,
+     "modecost-train": modecost_train_spec}
 )

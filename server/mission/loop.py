@@ -250,7 +250,8 @@ def _loop(config: MissionConfig, control: MissionControl,
                 if observed is not None:
                     truth_kinds[key] = observed
         energy.add(tick.frame, dt, tick.phase)
-        z4 = rec.add(truth, tick.estimate, tick.phase, nav.plans, tick.nearest_index)
+        z4 = rec.add(truth, tick.estimate, tick.phase, nav.plans, tick.nearest_index,
+                     energy_j=energy.total_j, mode=tick.mode)
         pose = truth.world_from_rover
         speed = 0.0 if last_xyz is None else float(np.linalg.norm(pose.position - last_xyz)) / dt
         last_xyz = pose.position

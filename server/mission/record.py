@@ -33,12 +33,14 @@ from server.autonomy.metrics import (
     rotational_distance,
     translational_distance,
 )
-from server.autonomy.path import PlannedPath
+from server.autonomy.path import Mode, PlannedPath
 from server.autonomy.rover_io import GroundTruth
 from server.autonomy.rover_spec import RoverSpec
 from server.autonomy.transforms import Pose
 from server.mission.columns import Columns
 
+MODE_CODE = {Mode.PASSIVE: 0, Mode.ACTIVE: 1}
+"""The ``mode`` column's code of each mobility mode."""
 TRACKING_PHASES = frozenset({"steer", "drive", "reached"})
 GOAL_MISSED = "goal_missed"
 """Failure class of a mission the navigator completed on its estimate while the true pose
@@ -79,7 +81,8 @@ class MissionRecord:
         self._cols = Columns({"t_s": ((), f8), "truth_xyz": ((3,), f8), "truth_q": ((4,), f8),
                               "truth_yaw": ((), f8), "estimate_xyz": ((3,), f8),
                               "contacts": ((4, 3), f8), "plan_index": ((), np.int64),
-                              "plan_latest": ((), np.int64), "planned_wheel4_z": ((), f8)})
+                              "plan_latest": ((), np.int64), "planned_wheel4_z": ((), f8),
+                              "energy_j": ((), f8), "mode": ((), np.int8)})
         self._distance_m = 0.0  # running sum of the truth track's steps (m)
         self._segments = [0]  # first tick of each driven segment (an intervention starts one)
 
@@ -87,8 +90,10 @@ class MissionRecord:
         return len(self._cols)
 
     def add(self, truth: GroundTruth, estimate: Pose, phase: str, plans: list[PlannedPath],
-            nearest_index: int) -> float | None:
-        """Record one tick; returns the planned wheel-4 contact z at the nearest path pose."""
+            nearest_index: int, energy_j: float = 0.0, mode: Mode | str = Mode.PASSIVE) -> float | None:
+        """Record one tick; returns the planned wheel-4 contact z at the nearest path pose.
+
+        ``energy_j`` is the eq. (2) joint energy so far (J), ``mode`` the mode driven."""
         pose = truth.world_from_rover
         xyz = pose.position
         if len(self._cols) and self._segments[-1] != len(self._cols):
@@ -102,7 +107,8 @@ class MissionRecord:
                           truth_q=(pose.qw, pose.qx, pose.qy, pose.qz), truth_yaw=pose.yaw,
                           estimate_xyz=estimate.position, contacts=truth.contacts_world,
                           plan_index=len(plans) - 1 if tracking else -1,
-                          plan_latest=len(plans) - 1, planned_wheel4_z=np.nan if z4 is None else z4)
+                          plan_latest=len(plans) - 1, planned_wheel4_z=np.nan if z4 is None else z4,
+                          energy_j=float(energy_j), mode=MODE_CODE[Mode(mode)])
         return z4
 
     @property
@@ -136,6 +142,14 @@ class MissionRecord:
     @property
     def planned_wheel4_z(self) -> np.ndarray:
         return self._cols.view("planned_wheel4_z")
+
+    @property
+    def energy_j(self) -> np.ndarray:
+        return self._cols.view("energy_j")
+
+    @property
+    def mode(self) -> np.ndarray:
+        return self._cols.view("mode")
 
     @property
     def track(self) -> list[Pose]:
@@ -233,4 +247,6 @@ class MissionRecord:
             "contacts": self.contacts.copy(),
             "planned_wheel4_z": self.planned_wheel4_z.copy(),
             "plan_index": self.plan_index.astype(int),
+            "energy_j": self.energy_j.copy(),
+            "mode": self.mode.astype(int),
         }

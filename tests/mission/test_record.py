@@ -109,3 +109,18 @@ def test_a_lift_is_not_driven_distance_or_turning() -> None:
     m = rec.metrics(DEFAULT_SPEC, [], 3000.0, 1, 0, 1, 0.0, True)
     assert m.distance_m == pytest.approx(1.5) and m.rot_distance_m == pytest.approx(0.0)
     assert m.energy_kj_per_m == pytest.approx(2.0) and m.disengagement_rate_per_10m == pytest.approx(10 / 1.5)
+
+
+def test_the_record_keeps_energy_and_mode_per_tick_for_the_energy_learner() -> None:
+    from server.autonomy.path import Mode
+
+    rec = MissionRecord()
+    for k, (e, mode) in enumerate([(0.0, Mode.PASSIVE), (1.5, "active"), (4.0, Mode.ACTIVE)]):
+        truth = GroundTruth(0.05 * k, Pose(0.1 * k, 0.0, 0.7), np.zeros((4, 3)), np.ones(4, bool))
+        rec.add(truth, truth.world_from_rover, "drive", [], -1, energy_j=e, mode=mode)
+    assert rec.energy_j.tolist() == [0.0, 1.5, 4.0]
+    assert rec.mode.tolist() == [0, 1, 1]
+    trace = rec.trace()
+    assert trace["mode"].tolist() == [0, 1, 1] and trace["energy_j"][-1] == 4.0
+    with pytest.raises(ValueError):
+        rec.add(truth, truth.world_from_rover, "drive", [], -1, energy_j=5.0, mode="walking")
