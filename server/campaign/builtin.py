@@ -156,17 +156,17 @@ MODECOST_DEFAULTS: dict[str, object] = {
 
 
 def modecost_train_spec() -> CampaignSpec:
-    """The energy learner's training data (issue 21), on tuning seeds: sites 1 and 2, each
-    trial driven in active suspension throughout, locked limbs only and two modes (fixed
-    5x), so both modes are driven over every terrain the sites offer.
+    """The energy learner's training data (issue 21), on tuning seeds: sites 1 and 2, two
+    trials each driven in active suspension throughout and in two modes (fixed 5x: mostly
+    locked limbs), so both modes are driven over the terrain the sites offer. 8 trials,
+    about 6 min each on the loaded 2-core machine.
     ``rover energy learn --runs <out>`` learns the mode costs from it."""
-    cells = [{"site": s, "map": "global", "goals": "single", "modes": m, "single_mode": sm,
-              "trials": 3}
-             for s in ("site1", "site2") for m, sm in ((1, "active"), (1, "passive"), (2, "active"))]
+    cells = [{"site": s, "map": "global", "goals": "single", "modes": m, "trials": 2}
+             for s in ("site1", "site2") for m in (1, 2)]
     return parse_spec(
         {"name": "modecost-train", "seed": 21, "seeds": "tuning",
-         "description": "Issue 21 training data: sites 1-2, one mode (active, passive) and "
-                        "two modes, truth localization, tuning seeds.",
+         "description": "Issue 21 training data: sites 1-2, one mode (active) and two "
+                        "modes, truth localization, tuning seeds.",
          "defaults": MODECOST_DEFAULTS, "sites": MODECOST_SITES, "cells": cells},
         "modecost-train (built-in)",
     )
