@@ -58,11 +58,13 @@ class MissionOptionsSpec:
     stop_at_first: bool = MissionConfig.plan_stop_at_first
     max_sim_s: float = MissionConfig.max_sim_s
     seed: int | None = None
+    mode_cost: str = MissionConfig.mode_cost
 
     def plan_options(self) -> PlanOptions:
         return PlanOptions(planner=self.planner, plan_time_s=self.plan_time_s,
                            plan_budget=self.plan_budget, modes=self.modes,
-                           single_mode=self.single_mode, stop_at_first=self.stop_at_first)
+                           single_mode=self.single_mode, stop_at_first=self.stop_at_first,
+                           mode_cost=self.mode_cost)
 
 
 @dataclass(frozen=True)
@@ -404,7 +406,7 @@ class MissionManager:
             "localizer": options.localizer, "recovery": options.recovery,
             "planner": options.planner, "plan_time_s": options.plan_time_s,
             "plan_budget": options.plan_budget, "plan_stop_at_first": options.stop_at_first,
-            "max_sim_s": options.max_sim_s, "plan_id": plan_id,
+            "max_sim_s": options.max_sim_s, "plan_id": plan_id, "mode_cost": options.mode_cost,
         }
         cfg = MissionConfig(**{**config, "goals": None if goals is None else
                                [(g.x, g.y) for g in goals]})

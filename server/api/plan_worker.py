@@ -21,6 +21,7 @@ from server.autonomy.path import PlannedPath
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.childproc import Channel, Child, ChildCrashed, ChildTimeout, describe_exit, serve
 from server.mission.messages import PlanProgress
+from server.mission.mode_costs import mode_costs_for
 from server.mission.plan_options import PlanOptions
 
 # Seconds a worker may take beyond the plan's own time budget (map loading, settling).
@@ -83,6 +84,7 @@ def _serve_plans(channel: Channel) -> None:
             start=job.start, goals=list(job.goals), planner=o.planner, time_s=time_s,
             modes=o.modes, stop_at_first=o.stop_at_first, seed=job.plan_seed,
             single_mode=o.single_mode, lattice_fallback=True, max_motions=max_motions,
+            mode_costs=mode_costs_for(o.mode_cost),
         )
         return path.to_dict()
 

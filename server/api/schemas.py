@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from server.mission.choice_types import (
     LocalizerName,
     MapKind,
+    ModeCost,
     Modes,
     PlanBudget,
     PlannerName,
@@ -88,6 +89,9 @@ class PlanOptionsModel(_Strict):
                                     "throughout, or locked limbs only")
     stop_at_first: bool = Field(default=PlanOptions.stop_at_first,
                                 description="end each leg at its first solution")
+    mode_cost: ModeCost = Field(default=PlanOptions.mode_cost,
+                                description="'fixed': active suspension costs the fixed factor; "
+                                "'learned': energy per metre by mode and terrain class")
 
     def plan_options(self) -> PlanOptions:
         return PlanOptions(**{k: getattr(self, k) for k in PlanOptionsModel.model_fields})

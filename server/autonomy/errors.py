@@ -33,3 +33,7 @@ class InvalidCampaignSpec(InvalidInput):
 
 class CampaignStoreMismatch(EuropaNavError):
     """An output folder already holds results of a different campaign."""
+
+
+class ModeCostModelError(InvalidInput):
+    """A learned mode-cost model file is missing, corrupt, or does not match this code."""

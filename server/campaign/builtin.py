@@ -172,7 +172,24 @@ def modecost_train_spec() -> CampaignSpec:
     )
 
 
+def modecost_spec() -> CampaignSpec:
+    """Issue 21's comparison on evaluation seeds (table1's campaign seed 2021 and site names,
+    so table1's first trials' seeds, maps and goals): sites 1 and 2, each trial driven in one
+    mode (active suspension throughout), two modes with the fixed 5x and two modes with
+    the learned mode costs. 12 trials. ``rover energy compare --runs <out>`` tabulates it."""
+    cells = [{"site": s, "map": "global", "goals": "single", "modes": m, "mode_cost": mc,
+              "trials": 2}
+             for s in ("site1", "site2") for m, mc in ((1, "fixed"), (2, "fixed"), (2, "learned"))]
+    return parse_spec(
+        {"name": "modecost", "seed": 2021, "seeds": "evaluation",
+         "description": "Issue 21: one mode, two modes fixed 5x, two modes learned; sites "
+                        "1-2, truth localization, evaluation seeds.",
+         "defaults": MODECOST_DEFAULTS, "sites": MODECOST_SITES, "cells": cells},
+        "modecost (built-in)",
+    )
+
+
 BUILTIN_SPECS: Mapping[str, Callable[[], CampaignSpec]] = MappingProxyType(
     {"table1": table1_spec, "recovery": recovery_spec, "smoke": smoke_spec,
-     "modecost-train": modecost_train_spec}
+     "modecost-train": modecost_train_spec, "modecost": modecost_spec}
 )

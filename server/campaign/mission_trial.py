@@ -16,6 +16,7 @@ from server.autonomy.errors import InvalidInput
 from server.campaign.provenance import provenance
 from server.campaign.trials import TrialConfig
 from server.mission import MissionConfig, run_mission
+from server.mission.mode_costs import mode_cost_provenance
 
 TRACE_SAMPLES = 800
 """Most trace samples kept per trial for the figures."""
@@ -81,7 +82,7 @@ def mission_config(trial: TrialConfig,
         goals=resolve_goals(trial) if goals is None else goals,
         modes=trial.modes, single_mode=trial.single_mode, map_kind=trial.map_kind,
         localizer=trial.localizer, recovery=trial.recovery, planner=trial.planner, plan_time_s=trial.plan_time_s,
-        plan_budget=trial.plan_budget,
+        plan_budget=trial.plan_budget, mode_cost=trial.mode_cost,
         max_sim_s=trial.max_sim_s, out_dir=None,
         # recovery OFF is the paper's system: the field team's interventions, simulated
         operator_interventions=not trial.recovery,
@@ -126,4 +127,5 @@ def run_trial(trial: TrialConfig) -> dict[str, Any]:
         out["goal_draw"] = draw.to_dict()
         out["goal_redraws"] = draw.redraws
     out["provenance"] = provenance("campaign trial")
+    out["mode_costs"] = mode_cost_provenance(trial.mode_cost)
     return out

@@ -32,6 +32,7 @@ from server.autonomy.seeds import SeedKind
 from server.mission.choice_types import (
     LocalizerName,
     MapKind,
+    ModeCost,
     Modes,
     PlanBudget,
     PlannerName,
@@ -136,7 +137,8 @@ class CellSpec(_Strict):
     ``name`` is only needed to tell apart two cells with the same site and configuration.
     ``single_mode`` is the mode of a ``modes: 1`` cell: "active" (active suspension
     throughout, as the paper's single-mode trials drove; the default) or "passive" (locked
-    limbs only).
+    limbs only). ``mode_cost`` is how the planner weighs a metre in each mode: "fixed" (the
+    active-suspension factor; the default) or "learned" (``server.mission.mode_costs``).
     """
 
     site: str
@@ -145,6 +147,7 @@ class CellSpec(_Strict):
     goals: GoalCount = "single"
     modes: Modes = CELL_MODES
     single_mode: SingleMode = MissionConfig.single_mode
+    mode_cost: ModeCost = MissionConfig.mode_cost
     recovery: bool | list[bool] | None = None
     trials: int = Field(ge=0, le=10_000)
     localizer: LocalizerName | None = None

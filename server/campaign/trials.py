@@ -40,6 +40,7 @@ class TrialConfig:
         leg_m: With ``goals`` None: [min, max] leg length (m) of goals drawn from the site's
             drivable ground (``mission_trial.resolve_goals``); None = the suggested goals.
         wall_timeout_s: Wall-clock limit (s) after which the runner kills the trial.
+        mode_cost: As MissionConfig ("fixed" or "learned" mode costs).
     """
 
     trial_id: str
@@ -62,6 +63,7 @@ class TrialConfig:
     single_mode: str = MissionConfig.single_mode
     leg_m: tuple[float, float] | None = None
     plan_budget: str = MissionConfig.plan_budget
+    mode_cost: str = MissionConfig.mode_cost
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict (goals as lists)."""
@@ -84,6 +86,8 @@ class TrialConfig:
             d.pop("leg_m")
         if d["plan_budget"] == "motions":  # ... and before plan_budget was a trial field
             d.pop("plan_budget")
+        if d["mode_cost"] == "fixed":  # ... and before mode_cost was
+            d.pop("mode_cost")
         return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -104,7 +108,8 @@ def trial_seed(campaign_seed: int, site_name: str, replicate: int,
 def cell_key(cell: CellSpec, recovery: bool) -> str:
     """Stable cell key from its site and configuration (or its explicit name)."""
     passive = "-passive" if cell.modes == 1 and cell.single_mode == "passive" else ""
-    base = cell.name or f"{cell.site}.{cell.map}.{cell.goals}.m{cell.modes}{passive}"
+    learned = "-learned" if cell.mode_cost == "learned" else ""
+    base = cell.name or f"{cell.site}.{cell.map}.{cell.goals}.m{cell.modes}{passive}{learned}"
     return f"{base}.{'rec' if recovery else 'norec'}"
 
 
@@ -157,6 +162,7 @@ def expand_trials(spec: CampaignSpec) -> list[TrialConfig]:
                         max_sim_s=cell.max_sim_s or d.max_sim_s,
                         wall_timeout_s=cell.wall_timeout_s or d.wall_timeout_s,
                         leg_m=site.leg_m,
+                        mode_cost=cell.mode_cost,
                     )
                 )
     return trials

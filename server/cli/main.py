@@ -32,6 +32,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.bench_api_plan_cmd",
     "server.cli.bench_slam_cmd",
     "server.cli.campaign_cmd",
+    "server.cli.energy_cmd",
     "server.cli.report_cmd",
     "server.cli.plan_cmd",
     "server.cli.bench_planner_cmd",

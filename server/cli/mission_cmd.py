@@ -17,7 +17,7 @@ from pathlib import Path
 from server.autonomy.errors import InvalidInput
 from server.mission import run_mission
 from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
-from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES
+from server.mission.plan_options import MODE_COSTS, MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES
 
 JSON_KEYS = ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
              "recoveries", "energy_kj_per_m", "wall_s")
@@ -68,6 +68,9 @@ def add_plan_options(p: argparse.ArgumentParser, time_flag: str) -> None:
     p.add_argument("--plan-budget", default=d.plan_budget, choices=PLAN_BUDGETS,
                    help="count the budget in motion checks (200 per s: same seed, same path "
                         "on any machine) or in wall-clock seconds")
+    p.add_argument("--mode-cost", default=d.mode_cost, choices=MODE_COSTS,
+                   help="how a metre in each mode is weighed: the fixed active-suspension "
+                        "factor, or the learned energy per metre by mode and terrain class")
     p.add_argument("--stop-at-first", action=argparse.BooleanOptionalAction,
                    default=d.plan_stop_at_first,
                    help="end each leg at its first solution (--no-stop-at-first: use the "
@@ -80,7 +83,7 @@ def config_from_args(args: argparse.Namespace) -> MissionConfig:
                          modes=args.modes, single_mode=args.single_mode, map_kind=args.map_kind, localizer=args.localizer,
                          recovery=args.recovery, planner=args.planner,
                          plan_time_s=args.plan_time, plan_budget=args.plan_budget,
-                         plan_stop_at_first=args.stop_at_first,
+                         plan_stop_at_first=args.stop_at_first, mode_cost=args.mode_cost,
                          max_sim_s=args.max_sim, out_dir=args.out)
 
 

@@ -19,6 +19,7 @@ from server.autonomy.errors import InvalidInput
 from server.autonomy.terrain_map import TerrainMap
 from server.campaign.plan_figure import save_plan_figure
 from server.cli.mission_cmd import add_plan_options
+from server.mission.mode_costs import mode_costs_for
 from server.mission.plan_options import planner_budget
 
 
@@ -70,7 +71,8 @@ def _run(args: argparse.Namespace) -> int:
     kwargs = dict(planner=args.planner, time_s=time_s, max_motions=max_motions,
                   modes=args.modes, single_mode=args.single_mode,
                   stop_at_first=args.stop_at_first, seed=args.seed, allow_partial=args.partial,
-                  lattice_fallback=args.lattice_fallback)
+                  lattice_fallback=args.lattice_fallback,
+                  mode_costs=mode_costs_for(args.mode_cost))
     if args.subprocess:
         from server.autonomy.planner import plan_in_subprocess  # ompl: only when planning
 

@@ -20,7 +20,14 @@ from server.console._colors import legend_markdown
 from server.console._overlays import SECONDS_AXIS
 from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
 from server.mission.messages import PlanEvent
-from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES, PlanOptions
+from server.mission.plan_options import (
+    MODE_COSTS,
+    MODES,
+    PLAN_BUDGETS,
+    PLANNERS,
+    SINGLE_MODES,
+    PlanOptions,
+)
 
 
 def plans_line(events: list[PlanEvent]) -> str:
@@ -72,6 +79,8 @@ class ControlPanel:
                                                 initial_value=PlanOptions.plan_budget)
             self.stop_at_first = gui.add_checkbox("stop at first solution",
                                                   initial_value=PlanOptions.stop_at_first)
+            self.mode_cost = gui.add_dropdown("mode cost", MODE_COSTS,
+                                              initial_value=PlanOptions.mode_cost)
             self.recovery = gui.add_checkbox("recovery", initial_value=MissionConfig.recovery)
             self.plan_button = gui.add_button("Plan")
             self.execute_button = gui.add_button("Execute")
@@ -109,7 +118,8 @@ class ControlPanel:
         return PlanOptions(planner=str(self.planner.value), plan_time_s=float(self.plan_time.value),
                            plan_budget=str(self.plan_budget.value), modes=int(self.modes.value),
                            single_mode=str(self.single_mode.value),
-                           stop_at_first=bool(self.stop_at_first.value))
+                           stop_at_first=bool(self.stop_at_first.value),
+                           mode_cost=str(self.mode_cost.value))
 
     def options(self) -> MissionOptionsSpec:
         """The mission options the widgets show."""
@@ -118,7 +128,7 @@ class ControlPanel:
             modes=p.modes, single_mode=p.single_mode, map_kind=str(self.map_kind.value),
             localizer=str(self.localizer.value), recovery=bool(self.recovery.value),
             planner=p.planner, plan_time_s=p.plan_time_s, plan_budget=p.plan_budget,
-            stop_at_first=p.stop_at_first)
+            stop_at_first=p.stop_at_first, mode_cost=p.mode_cost)
 
     def _plan(self) -> str:
         plan_id, path = self._manager.plan_goal_list(self.plan_options())

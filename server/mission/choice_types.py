@@ -10,9 +10,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Literal
 
 from server.mission.config import LOCALIZERS, MAP_KINDS
-from server.mission.plan_options import MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES
+from server.mission.plan_options import MODE_COSTS, MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES
 
-__all__ = ["LocalizerName", "MapKind", "Modes", "PlanBudget", "PlannerName", "SingleMode"]
+__all__ = ["LocalizerName", "MapKind", "ModeCost", "Modes", "PlanBudget", "PlannerName", "SingleMode"]
 
 if TYPE_CHECKING:
     PlannerName = str
@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     PlanBudget = str
     MapKind = str
     LocalizerName = str
+    ModeCost = str
 else:
     PlannerName = Literal[PLANNERS]
     Modes = Literal[MODES]
@@ -28,3 +29,4 @@ else:
     PlanBudget = Literal[PLAN_BUDGETS]
     MapKind = Literal[MAP_KINDS]
     LocalizerName = Literal[LOCALIZERS]
+    ModeCost = Literal[MODE_COSTS]

@@ -57,6 +57,8 @@ class MissionConfig:
         operator_interventions: At a failure an operator could clear, simulate the field
             team's intervention and go on (``server.mission.intervention``; the paper's
             semantics, used with ``recovery`` off), instead of ending the mission.
+        mode_cost: "fixed" or "learned" (``PlanOptions.mode_cost``); "learned" reads the
+            model file of ``server.mission.mode_costs`` (checked by ``validate``).
         plan_id: The operator's approved plan the mission executes (its stored id), or
             None: the mission plans its first leg itself. The plan's path is handed to
             ``run_mission`` as ``approved_plan``.
@@ -79,12 +81,14 @@ class MissionConfig:
     plan_budget: str = PlanOptions.plan_budget
     operator_interventions: bool = False
     plan_id: int | None = None
+    mode_cost: str = PlanOptions.mode_cost
 
     def plan_options(self) -> PlanOptions:
         """The options every plan of this mission is made with."""
         return PlanOptions(planner=self.planner, plan_time_s=self.plan_time_s,
                            plan_budget=self.plan_budget, modes=self.modes,
-                           single_mode=self.single_mode, stop_at_first=self.plan_stop_at_first)
+                           single_mode=self.single_mode, stop_at_first=self.plan_stop_at_first,
+                           mode_cost=self.mode_cost)
 
     def validate(self) -> None:
         """Raise InvalidInput naming the bad field and its allowed values."""
@@ -116,5 +120,5 @@ class MissionConfig:
             "out_dir": None if self.out_dir is None else str(self.out_dir),
             "plan_stop_at_first": self.plan_stop_at_first, "plan_budget": self.plan_budget,
             "operator_interventions": self.operator_interventions,
-            "plan_id": self.plan_id,
+            "plan_id": self.plan_id, "mode_cost": self.mode_cost,
         }

@@ -16,6 +16,7 @@ from server.autonomy.path import PlannedPath
 from server.autonomy.recovery import KeepOut
 from server.autonomy.rover_spec import RoverSpec
 from server.mission.config import MissionConfig
+from server.mission.mode_costs import mode_costs_for
 from server.mission.plan_options import planner_budget
 
 LOCAL_PLAN_TIME_S = 1.5
@@ -39,6 +40,7 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
     from server.autonomy.planner.sampler import StateValidity
 
     cache: dict[str, Any] = {"key": None, "planner": None, "n": 0}
+    mode_costs = mode_costs_for(cfg.mode_cost)  # the learned model, read once per mission
 
     def plan(tmap: Any, start: tuple[float, float, float], goal: tuple[float, float],
              keep_outs: Sequence[KeepOut]) -> PlannedPath:
@@ -73,7 +75,7 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
                 single_mode=cfg.single_mode,
                 stop_at_first=cfg.plan_stop_at_first, seed=cfg.seed * 1000 + cache["n"],
                 allow_partial=cfg.map_kind == "local", lattice_fallback=cfg.map_kind == "global",
-                max_motions=max_motions, keep_outs=keep_outs)
+                max_motions=max_motions, keep_outs=keep_outs, mode_costs=mode_costs)
 
         near_key = (key, tuple(start))
         if cache.get("near_key") == near_key:  # same start on the same map: known to fail

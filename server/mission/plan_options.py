@@ -21,10 +21,15 @@ from server.autonomy.mode_policy import (
     SINGLE_MODES,
 )
 from server.autonomy.planner_names import DEFAULT_PLANNER, PLANNER_NAMES
+from server.mission.mode_costs import learned_mode_costs
 
 PLANNERS = PLANNER_NAMES
 """Planner names (OMPL), ``DEFAULT_PLANNER`` first."""
 MODES = MODE_COUNTS
+MODE_COSTS = ("fixed", "learned")
+"""How the planner weighs a metre in each mode: "fixed" (the paper's factor,
+``RoverSpec.active_suspension_cost_weight`` for active suspension, 1 for locked limbs) or
+"learned" (energy per metre by mode and terrain class, ``server.mission.mode_costs``)."""
 PLAN_BUDGETS = ("motions", "time")
 """How ``plan_time_s`` is counted: in motion checks (``MOTIONS_PER_PLAN_S`` per second:
 the same seed plans the same path on any machine) or in wall-clock seconds."""
@@ -36,7 +41,7 @@ PLAN_TIME_CAP_FACTOR = 10.0
 """With a motion budget, a plan still stops after this many times plan_time_s of wall clock
 (a very loaded machine); only then does the run depend on machine speed."""
 
-__all__ = ["DEFAULT_PLANNER", "DEFAULT_SINGLE_MODE", "MODES", "MOTIONS_PER_PLAN_S",
+__all__ = ["DEFAULT_PLANNER", "DEFAULT_SINGLE_MODE", "MODES", "MODE_COSTS", "MOTIONS_PER_PLAN_S",
            "PLANNERS", "PLAN_BUDGETS", "PLAN_TIME_CAP_FACTOR", "SINGLE_MODES", "PlanOptions",
            "planner_budget"]
 
@@ -69,6 +74,8 @@ class PlanOptions:
             the paper's single-mode trials) or "passive" (locked limbs only).
         stop_at_first: End each leg at its first solution (the operator sees a plan fast);
             False spends the whole budget improving it.
+        mode_cost: "fixed" (active suspension costs the spec's fixed factor) or "learned"
+            (the learned mode-cost model, ``server.mission.mode_costs``), one of ``MODE_COSTS``.
     """
 
     planner: str = DEFAULT_PLANNER
@@ -77,9 +84,11 @@ class PlanOptions:
     modes: int = DEFAULT_MODES
     single_mode: str = DEFAULT_SINGLE_MODE
     stop_at_first: bool = True
+    mode_cost: str = "fixed"
 
     def validate(self) -> None:
-        """Raise InvalidInput naming the bad field and its allowed values."""
+        """Raise InvalidInput naming the bad field and its allowed values (with "learned"
+        mode costs, ``ModeCostModelError`` when the model file is missing or bad)."""
         if self.planner not in PLANNERS:
             raise InvalidInput(f"planner must be one of {PLANNERS}, got {self.planner!r}")
         if self.modes not in MODES:
@@ -90,6 +99,10 @@ class PlanOptions:
                 f"got {self.single_mode!r}")
         if self.plan_budget not in PLAN_BUDGETS:
             raise InvalidInput(f"plan_budget must be one of {PLAN_BUDGETS}, got {self.plan_budget!r}")
+        if self.mode_cost not in MODE_COSTS:
+            raise InvalidInput(f"mode_cost must be one of {MODE_COSTS}, got {self.mode_cost!r}")
+        if self.mode_cost == "learned":
+            learned_mode_costs()  # ModeCostModelError now (a bad file), not at the first plan
         if not self.plan_time_s > 0:
             raise InvalidInput(f"plan_time_s must be > 0 s, got {self.plan_time_s}")
 

@@ -14,6 +14,7 @@ import pytest
 
 from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
 from server.mission.plan_options import (
+    MODE_COSTS,
     MODES,
     PLAN_BUDGETS,
     PLANNERS,
@@ -24,7 +25,8 @@ from server.mission.plan_options import (
 
 PLAN = PlanOptions()
 PLAN_CHOICES: dict[str, tuple[Any, ...]] = {"planner": PLANNERS, "plan_budget": PLAN_BUDGETS,
-                                            "modes": MODES, "single_mode": SINGLE_MODES}
+                                            "modes": MODES, "single_mode": SINGLE_MODES,
+                                            "mode_cost": MODE_COSTS}
 MISSION_CHOICES: dict[str, tuple[Any, ...]] = {**PLAN_CHOICES, "map_kind": MAP_KINDS,
                                                "localizer": LOCALIZERS}
 MISSION = MissionConfig(site_id=1)
@@ -39,6 +41,7 @@ def test_the_mission_config_takes_its_plan_defaults_from_plan_options() -> None:
     assert MISSION.plan_options() == PLAN
     assert PLAN.single_mode == "active" and PLAN.plan_budget == "motions"
     assert PLANNERS[0] == PLAN.planner == "abitstar"
+    assert MODE_COSTS[0] == PLAN.mode_cost == MISSION.mode_cost == "fixed"
 
 
 def test_a_budget_means_the_same_everywhere() -> None:
@@ -57,6 +60,7 @@ def test_the_planner_defaults_are_the_models() -> None:
     sig = inspect.signature(Planner.plan).parameters
     assert sig["planner"].default == PLAN.planner and sig["modes"].default == PLAN.modes
     assert sig["single_mode"].default == PLAN.single_mode
+    assert sig["mode_costs"].default is None  # None is "fixed": the spec's active factor
     for cls in (MotionChecker, StateValidity):
         assert inspect.signature(cls).parameters["single_mode"].default == PLAN.single_mode
     assert PLANNER_NAMES == PLANNERS
@@ -103,7 +107,8 @@ def _actions(argv: list[str]) -> dict[str, argparse.Action]:
 
 
 CLI_NAMES = {"planner": "planner", "plan_time": "plan_time_s", "plan_budget": "plan_budget",
-             "modes": "modes", "single_mode": "single_mode", "stop_at_first": "stop_at_first"}
+             "modes": "modes", "single_mode": "single_mode", "stop_at_first": "stop_at_first",
+             "mode_cost": "mode_cost"}
 
 
 @pytest.mark.parametrize("argv", [["mission", "run"], ["plan"]])
@@ -143,11 +148,14 @@ def test_the_campaign_spec_derives_from_the_model() -> None:
         assert _schema_choices(TrialDefaults, name) == choices, name
     cell = CellSpec(site="a", trials=1)
     assert cell.map == MISSION.map_kind and cell.single_mode == MISSION.single_mode
+    assert cell.mode_cost == MISSION.mode_cost
     assert cell.modes == CELL_MODES  # the one campaign default of its own (see CELL_MODES)
-    for name, choices in (("map", MAP_KINDS), ("modes", MODES), ("single_mode", SINGLE_MODES)):
+    for name, choices in (("map", MAP_KINDS), ("modes", MODES), ("single_mode", SINGLE_MODES),
+                          ("mode_cost", MODE_COSTS)):
         assert _schema_choices(CellSpec, name) == choices, name
     assert TrialConfig.__dataclass_fields__["plan_budget"].default == MISSION.plan_budget
     assert TrialConfig.__dataclass_fields__["single_mode"].default == MISSION.single_mode
+    assert TrialConfig.__dataclass_fields__["mode_cost"].default == MISSION.mode_cost
 
 
 def test_the_console_widgets_derive_from_the_model() -> None:
@@ -167,6 +175,7 @@ def test_the_console_widgets_derive_from_the_model() -> None:
         assert tuple(panel.modes.options) == tuple(str(m) for m in MODES)
         assert tuple(panel.single_mode.options) == SINGLE_MODES
         assert tuple(panel.plan_budget.options) == PLAN_BUDGETS
+        assert tuple(panel.mode_cost.options) == MODE_COSTS
         assert tuple(panel.map_kind.options) == MAP_KINDS
         assert tuple(panel.localizer.options) == LOCALIZERS
     finally:

@@ -5,7 +5,7 @@ their budget on long motions that cross a wall: on one site-3 query RRT-Connect 
 motions in 10 s, 184 valid, and found no solution, while the 0.5 m grid of ``traversability``
 connects start and goal. This module searches that grid instead: the graph is built over the query's bounding box
 (plus a margin; the whole map if that fails), Dijkstra runs over drive edges weighted by
-length and mode (``RoverSpec.active_suspension_cost_weight``, as the planner's cost) and
+length and mode (``MotionChecker.weights``, as the planner's cost) and
 turn edges with a small cost, and the node path is shortcut greedily with valid motions.
 
 The start and goal join the grid by direct motions to nodes within ``attach_radius_m``.
@@ -84,15 +84,15 @@ def query_box(start: State, goal: State, margin_m: float, bounds_xy: Bounds) -> 
     return lo, hi
 
 
-def edge_costs(graph: TraversabilityGraph, active: np.ndarray, active_weight: float,
+def edge_costs(graph: TraversabilityGraph, weights: np.ndarray,
                turn_cost_m: float) -> sparse.csr_matrix:
     """The graph's adjacency with each edge's cost: drives by length times the mean mode
     weight of their ends, turns ``turn_cost_m``.
 
     Args:
         graph: The traversability graph.
-        active: (N,) bool, node driven in active suspension.
-        active_weight: Cost weight of an active-suspension metre (1 for passive).
+        weights: (N,) cost weight of a metre at each node in its mode
+            (``MotionChecker.weights``: 1 passive and the active factor, or learned).
         turn_cost_m: Cost of one heading step on the spot (m-equivalent).
 
     Returns:
@@ -101,7 +101,7 @@ def edge_costs(graph: TraversabilityGraph, active: np.ndarray, active_weight: fl
     a = graph.adjacency.tocoo()
     p = graph.poses
     length = np.hypot(p[a.col, 0] - p[a.row, 0], p[a.col, 1] - p[a.row, 1])
-    w = np.where(active, active_weight, 1.0)
+    w = np.asarray(weights, dtype=float)
     cost = np.where(length > 1e-9, length * 0.5 * (w[a.row] + w[a.col]), turn_cost_m)
     return sparse.csr_matrix((cost, (a.row, a.col)), shape=a.shape)
 
@@ -246,7 +246,8 @@ def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionC
     """
     if graph.node_count == 0:
         return None
-    costs = edge_costs(graph, active, checker.spec.active_suspension_cost_weight, config.turn_cost_m)
+    weights = checker.weights(active.astype(np.int8), graph.poses[:, 0], graph.poses[:, 1])
+    costs = edge_costs(graph, weights, config.turn_cost_m)
     goals: list[tuple[State, str]] = [(goal, "direct"), (goal, "fan")]
     goals += [((goal[0], goal[1], float(a)), "direct") for a in goal_yaws]
     if goal_yaws:

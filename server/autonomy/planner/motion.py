@@ -11,9 +11,11 @@ two poses or climbs a face taller than the step the rover climbs in its mode
 steeper than ``RoverSpec.face_slope_deg`` over a wheel radius plus one pose step;
 ``wheel_climb``) and no wheel drives under an overhang (``server.autonomy.hazards``).
 
-Cost: each straight segment's 3-D chassis length weighted by mode (1 passive,
-``RoverSpec.active_suspension_cost_weight`` active); turns on the spot are checked but
-free. Euclidean (x, y) distance never exceeds this, so it is an admissible heuristic.
+Cost: each straight segment's 3-D chassis length weighted by mode (by default 1 passive,
+``RoverSpec.active_suspension_cost_weight`` active; with a learned mode-cost model, the
+weight of the pose's mode on the terrain class under it, ``energy_model.ModeCostGrid``);
+turns on the spot are checked but free. Every weight is >= 1, so Euclidean (x, y) distance
+never exceeds the cost: it is an admissible heuristic.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from server.autonomy.energy_model import ModeCostGrid, fixed_cost_grid
 from server.autonomy.errors import InvalidInput
 from server.autonomy.hazards import OverhangConfig, overhang_steps
 from server.autonomy.mode_policy import DEFAULT_SINGLE_MODE, ModePolicy
@@ -97,12 +100,18 @@ class MotionChecker:
         config: Discretisation settings.
         single_mode: With ``modes=1``: "passive" (active poses are invalid) or "active"
             (every pose is driven, and costed, in active suspension).
+        cost_grid: Per-cell cost weight of each mode (a learned model on this map,
+            ``energy_model.learned_cost_grid``); None: the spec's fixed active factor.
     """
 
     def __init__(self, settler: Settler, modes: int = 2, config: MotionConfig | None = None,
-                 single_mode: str = DEFAULT_SINGLE_MODE) -> None:
+                 single_mode: str = DEFAULT_SINGLE_MODE, cost_grid: ModeCostGrid | None = None) -> None:
         self.settler = settler
         self.spec = settler.spec
+        self.cost_grid = cost_grid or fixed_cost_grid(self.spec.active_suspension_cost_weight)
+        if not (np.isfinite(self.cost_grid.weights).all() and self.cost_grid.weights.min() >= 1.0):
+            raise InvalidInput("mode cost weights must be finite and >= 1 (the heuristic is the "
+                               "straight-line distance)")
         self.policy = ModePolicy.from_modes(int(modes), single_mode)
         self.config = config or MotionConfig()
         self.overhang = OverhangConfig()
@@ -126,6 +135,7 @@ class MotionChecker:
         m[mk.M_OH_MIN_RISE], m[mk.M_OH_PROBES] = oh.min_rise_m, oh.probes
         m[mk.M_OH_MARGIN], m[mk.M_OH_DOWN_COS] = oh.free_margin_m, oh.down_cos
         m[mk.M_MAX_LAG] = MAX_LAG
+        m[mk.M_WG_X0], m[mk.M_WG_Y0], m[mk.M_WG_RES] = self.cost_grid.params()
         return m
 
     def verdict(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> tuple[bool, float, str]:
@@ -145,14 +155,14 @@ class MotionChecker:
         code; the pose is its index in driving order (-1 when none is to blame)."""
         self.motions_checked += 1
         ok, cost, code, pose, settled = mk.motion_verdict(*self.settler.tables.args(), self._params,
-                                                 float(s0[0]), float(s0[1]), float(s0[2]),
+                                                 self.cost_grid.weights, float(s0[0]), float(s0[1]), float(s0[2]),
                                                  float(s1[0]), float(s1[1]), float(s1[2]))
         self.settler.settles += int(settled)
         return bool(ok), float(cost), int(code), int(pose)
 
-    def weights(self, mode: np.ndarray) -> np.ndarray:
-        """Cost weight per mode code."""
-        return np.where(mode == MODE_ACTIVE, self.spec.active_suspension_cost_weight, 1.0)
+    def weights(self, mode: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Cost weight of each pose (x, y in G) in its mode code."""
+        return self.cost_grid.at(x, y, np.asarray(mode) == MODE_ACTIVE)
 
     def discretise(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> MotionPoses:
         """Poses of the motion s0 -> s1: turn, straight, turn (see module docstring)."""
@@ -250,8 +260,8 @@ class MotionChecker:
         self.motions_checked += m
         valid = np.zeros(m, dtype=np.bool_)
         cost, code = np.empty(m), np.empty(m, dtype=np.int64)
-        self.settler.settles += int(mk.motion_verdicts(*self.settler.tables.args(), self._params, starts,
-                                                       ends, valid, cost, code))
+        self.settler.settles += int(mk.motion_verdicts(*self.settler.tables.args(), self._params,
+                                                       self.cost_grid.weights, starts, ends, valid, cost, code))
         return valid
 
     @property
@@ -278,7 +288,7 @@ class MotionChecker:
         Segment weight is the mean of its end poses' weights. Turns on the spot are
         validated but cost nothing (the paper minimises weighted path distance).
         """
-        w = self.weights(res.mode)
+        w = self.weights(res.mode, poses.x, poses.y)
         p = res.world_from_rover[:, :3, 3]
         drive = (poses.kind[1:] == 1) & (poses.kind[:-1] == 1)
         seg_w = 0.5 * (w[1:] + w[:-1])

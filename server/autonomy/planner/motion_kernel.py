@@ -12,7 +12,9 @@ failure:
    that depend only on the wheels. Most rejected motions stop here or in 2.
 2. the rise, overhang and face tests, which read only the wheel contacts and modes;
 3. pass 2, only for motions that passed: the chassis (raise until free, upper limit), which
-   is the costly part of a settle, then the mode-weighted cost.
+   is the costly part of a settle, then the mode-weighted cost: each pose's weight is read
+   from the (2, nx, ny) grid ``wg`` of its mode at its nearest cell (``ModeCostGrid``; the
+   fixed factor is a 1 x 1 grid).
 
 The numbers are those of the reference (the same compiled settle steps, equal to rounding),
 so verdicts agree (``tests/autonomy/planner/test_motion_kernel.py``; the 10,000-motion runs are
@@ -33,7 +35,9 @@ from server.autonomy.jit import JIT
 M_LIN, M_ANG, M_CONFORM, M_MAX_RUN, M_STEEP_RISE, M_STEEP_RUN = 0, 1, 2, 3, 4, 5
 M_STEP_PASSIVE, M_STEP_ACTIVE, M_ACTIVE_W, M_POLICY = 6, 7, 8, 9
 M_OH_MIN_RISE, M_OH_PROBES, M_OH_MARGIN, M_OH_DOWN_COS, M_MAX_LAG = 10, 11, 12, 13, 14
-M_COUNT = 15
+M_WG_X0, M_WG_Y0, M_WG_RES = 15, 16, 17
+"""Placement of the mode-cost weight grid ``wg`` (``energy_model.ModeCostGrid``)."""
+M_COUNT = 18
 
 POLICY_BOTH, POLICY_PASSIVE, POLICY_ACTIVE = 0, 1, 2
 """``M_POLICY`` codes of ``ModePolicy`` BOTH, PASSIVE_ONLY, ACTIVE_ONLY."""
@@ -185,8 +189,18 @@ def faces(c: Any, limit: Any, max_run: float, steep_rise: float, steep_run: floa
 
 
 @numba.njit(**JIT)
+def _weight(wg: Any, m: Any, mode: int, x: float, y: float) -> float:
+    """The cost weight of ``mode`` at (x, y): the nearest cell of ``wg``, clamped."""
+    i = int(np.rint((x - m[M_WG_X0]) / m[M_WG_RES]))
+    j = int(np.rint((y - m[M_WG_Y0]) / m[M_WG_RES]))
+    i = min(max(i, 0), wg.shape[1] - 1)
+    j = min(max(j, 0), wg.shape[2] - 1)
+    return wg[mode, i, j]
+
+
+@numba.njit(**JIT)
 def motion_verdict(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, undercut: Any,
-                   footprint: Any, u: Any, v: Any, coarse: Any, fine: Any, p: Any, m: Any,
+                   footprint: Any, u: Any, v: Any, coarse: Any, fine: Any, p: Any, m: Any, wg: Any,
                    x0: float, y0: float, a0: float, x1: float, y1: float, a1: float) -> tuple[bool, float, int, int, int]:
     """(valid, cost, failure code, failing pose, poses settled) of the motion s0 -> s1 (see
     the module docstring).
@@ -244,8 +258,8 @@ def motion_verdict(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, un
     cost = 0.0
     for k in range(1, n):
         if kind[k] == 1 and kind[k - 1] == 1:
-            w0 = m[M_ACTIVE_W] if driven[k - 1] == 1 else 1.0
-            w1 = m[M_ACTIVE_W] if driven[k] == 1 else 1.0
+            w0 = _weight(wg, m, driven[k - 1], x[k - 1], y[k - 1])
+            w1 = _weight(wg, m, driven[k], x[k], y[k])
             dx, dy, dz = x[k] - x[k - 1], y[k] - y[k - 1], bz[k] - bz[k - 1]
             cost += 0.5 * (w1 + w0) * np.sqrt(dx * dx + dy * dy + dz * dz)
     return True, cost, 0, -1, n
@@ -253,14 +267,14 @@ def motion_verdict(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, un
 
 @numba.njit(**JIT)
 def motion_verdicts(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, undercut: Any,
-                    footprint: Any, u: Any, v: Any, coarse: Any, fine: Any, p: Any, m: Any,
+                    footprint: Any, u: Any, v: Any, coarse: Any, fine: Any, p: Any, m: Any, wg: Any,
                     starts: Any, ends: Any, valid: Any, cost: Any, code: Any) -> int:
     """``motion_verdict`` of M motions (rows of (M, 3) starts and ends) into the outputs;
     returns the poses settled."""
     settled = 0
     for i in range(starts.shape[0]):
         ok, cst, cd, _, done = motion_verdict(sdf, state, shape, strides, rest, undercut, footprint, u, v,
-                                        coarse, fine, p, m, starts[i, 0], starts[i, 1], starts[i, 2],
+                                        coarse, fine, p, m, wg, starts[i, 0], starts[i, 1], starts[i, 2],
                                         ends[i, 0], ends[i, 1], ends[i, 2])
         valid[i], cost[i], code[i] = ok, cst, cd
         settled += done

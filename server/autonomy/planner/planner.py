@@ -18,6 +18,7 @@ import numpy as np
 from ompl import base as ob
 from ompl import util as ou
 
+from server.autonomy.energy_model import ModeCostGrid, ModeCostModel, learned_cost_grid
 from server.autonomy.errors import InvalidInput
 from server.autonomy.mode_policy import DEFAULT_MODES, DEFAULT_SINGLE_MODE, ModePolicy
 from server.autonomy.path import PathPose, PlannedPath, polyline_length_m
@@ -102,6 +103,15 @@ class Planner:
         self.on_progress: Callable[[int, float], None] | None = None
         self._leg = 0  # the leg being solved, for on_progress
         self._keep_out_settler: Settler | None = None
+        self._cost_grids: dict[int, tuple[ModeCostModel, ModeCostGrid]] = {}
+
+    def cost_grid(self, model: ModeCostModel) -> ModeCostGrid:
+        """The per-cell mode weights of ``model`` on this Planner's map (built once per model)."""
+        hit = self._cost_grids.get(id(model))
+        if hit is None or hit[0] is not model:
+            hit = (model, learned_cost_grid(model, self.map))
+            self._cost_grids[id(model)] = hit
+        return hit[1]
 
     def plan(
         self,
@@ -119,6 +129,7 @@ class Planner:
         max_motions: int | None = None,
         keep_outs: Sequence[Any] = (),
         lattice_first: bool = False,
+        mode_costs: ModeCostModel | None = None,
     ) -> PlannedPath:
         """Plan start (x, y, yaw) -> goals [(x, y[, yaw]), ...], leg by leg.
 
@@ -157,6 +168,9 @@ class Planner:
                 into the map (``apply_keep_outs``), applied as a local patch of this
                 Planner's grids and layers (``settler_for``): no map copy, no rebuilt lookup,
                 stand layer or lattice graph.
+            mode_costs: A learned mode-cost model (``energy_model``): each pose's cost
+                weight is its mode's on the terrain class under it (the map's grid is built
+                once per Planner and model). None: the fixed ``active_suspension_cost_weight``.
 
         Raises:
             InvalidInput: bad planner name, time, modes or goal list.
@@ -180,7 +194,8 @@ class Planner:
         ou.setLogLevel(ou.LOG_NONE)
         ou.RNG.setSeed(int(seed) + 1)
         validity = StateValidity(settler, modes, single_mode=single_mode)
-        checker = MotionChecker(settler, modes, self.motion_config, single_mode=single_mode)
+        checker = MotionChecker(settler, modes, self.motion_config, single_mode=single_mode,
+                                cost_grid=None if mode_costs is None else self.cost_grid(mode_costs))
         layer = stand_layer_for(settler) if self.use_stand_layer else None
         policy = validity.policy
         sampler = SurfaceSampler(self.map, validity, np.random.default_rng(seed),
