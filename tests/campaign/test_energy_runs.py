@@ -9,7 +9,12 @@ import pytest
 
 from server.autonomy.errors import InvalidInput, ModeCostModelError
 from server.autonomy.seeds import protocol_seed
-from server.campaign.energy_runs import compare, compare_markdown, learn_from_campaigns, runs_from_store
+from server.campaign.energy_runs import (
+    compare,
+    compare_markdown,
+    learn_from_campaigns,
+    runs_from_store,
+)
 from server.campaign.store import DB_NAME, CampaignStore
 from server.campaign.trials import TrialConfig, TrialRecord
 
