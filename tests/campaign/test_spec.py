@@ -174,7 +174,21 @@ def test_trial_config_round_trips_and_fingerprint_ignores_wall_timeout() -> None
 
 
 def test_builtins_are_listed() -> None:
-    assert set(BUILTIN_SPECS) == {"table1", "recovery", "smoke"}
+    assert set(BUILTIN_SPECS) == {"table1", "recovery", "smoke", "modecost-train", "modecost"}
+
+
+def test_the_mode_cost_campaigns_learn_on_tuning_seeds_and_compare_on_evaluation_seeds() -> None:
+    from server.autonomy.seeds import seed_kind
+    from server.campaign.trials import expand_trials
+
+    train = expand_trials(BUILTIN_SPECS["modecost-train"]())
+    test = expand_trials(BUILTIN_SPECS["modecost"]())
+    assert len(train) == 8 and {seed_kind(t.seed) for t in train} == {"tuning"}
+    assert len(test) == 12 and {seed_kind(t.seed) for t in test} == {"evaluation"}
+    assert {t.mode_cost for t in train} == {"fixed"}
+    by_cell = {(t.site_id, t.modes, t.mode_cost): t.seed for t in test if t.replicate == 0}
+    assert by_cell[(1, 1, "fixed")] == by_cell[(1, 2, "fixed")] == by_cell[(1, 2, "learned")]
+    assert sum(t.cell.endswith("m2-learned.rec") for t in test) == 4
 
 
 def test_the_documented_example_spec_is_valid_and_names_its_single_mode() -> None:
@@ -229,6 +243,7 @@ def test_fingerprint_without_legs_is_unchanged_by_the_leg_field() -> None:
     d.pop("leg_m")
     d.pop("wall_timeout_s")
     assert d.pop("plan_budget") == "motions"  # nor by plan_budget at its default
+    assert d.pop("mode_cost") == "fixed"  # nor by mode_cost at its default
     assert t.fingerprint() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
