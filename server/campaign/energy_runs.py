@@ -117,8 +117,10 @@ def _config_of(rec: TrialRecord) -> str | None:
     return None
 
 
-def compare(folder: Path) -> dict[str, Any]:
-    """Energy per metre and completion per (site, configuration) of a comparison campaign.
+def compare(folder: Path, *more: Path) -> dict[str, Any]:
+    """Energy per metre and completion per (site, configuration) of a comparison campaign
+    (its trials may be spread over several folders: ``more``; a trial id stored twice is an
+    error).
 
     Per cell: trials, completed, distance, eq. (2) energy per metre over the cell (sum of
     energy over sum of distance) and the median of the trials' own kJ/m; per site, each
@@ -126,7 +128,12 @@ def compare(folder: Path) -> dict[str, Any]:
     Errors (a trial process that died) count as not completed and drive nothing.
     """
     rows: dict[tuple[int, str], list[TrialRecord]] = {}
-    for rec in _records(folder):
+    records = [r for f in (folder, *more) for r in _records(Path(f))]
+    ids = [r.trial.trial_id for r in records]
+    if len(set(ids)) != len(ids):
+        raise InvalidInput(f"trials stored in more than one of {[str(f) for f in (folder, *more)]}: "
+                           "give each folder once, with disjoint cells")
+    for rec in records:
         cfg = _config_of(rec)
         if cfg is not None:
             rows.setdefault((rec.trial.site_id, cfg), []).append(rec)

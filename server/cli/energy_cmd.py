@@ -1,7 +1,7 @@
 """``rover energy``: learn the mode costs from the rover's own energy, and compare (issue 21).
 
     rover energy learn --runs DIR [DIR ...] --out FILE [--figure PNG]
-    rover energy compare --out DIR [--model FILE] [--no-run] [--workers N]
+    rover energy compare --out DIR [--model FILE] [--no-run] [--also DIR ...] [--workers N]
 
 ``learn`` reads the finished trials of campaign folders (tuning seeds: the ``modecost-train``
 campaign), learns energy per metre by mode and terrain class and writes the model JSON with
@@ -44,6 +44,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help=f"learned model for the learned cells (default ${MODEL_ENV} or the "
                           "committed model)")
     cmp.add_argument("--no-run", action="store_true", help="only tabulate what DIR holds")
+    cmp.add_argument("--also", type=Path, nargs="*", default=[],
+                     help="more folders holding other cells of the same campaign, tabulated too")
     cmp.add_argument("--workers", type=int, default=1, help="trials at once (default 1)")
     cmp.set_defaults(func=_compare)
 
@@ -71,7 +73,7 @@ def _compare(args: argparse.Namespace) -> int:
     if not args.no_run:
         run_campaign(modecost_spec(), args.out, run_trial, make_backend(args.workers, None, "spawn"),
                      progress=False, command=args.command_line)
-    table = compare(args.out)
+    table = compare(args.out, *args.also)
     table["model"] = str(mode_cost_model_path())
     out = Path(args.out)
     (out / "compare.json").write_text(json.dumps(table, indent=2) + "\n")

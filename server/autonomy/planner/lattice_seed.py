@@ -246,7 +246,8 @@ def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionC
     """
     if graph.node_count == 0:
         return None
-    weights = checker.weights(active.astype(np.int8), graph.poses[:, 0], graph.poses[:, 1])
+    x, y = graph.poses[:, 0], graph.poses[:, 1]
+    weights = checker.weights(checker.driven_modes(active.astype(np.int8), x, y), x, y)
     costs = edge_costs(graph, weights, config.turn_cost_m)
     goals: list[tuple[State, str]] = [(goal, "direct"), (goal, "fan")]
     goals += [((goal[0], goal[1], float(a)), "direct") for a in goal_yaws]

@@ -11,6 +11,10 @@ two poses or climbs a face taller than the step the rover climbs in its mode
 steeper than ``RoverSpec.face_slope_deg`` over a wheel radius plus one pose step;
 ``wheel_climb``) and no wheel drives under an overhang (``server.autonomy.hazards``).
 
+With both modes, a pose the locked limbs can drive is driven in active suspension where the
+mode weights say it costs less (``driven_modes``; never with the fixed factor, which makes
+active suspension 5x dearer everywhere).
+
 Cost: each straight segment's 3-D chassis length weighted by mode (by default 1 passive,
 ``RoverSpec.active_suspension_cost_weight`` active; with a learned mode-cost model, the
 weight of the pose's mode on the terrain class under it, ``energy_model.ModeCostGrid``);
@@ -160,6 +164,18 @@ class MotionChecker:
         self.settler.settles += int(settled)
         return bool(ok), float(cost), int(code), int(pose)
 
+    def driven_modes(self, mode: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """(N,) int8 modes the rover drives settled poses (x, y in G) in: the policy's
+        (``ModePolicy.driven``), and with both modes, active suspension where the locked
+        limbs could drive the pose but the active weight there is the smaller (a learned
+        model can say so; the fixed factor never does)."""
+        driven = self.policy.driven(np.asarray(mode))
+        if self.policy is ModePolicy.BOTH:
+            w = self.cost_grid.at(x, y, np.zeros(driven.shape, int)), \
+                self.cost_grid.at(x, y, np.ones(driven.shape, int))
+            driven = np.where((driven != MODE_ACTIVE) & (w[1] < w[0]), MODE_ACTIVE, driven).astype(np.int8)
+        return driven
+
     def weights(self, mode: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Cost weight of each pose (x, y in G) in its mode code."""
         return self.cost_grid.at(x, y, np.asarray(mode) == MODE_ACTIVE)
@@ -215,7 +231,7 @@ class MotionChecker:
         batch = self.config.batch_poses
         for k in range(0, poses.x.size, batch):
             part = settle(poses.x[k:k + batch], poses.y[k:k + batch], poses.yaw[k:k + batch])
-            part.mode = self.policy.driven(part.mode)
+            part.mode = self.driven_modes(part.mode, poses.x[k:k + batch], poses.y[k:k + batch])
             parts.append(part)
             if not self.policy.allowed(part.ok, part.mode).all():
                 res = SettleResult.concat(parts)

@@ -8,7 +8,9 @@ their order does not change it. This kernel runs them in order of cost and stops
 failure:
 
 1. pass 1, pose by pose in driving order: the wheel traces (``settle_kernel.settle_wheels``),
-   ground seen, the plane fit, limb window and tilt, and the mode policy: the parts of a settle
+   ground seen, the plane fit, limb window and tilt, and the mode policy (with both modes, a
+   pose the locked limbs can drive is driven in active suspension where its weight there is
+   the smaller, ``MotionChecker.driven_modes``): the parts of a settle
    that depend only on the wheels. Most rejected motions stop here or in 2.
 2. the rise, overhang and face tests, which read only the wheel contacts and modes;
 3. pass 2, only for motions that passed: the chassis (raise until free, upper limit), which
@@ -229,6 +231,9 @@ def motion_verdict(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, un
         if policy == POLICY_PASSIVE and mode == 1:
             return False, np.inf, F_ACTIVE_MODE, k, k + 1
         driven[k] = 1 if policy == POLICY_ACTIVE else mode
+        if policy == POLICY_BOTH and mode == 0 and \
+                _weight(wg, m, 1, x[k], y[k]) < _weight(wg, m, 0, x[k], y[k]):
+            driven[k] = 1  # both modes can drive it, and active suspension costs less here
         h_start[k], h_ext[k] = hs, he
     c = centres.copy()
     for k in range(n):

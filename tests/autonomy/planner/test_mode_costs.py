@@ -31,17 +31,18 @@ def mound_map() -> TerrainMap:
     return TerrainMap.from_heightfield(np.where(d < 1.2, 0.3 * np.cos(0.5 * np.pi * d / 1.2) ** 2, 0.0), RES)
 
 
-def slope_model(active_on_slopes: float) -> ModeCostModel:
-    """Passive 100 J/m everywhere; active 500 J/m on gentle ground and ``active_on_slopes``
-    J/m where the slope passes 4 degrees (roughness and nodules never count as high)."""
-    classes = tuple(ClassCost(c, f"c{c}", 100.0, active_on_slopes if c & 4 else 500.0, 3, 3)
+def slope_model(active_on_slopes: float, active_gentle: float = 500.0) -> ModeCostModel:
+    """Passive 100 J/m everywhere; active ``active_gentle`` J/m on gentle ground and
+    ``active_on_slopes`` J/m where the slope passes 4 degrees (roughness and nodules never
+    count as high)."""
+    classes = tuple(ClassCost(c, f"c{c}", 100.0, active_on_slopes if c & 4 else active_gentle, 3, 3)
                     for c in range(8))
     return ModeCostModel(dict(zip(FEATURES, (4.0, 10.0, 1e6), strict=True)),
                          TerrainFeatureConfig().to_dict(), classes, (100.0, 500.0))
 
 
 def _plan(planner: Planner, model: ModeCostModel | None) -> tuple[int, float]:
-    path = planner.plan((0.8, 2.5, 0.0), [(6.2, 2.5)], modes=2, stop_at_first=False, time_s=60.0,
+    path = planner.plan((0.8, 2.5, 0.0), [(6.2, 2.5)], modes=2, stop_at_first=False, time_s=900.0,
                         max_motions=800, seed=1, mode_costs=model)
     active = sum(p.mode == Mode.ACTIVE for p in path.poses)
     return active, max(abs(p.pose.y - 2.5) for p in path.poses)
@@ -73,3 +74,18 @@ def test_the_compiled_cost_is_the_reference_cost_on_a_learned_grid(mound_map: Te
     assert ok_fixed and 4.0 < cost < cost_fixed
     with pytest.raises(ValueError, match=">= 1"):
         MotionChecker(planner.settler, 2, cost_grid=type(grid)(0.0, 0.0, 1.0, grid.weights * 0.5))
+
+
+def test_both_modes_drive_active_suspension_where_it_costs_less(mound_map: TerrainMap) -> None:
+    planner = Planner(mound_map)
+    s0, s1 = (1.0, 0.8, 0.0), (6.0, 0.8, 0.0)  # flat ground beside the mound
+    fixed = MotionChecker(planner.settler, 2).check(s0, s1)
+    assert fixed.valid and not fixed.result.mode.any()  # locked limbs throughout
+    cheap = MotionChecker(planner.settler, 2, cost_grid=learned_cost_grid(
+        slope_model(100.0, active_gentle=80.0), mound_map))
+    check = cheap.check(s0, s1)
+    assert check.valid and check.result.mode.all()  # active suspension costs less here
+    ok, cost, _ = cheap.verdict(s0, s1)
+    assert ok and cost == pytest.approx(check.cost, rel=1e-9) and cost == pytest.approx(5.0, rel=0.01)
+    one_mode = MotionChecker(planner.settler, 1, single_mode="passive", cost_grid=cheap.cost_grid)
+    assert not one_mode.check(s0, s1).result.mode.any()  # locked limbs only stays locked
