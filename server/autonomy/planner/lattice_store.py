@@ -42,6 +42,8 @@ def graph_key(validity: StateValidity, checker: MotionChecker, config: GraphConf
     h.update(map_key(validity.settler, StandLayerConfig()).encode())
     h.update(repr((checker.policy.value, asdict(checker.config), checker._params.tolist(),
                    asdict(config), GRAPH_VERSION)).encode())
+    if checker.cost_grid.classes is not None:  # learned mode costs: the driven modes depend on them
+        h.update(checker.cost_grid.weights.tobytes())
     return h.hexdigest()
 
 
