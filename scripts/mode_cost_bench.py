@@ -15,7 +15,8 @@ import json
 import statistics
 import time
 
-from server.autonomy.energy_model import ModeCostModel, learned_cost_grid
+from server.autonomy.energy_model import ModeCostModel
+from server.autonomy.energy_model.terrain_features import learned_cost_grid
 from server.autonomy.planner import MotionChecker
 from server.autonomy.planner.motion_equivalence import random_motions
 from server.autonomy.rover_spec import DEFAULT_SPEC

@@ -26,8 +26,8 @@ from server.autonomy.energy_model import (
     Segments,
     learn_mode_costs,
     run_segments,
-    terrain_feature_grid,
 )
+from server.autonomy.energy_model.terrain_features import terrain_feature_grid
 from server.autonomy.errors import InvalidInput, ModeCostModelError
 from server.autonomy.seeds import seed_kind
 from server.campaign.provenance import provenance

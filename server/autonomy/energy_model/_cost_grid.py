@@ -3,8 +3,8 @@
 The motion kernel costs each straight pose step by the mean weight of its end poses, a
 weight per mode. ``ModeCostGrid.weights[mode, i, j]`` is that weight at cell (i, j), centred at
 (x0 + i res, y0 + j res) in G; a pose takes its nearest cell (clamped into the grid). The grid
-is built once per map (``learned_cost_grid``: the map's terrain classes, then a table
-look-up), so a motion check pays one array read per pose. ``fixed_cost_grid`` is the paper's
+is built once per map (``terrain_features.learned_cost_grid``: the map's terrain classes,
+then a table look-up), so a motion check pays one array read per pose. ``fixed_cost_grid`` is the paper's
 rule as a 1 x 1 grid: 1 passive, ``RoverSpec.active_suspension_cost_weight`` active everywhere.
 """
 
@@ -14,13 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from server.autonomy.energy_model._classes import UNKNOWN, FeatureGrid, classify
 from server.autonomy.energy_model._model import ModeCostModel
-from server.autonomy.energy_model._terrain_classes import (
-    UNKNOWN,
-    FeatureGrid,
-    classify,
-    terrain_feature_grid,
-)
 
 FIXED_CELL_M = 1e9
 """Cell size of the fixed grid: one cell covers any map."""
@@ -67,8 +62,3 @@ def grid_from_features(model: ModeCostModel, features: FeatureGrid) -> ModeCostG
     w = table[:, np.where(code == UNKNOWN, -1, code)]
     return ModeCostGrid(features.x0, features.y0, features.resolution_m,
                         np.ascontiguousarray(w, dtype=np.float64), code)
-
-
-def learned_cost_grid(model: ModeCostModel, terrain_map: object) -> ModeCostGrid:
-    """The model's weights over a TerrainMap (its top surface's terrain classes)."""
-    return grid_from_features(model, terrain_feature_grid(terrain_map, model.features()))

@@ -18,9 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from server.autonomy.energy_model._model import ClassCost, ModeCostModel
-from server.autonomy.energy_model._segments import Segments
-from server.autonomy.energy_model._terrain_classes import (
+from server.autonomy.energy_model._classes import (
     FEATURES,
     LEVELS,
     TerrainFeatureConfig,
@@ -28,6 +26,8 @@ from server.autonomy.energy_model._terrain_classes import (
     class_name,
     classify,
 )
+from server.autonomy.energy_model._model import ClassCost, ModeCostModel
+from server.autonomy.energy_model._segments import Segments
 from server.autonomy.errors import ModeCostModelError
 
 MODE_NAMES = ("passive", "active")

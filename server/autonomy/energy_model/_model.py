@@ -1,6 +1,6 @@
 """The learned mode-cost model and its file (JSON, with provenance).
 
-A model holds, per terrain class (``_terrain_classes``: 8 classes of slope x roughness x
+A model holds, per terrain class (``_classes``: 8 classes of slope x roughness x
 nodule density), the energy per metre (eq. 2, J/m) of driving it in each mode, the level each
 estimate came from (3 = its own class; fewer: a coarser class, the data being too thin), the
 feature thresholds and feature settings that define the classes, the support table behind
@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from server.autonomy.energy_model._terrain_classes import (
+from server.autonomy.energy_model._classes import (
     FEATURES,
     LEVELS,
     TerrainFeatureConfig,

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.autonomy.energy_model._terrain_classes import FeatureGrid
+from server.autonomy.energy_model._classes import FeatureGrid
 from server.autonomy.errors import InvalidInput
 
 

@@ -105,7 +105,7 @@ class MotionChecker:
         single_mode: With ``modes=1``: "passive" (active poses are invalid) or "active"
             (every pose is driven, and costed, in active suspension).
         cost_grid: Per-cell cost weight of each mode (a learned model on this map,
-            ``energy_model.learned_cost_grid``); None: the spec's fixed active factor.
+            ``energy_model.terrain_features.learned_cost_grid``); None: the spec's fixed active factor.
     """
 
     def __init__(self, settler: Settler, modes: int = 2, config: MotionConfig | None = None,

@@ -18,7 +18,8 @@ import numpy as np
 from ompl import base as ob
 from ompl import util as ou
 
-from server.autonomy.energy_model import ModeCostGrid, ModeCostModel, learned_cost_grid
+from server.autonomy.energy_model import ModeCostGrid, ModeCostModel
+from server.autonomy.energy_model.terrain_features import learned_cost_grid
 from server.autonomy.errors import InvalidInput
 from server.autonomy.mode_policy import DEFAULT_MODES, DEFAULT_SINGLE_MODE, ModePolicy
 from server.autonomy.path import PathPose, PlannedPath, polyline_length_m

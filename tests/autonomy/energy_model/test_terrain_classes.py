@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from server.autonomy.energy_model import UNKNOWN, classify, feature_grid
+from server.autonomy.energy_model import UNKNOWN, classify
+from server.autonomy.energy_model.terrain_features import feature_grid
 
 
 def test_an_incline_has_its_slope_and_no_roughness() -> None:

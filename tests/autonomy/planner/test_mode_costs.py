@@ -11,8 +11,8 @@ from server.autonomy.energy_model import (
     ClassCost,
     ModeCostModel,
     TerrainFeatureConfig,
-    learned_cost_grid,
 )
+from server.autonomy.energy_model.terrain_features import learned_cost_grid
 from server.autonomy.path import Mode
 from server.autonomy.planner import MotionChecker, Planner
 from server.autonomy.terrain_map import TerrainMap
