@@ -3,7 +3,7 @@
 # (campaign seed 2021: replicates 0-1 are table1's own site-1 trials), 6 trials a cell, recovery
 # off (the paper's system, an operator clears failures), SLAM localization (a local-only map
 # is SLAM's). Trial k of both cells drives the same site and goal (paired).
-# NOT RUN in session 7 (the shared machine ran at load 8-14); the command:
+# NOT RUN in session 8 (the shared machine ran at load 8-14); the command:
 #   rover campaign run docs/campaigns/local19.yaml --workers 2 --out runs/local19
 #   python scripts/local_vs_global.py runs/local19 --json docs/results/local19.json
 name: local19

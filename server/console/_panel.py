@@ -15,7 +15,7 @@ import viser
 import viser.uplot
 
 from server.api.errors import error_detail
-from server.api.mission_manager import MissionOptionsSpec
+from server.api.mission_state import MissionOptionsSpec
 from server.console._colors import legend_markdown
 from server.console._overlays import SECONDS_AXIS
 from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig

@@ -11,7 +11,8 @@ from typing import Any
 
 import pytest
 
-from server.api.mission_manager import MissionManager, MissionOptionsSpec
+from server.api.mission_manager import MissionManager
+from server.api.mission_state import MissionOptionsSpec
 from server.api.mission_worker import Killed, MissionRun
 from server.api.settings import Settings
 from server.api.site_maps import SiteMaps

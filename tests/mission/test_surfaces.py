@@ -74,7 +74,7 @@ def _schema_choices(model: Any, name: str) -> tuple[Any, ...] | None:
 
 
 def test_the_api_schemas_derive_from_the_model() -> None:
-    from server.api.mission_manager import MissionOptionsSpec
+    from server.api.mission_state import MissionOptionsSpec
     from server.api.schemas import ExecuteOptions, MissionOptions, PlanOptionsModel, PlanRequest
 
     for model in (PlanOptionsModel, PlanRequest, MissionOptions, ExecuteOptions):
@@ -161,7 +161,7 @@ def test_the_campaign_spec_derives_from_the_model() -> None:
 def test_the_console_widgets_derive_from_the_model() -> None:
     import viser
 
-    from server.api.mission_manager import MissionOptionsSpec
+    from server.api.mission_state import MissionOptionsSpec
     from server.console._panel import ControlPanel
     from tests.console.conftest import free_port
 

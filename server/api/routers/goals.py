@@ -9,7 +9,8 @@ from fastapi.concurrency import run_in_threadpool
 
 from server.api.deps import AuthDep, ManagerDep
 from server.api.goal_list import Goal
-from server.api.mission_manager import MissionManager, MissionOptionsSpec
+from server.api.mission_manager import MissionManager
+from server.api.mission_state import MissionOptionsSpec
 from server.api.routers.missions import mission_model
 from server.api.schemas import (
     ErrorModel,
