@@ -42,6 +42,7 @@ from server.autonomy.recovery import (
 )
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.autonomy.seeds import SEED_KINDS, protocol_seed
+from server.campaign.provenance import provenance
 from server.cli.bench import bench_subparsers
 from server.cli.bench_api_cmd import percentile, served
 from server.mission.config import MissionConfig
@@ -244,5 +245,6 @@ def _run(args: argparse.Namespace) -> int:
     out["load_end"] = os.getloadavg()
     parts = [p for s in out["sites"].values() for p in (s.get("api"), s.get("replan")) if p]  # inproc: informative
     out["pass"] = bool(parts) and all(p["pass"] for p in parts)
+    out["provenance"] = provenance(getattr(args, "command_line", None))
     print(json.dumps(out, indent=2))
     return 0

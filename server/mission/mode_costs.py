@@ -34,14 +34,20 @@ def _load(path: str, mtime_ns: int) -> tuple[ModeCostModel, str]:
     return model, hashlib.sha256(p.read_bytes()).hexdigest()[:16]
 
 
-def learned_mode_costs(path: Path | None = None) -> ModeCostModel:
-    """The learned model (``ModeCostModelError`` if missing, corrupt or mismatched)."""
+def _current(path: Path | None = None) -> tuple[ModeCostModel, str]:
+    """The model at ``path`` (default: ``mode_cost_model_path()``) and its digest, read once
+    per path and modification time."""
     p = path or mode_cost_model_path()
     try:
         mtime = p.stat().st_mtime_ns
     except OSError:
         mtime = -1  # ModeCostModel.load says what is missing
-    return _load(str(p), mtime)[0]
+    return _load(str(p), mtime)
+
+
+def learned_mode_costs(path: Path | None = None) -> ModeCostModel:
+    """The learned model (``ModeCostModelError`` if missing, corrupt or mismatched)."""
+    return _current(path)[0]
 
 
 def mode_costs_for(mode_cost: str) -> ModeCostModel | None:
@@ -53,8 +59,7 @@ def mode_cost_provenance(mode_cost: str) -> dict[str, Any]:
     """What a result records of its mode costs: the choice and, if learned, the file."""
     if mode_cost != "learned":
         return {"mode_cost": mode_cost}
-    p = mode_cost_model_path()
-    model, digest = _load(str(p), p.stat().st_mtime_ns)
+    model, digest = _current()
     return {"mode_cost": mode_cost, "model_sha256_16": digest,
             "model_learned_at": model.provenance.get("date_utc"),
             "model_commit": model.provenance.get("commit")}
