@@ -16,6 +16,7 @@ from server.autonomy.errors import InvalidInput
 from server.campaign.provenance import provenance
 from server.campaign.trials import TrialConfig
 from server.mission import MissionConfig, run_mission
+from server.mission.intervention import interventions_for
 from server.mission.mode_costs import mode_cost_provenance
 
 TRACE_SAMPLES = 800
@@ -85,7 +86,7 @@ def mission_config(trial: TrialConfig,
         plan_budget=trial.plan_budget, mode_cost=trial.mode_cost,
         max_sim_s=trial.max_sim_s, out_dir=None,
         # recovery OFF is the paper's system: the field team's interventions, simulated
-        operator_interventions=not trial.recovery,
+        operator_interventions=interventions_for(trial.recovery),
     )
 
 

@@ -2,9 +2,12 @@
 
     rover mission run --site N [--seed S] [--goal x,y ...] [--modes 1|2] [--single-mode active|passive]
         [--map global|local] [--localizer slam|truth] [--recovery/--no-recovery]
-        [--out DIR] [--json]
+        [--interventions/--no-interventions] [--out DIR] [--json]
 
-No --goal uses the site's suggested goals. --out DIR gets run.mcap, summary.json and the
+No --goal uses the site's suggested goals. With --no-recovery the mission has the paper's
+semantics, as a campaign trial with recovery off: at a failure the field team's intervention is
+simulated and the mission goes on (``server.mission.intervention``); --no-interventions ends it
+at the first failure instead. --out DIR gets run.mcap, summary.json and the
 Fig. 5-style figures (path.png, wheel4_height.png).
 """
 
@@ -17,6 +20,7 @@ from pathlib import Path
 from server.autonomy.errors import InvalidInput
 from server.mission import run_mission
 from server.mission.config import LOCALIZERS, MAP_KINDS, MissionConfig
+from server.mission.intervention import interventions_for
 from server.mission.plan_options import MODE_COSTS, MODES, PLAN_BUDGETS, PLANNERS, SINGLE_MODES
 
 JSON_KEYS = ("status", "distance_m", "rot_distance_m", "rmse_wheel_contact_m", "failures",
@@ -47,6 +51,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--localizer", default=MissionConfig.localizer, choices=LOCALIZERS)
     r.add_argument("--recovery", action=argparse.BooleanOptionalAction,
                    default=MissionConfig.recovery)
+    r.add_argument("--interventions", action=argparse.BooleanOptionalAction, default=None,
+                   help="simulate the field team's intervention at a failure and go on "
+                        "(default: on exactly when --no-recovery, the paper's semantics)")
     r.add_argument("--max-sim", type=float, default=MissionConfig.max_sim_s,
                    help="sim-time limit (s)")
     r.add_argument("--out", type=Path, default=None, help="folder for log, summary, figures")
@@ -84,7 +91,10 @@ def config_from_args(args: argparse.Namespace) -> MissionConfig:
                          recovery=args.recovery, planner=args.planner,
                          plan_time_s=args.plan_time, plan_budget=args.plan_budget,
                          plan_stop_at_first=args.stop_at_first, mode_cost=args.mode_cost,
-                         max_sim_s=args.max_sim, out_dir=args.out)
+                         max_sim_s=args.max_sim, out_dir=args.out,
+                         operator_interventions=(interventions_for(args.recovery)
+                                                 if args.interventions is None
+                                                 else args.interventions))
 
 
 def _run(args: argparse.Namespace) -> int:

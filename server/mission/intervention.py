@@ -43,6 +43,14 @@ MAX_INTERVENTIONS = 10
 """Interventions per mission at most; the next failure ends it."""
 
 
+def interventions_for(recovery: bool) -> bool:
+    """Whether a trial or CLI mission simulates the field team's interventions when not told:
+    exactly when recovery is off, since recovery OFF is the paper's system (no recovery; its
+    operators freed the rover and the trial went on). ``rover mission run`` and the campaigns
+    both take their default from here."""
+    return not recovery
+
+
 @runtime_checkable
 class OperatorReset(Protocol):
     """A world whose rover an operator can lift and set down (the simulator's can)."""
