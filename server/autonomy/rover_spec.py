@@ -127,6 +127,12 @@ class RoverSpec:
     wheel_width_m: float = 0.10
     hub_radius_m: float = 0.07
     hub_length_m: float = 0.06
+    # Least ESDF clearance (m) the hubs keep from the mapped terrain at every pose of a
+    # motion (``server/autonomy/hub_clearance.py``: probe spheres of the hub radius on the
+    # hub's axis); negative lets a probe overlap the map's surface by that much, -inf turns
+    # the test off (the code before its calibration). Fitted on tuning seeds by
+    # ``rover bench conservatism-calibrate``: provenance in ``CALIBRATION_PROVENANCE``.
+    hub_clearance_m: float = -math.inf
     # Nominal footprint: wheel contacts in R (x, y), limbs 1..4
     footprint_m: tuple[tuple[float, float], ...] = (
         (0.55, 0.45),

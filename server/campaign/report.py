@@ -2,7 +2,8 @@
 
 ``write_report(out_dir)`` reads ``<out>/campaign.sqlite`` and writes into ``out_dir``:
 report.md (everything), table1.csv (long format: ours and paper per site, configuration,
-metric and recovery setting), recovery.csv, failures.csv, trials.csv, report.json (a summary,
+metric and recovery setting), recovery.csv, failures.csv, trials.csv, off_cells.csv (recovery
+OFF per cell: raw hub snags per 10 m, planning success; ``off_cells``), report.json (a summary,
 including any Table I entry left empty) and the figures (fig4_sites.png, fig5/...).
 """
 
@@ -19,6 +20,7 @@ from typing import Any
 from server.autonomy.errors import InvalidInput
 from server.autonomy.seeds import seeds_kind
 from server.campaign.aggregate import MIN_DISTANCE_M, TrialRow, cell_stats, trial_row
+from server.campaign.off_cells import off_cell_rows, off_cells_markdown
 from server.campaign.paper_table import (
     FAILURE_CLASSES,
     PAPER_CELLS,
@@ -322,6 +324,12 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
     frows = failure_rows(rows)
     md += ["## Failures by class", "", "Disengagements (raw events in brackets).", "",
            _failures_markdown(frows), ""]
+    off_cells = off_cell_rows(rows)
+    md += ["## Recovery OFF per cell: raw hub snags and planning success", "",
+           "Raw hub-snag events (cleared by an operator or not) per 10 m driven, and the share "
+           "of the trials that ran whose planner never gave up (no 'planning' failure): the "
+           "numbers the conservatism calibration is judged by (docs/conservatism.md).", "",
+           off_cells_markdown(off_cells), ""]
     md += ["## Trials", "", _trials_markdown(rows), ""]
     errors = [r for r in rows if not r.counted]
     if errors:
@@ -334,6 +342,8 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
         _write_csv(out / "failures.csv", frows),
         _write_csv(out / "trials.csv", [_trial_dict(r) for r in rows]),
     ]
+    if off_cells:
+        csvs.append(_write_csv(out / "off_cells.csv", off_cells))
     if pairs:
         csvs.append(_write_csv(out / "recovery_pairs.csv", [
             {"site": p.site, "configuration": p.configuration, "seed": p.seed,
@@ -364,6 +374,7 @@ def write_report(out_dir: str | Path, figures: bool = True) -> ReportFiles:
         "columns": [config_label(c) for c in columns_for(rows)], "missing": files.missing,
         "figures": [str(p.relative_to(out)) for p in files.figures], "last_run": last_run,
         "recovery_pairs": pairs_summary(pairs), "goal_redraws": redraw_counts(rows),
+        "off_cells": off_cells,
     }
     (out / "report.json").write_text(json.dumps(summary, indent=2))
     return files

@@ -37,6 +37,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "server.cli.plan_cmd",
     "server.cli.bench_planner_cmd",
     "server.cli.bench_conservatism_cmd",
+    "server.cli.bench_conservatism_calibrate_cmd",
     "server.cli.map_cmd",
     "server.cli.bench_map_cmd",
     "server.cli.sim_cmd",

@@ -52,3 +52,20 @@ def smooth_heights(n: int, resolution_m: float, seed: int, amplitude_m: float = 
         ph = rng.uniform(0, 2 * np.pi, 2)
         h += np.sin(k[0] * xx + ph[0]) * np.cos(k[1] * yy + ph[1])
     return amplitude_m * h / 4.0
+
+
+KERB_Y_M = 2.0
+"""The kerb map's motion line: a rover driving along x at this y (yaw 0)."""
+
+
+def kerb_map(height_m: float = 0.08, inset_m: float = 0.10, resolution_m: float = 0.05) -> TerrainMap:
+    """4 m x 4 m flat ground with a kerb ``height_m`` tall for x in [1.5, 2.5], running along x
+    just inboard of the left wheels of a rover driving along y = ``KERB_Y_M`` at yaw 0: it
+    covers y from the chassis centre line (+0.10 m) to ``inset_m`` inboard of the left wheels'
+    mid-plane (y = KERB_Y_M + 0.45 - inset_m), where the inner wheel hubs (0.05-0.11 m
+    inboard, 0.055 m above the ground) run."""
+    n = int(round(4.0 / resolution_m)) + 1
+    x = np.arange(n) * resolution_m
+    xx, yy = np.meshgrid(x, x, indexing="ij")
+    kerb = (xx >= 1.5) & (xx <= 2.5) & (yy >= KERB_Y_M + 0.10) & (yy <= KERB_Y_M + 0.45 - inset_m)
+    return TerrainMap.from_heightfield(np.where(kerb, height_m, 0.0), resolution_m)

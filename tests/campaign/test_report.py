@@ -287,3 +287,20 @@ def test_classes_count_what_an_observer_saw_the_wheel_caught_on() -> None:
     assert row.raw_event_classes == ("overhang/vertical", "hub snag")
     s = cell_stats([row])
     assert s.failure_classes["overhang/vertical"] == 1 and s.failure_classes["hub snag"] == 0
+
+
+def test_recovery_off_cells_give_raw_hub_snags_per_10m_and_planning_success(campaign) -> None:
+    out, files, records = campaign
+    with (out / "off_cells.csv").open() as f:
+        cells = list(csv.DictReader(f))
+    (cell,) = [c for c in cells if (c["site"], c["configuration"]) == ("s3", "global single 1-mode")]
+    off = [r for r in records if r.trial.site_name == "s3" and not r.trial.recovery]
+    ran = [r for r in off if r.state == "done"]
+    snags = sum(e["kind"] == "hub_snag" for r in ran for e in r.result["events"])
+    dist = sum(r.result["distance_m"] for r in ran)
+    assert (int(cell["trials"]), int(cell["errors"])) == (len(off), len(off) - len(ran))
+    assert int(cell["hub_snag_events"]) == snags
+    assert float(cell["hub_snags_per_10m"]) == pytest.approx(10.0 * snags / dist, abs=1e-4)
+    assert float(cell["planning_success"]) == 1.0  # no trial ended with a planning failure
+    assert [c["site"] for c in cells] == ["s3", "s3", "all"]  # only s3 ran with recovery OFF
+    assert "## Recovery OFF per cell: raw hub snags and planning success" in files.markdown.read_text()

@@ -9,7 +9,9 @@ mode is allowed, no wheel rises more than ``RoverSpec.conformable_feature_m`` be
 two poses or climbs a face taller than the step the rover climbs in its mode
 (``RoverSpec.step_climb_*_m``: a rise above it within two wheel diameters that holds a part
 steeper than ``RoverSpec.face_slope_deg`` over a wheel radius plus one pose step;
-``wheel_climb``) and no wheel drives under an overhang (``server.autonomy.hazards``).
+``wheel_climb``), no wheel drives under an overhang (``server.autonomy.hazards``) and no
+wheel hub comes closer to the mapped terrain than ``RoverSpec.hub_clearance_m``
+(``server.autonomy.hub_clearance``).
 
 With both modes, a pose the locked limbs can drive is driven in active suspension where the
 mode weights say it costs less (``driven_modes``; never with the fixed factor, which makes
@@ -34,6 +36,7 @@ import numpy as np
 from server.autonomy.energy_model import ModeCostGrid, fixed_cost_grid
 from server.autonomy.errors import InvalidInput
 from server.autonomy.hazards import OverhangConfig, overhang_steps
+from server.autonomy.hub_clearance import hub_offsets_m, hub_touch_reference
 from server.autonomy.mode_policy import DEFAULT_SINGLE_MODE, ModePolicy
 from server.autonomy.planner import motion_kernel as mk
 from server.autonomy.settle import Settler
@@ -140,6 +143,8 @@ class MotionChecker:
         m[mk.M_OH_MARGIN], m[mk.M_OH_DOWN_COS] = oh.free_margin_m, oh.down_cos
         m[mk.M_MAX_LAG] = MAX_LAG
         m[mk.M_WG_X0], m[mk.M_WG_Y0], m[mk.M_WG_RES] = self.cost_grid.params()
+        m[mk.M_HUB_CLEAR], m[mk.M_HUB_R] = spec.hub_clearance_m, spec.hub_radius_m
+        m[mk.M_HUB_OFF:mk.M_HUB_OFF + 4 * mk.HUB_PROBES] = hub_offsets_m(spec).reshape(-1)
         return m
 
     def verdict(self, s0: tuple[float, float, float], s1: tuple[float, float, float]) -> tuple[bool, float, str]:
@@ -255,6 +260,9 @@ class MotionChecker:
         if self._faces(c, self._step_limits(res.mode)).any():
             return MotionCheck(False, np.inf, poses, res,
                                "a wheel would climb a face taller than the step it can climb")
+        if hub_touch_reference(self.settler.lookup, res.wheel_centres_world, res.world_from_rover[:, :3, :3],
+                               poses.yaw, res.mode, self.spec) >= 0:
+            return MotionCheck(False, np.inf, poses, res, mk.FAILURE_TEXT[mk.F_HUB])
         return MotionCheck(True, self.cost_of(poses, res), poses, res)
 
     def check_batch(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:

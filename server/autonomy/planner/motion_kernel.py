@@ -12,7 +12,8 @@ failure:
    pose the locked limbs can drive is driven in active suspension where its weight there is
    the smaller, ``MotionChecker.driven_modes``): the parts of a settle
    that depend only on the wheels. Most rejected motions stop here or in 2.
-2. the rise, overhang and face tests, which read only the wheel contacts and modes;
+2. the rise, overhang and face tests, which read only the wheel contacts and modes, then the
+   hub clearance (``hub_touch``: probe spheres on each hub's axis against the ESDF);
 3. pass 2, only for motions that passed: the chassis (raise until free, upper limit), which
    is the costly part of a settle, then the mode-weighted cost: each pose's weight is read
    from the (2, nx, ny) grid ``wg`` of its mode at its nearest cell (``ModeCostGrid``; the
@@ -31,6 +32,7 @@ import numba
 import numpy as np
 
 from server.autonomy import settle_kernel as sk
+from server.autonomy.hub_clearance import HUB_PROBE_FRACTIONS
 from server.autonomy.jit import JIT
 
 # Motion parameters (float64 vector ``m``).
@@ -39,12 +41,16 @@ M_STEP_PASSIVE, M_STEP_ACTIVE, M_ACTIVE_W, M_POLICY = 6, 7, 8, 9
 M_OH_MIN_RISE, M_OH_PROBES, M_OH_MARGIN, M_OH_DOWN_COS, M_MAX_LAG = 10, 11, 12, 13, 14
 M_WG_X0, M_WG_Y0, M_WG_RES = 15, 16, 17
 """Placement of the mode-cost weight grid ``wg`` (``energy_model.ModeCostGrid``)."""
-M_COUNT = 18
+M_HUB_CLEAR, M_HUB_R, M_HUB_OFF = 18, 19, 20
+"""The hub test (``hub_clearance``): least clearance (-inf: off), hub radius, then the
+``HUB_PROBES`` probe offsets along R's y of wheel w at ``M_HUB_OFF + HUB_PROBES * w + q``."""
+HUB_PROBES = len(HUB_PROBE_FRACTIONS)
+M_COUNT = M_HUB_OFF + 4 * HUB_PROBES
 
 POLICY_BOTH, POLICY_PASSIVE, POLICY_ACTIVE = 0, 1, 2
 """``M_POLICY`` codes of ``ModePolicy`` BOTH, PASSIVE_ONLY, ACTIVE_ONLY."""
 
-F_ACTIVE_MODE, F_RISE, F_OVERHANG, F_FACE = 100, 101, 102, 103
+F_ACTIVE_MODE, F_RISE, F_OVERHANG, F_FACE, F_HUB = 100, 101, 102, 103, 104
 """Failure codes beyond the ``SettleReason`` codes (0-6) a failed pose gives."""
 
 FAILURE_TEXT = {
@@ -52,6 +58,7 @@ FAILURE_TEXT = {
     F_RISE: "wheel rise above the conformable feature height",
     F_OVERHANG: "overhang: a wheel would drive under it",
     F_FACE: "a wheel would climb a face taller than the step it can climb",
+    F_HUB: "a wheel hub would touch the terrain",
 }
 
 
@@ -191,6 +198,26 @@ def faces(c: Any, limit: Any, max_run: float, steep_rise: float, steep_run: floa
 
 
 @numba.njit(**JIT)
+def hub_touch(sdf: Any, shape: Any, strides: Any, p: Any, m: Any, centres: Any, rot: Any,
+              yaw: Any, driven: Any) -> int:
+    """``hub_clearance.hub_touch_reference``: the first pose where a hub probe's clearance is
+    below ``m[M_HUB_CLEAR]``, or -1."""
+    for k in range(centres.shape[0]):
+        if driven[k] == 1:  # active suspension levels the chassis: a level axle
+            ax, ay, az = -np.sin(yaw[k]), np.cos(yaw[k]), 0.0
+        else:
+            ax, ay, az = rot[k, 0, 1], rot[k, 1, 1], rot[k, 2, 1]
+        for w in range(4):
+            for q in range(HUB_PROBES):
+                off = m[M_HUB_OFF + HUB_PROBES * w + q]
+                d = sk.distance(sdf, shape, strides, p, centres[k, w, 0] + off * ax,
+                                centres[k, w, 1] + off * ay, centres[k, w, 2] + off * az)
+                if d - m[M_HUB_R] < m[M_HUB_CLEAR]:
+                    return k
+    return -1
+
+
+@numba.njit(**JIT)
 def _weight(wg: Any, m: Any, mode: int, x: float, y: float) -> float:
     """The cost weight of ``mode`` at (x, y): the nearest cell of ``wg``, clamped."""
     i = int(np.rint((x - m[M_WG_X0]) / m[M_WG_RES]))
@@ -251,6 +278,10 @@ def motion_verdict(sdf: Any, state: Any, shape: Any, strides: Any, rest: Any, un
     bad = faces(c, limit, m[M_MAX_RUN], m[M_STEEP_RISE], m[M_STEEP_RUN], int(m[M_MAX_LAG]))
     if bad >= 0:
         return False, np.inf, F_FACE, bad, n
+    if m[M_HUB_CLEAR] > -np.inf:
+        bad = hub_touch(sdf, shape, strides, p, m, centres, rot, yaw, driven)
+        if bad >= 0:
+            return False, np.inf, F_HUB, bad, n
     bz = np.empty(n)
     for k in range(n):  # pass 2: the chassis
         hl, ok = sk.raise_until_free(sdf, shape, strides, coarse, fine, p, x[k], y[k], rot[k], h_start[k], h_ext[k])

@@ -20,12 +20,13 @@ from server.campaign.conservatism.sampler import MotionSample
 MODES: tuple[str, ...] = ("passive", "active")
 """The two mobility modes every sample is judged and driven in."""
 
-REASONS: tuple[str, ...] = ("settle", "limb", "body", "overhang", "face", "step", "mode")
+REASONS: tuple[str, ...] = ("settle", "limb", "body", "overhang", "face", "step", "mode", "hub")
 """Rejection reasons: a wheel that finds no observed ground, a pose off the map or tilted past
 the planning limit (settle); the limb window (limb); no collision-free chassis height in the
 window (body); a wheel under an overhang (overhang); a face taller than the mode's step
 (face); a wheel rising more than the conformable feature between two poses (step); an
-active-suspension pose in a passive motion (mode)."""
+active-suspension pose in a passive motion (mode); a wheel hub closer to the mapped terrain
+than ``RoverSpec.hub_clearance_m`` (hub)."""
 
 REASON_OF_CODE: dict[int, str] = {
     int(SettleReason.UNOBSERVED): "settle",
@@ -38,6 +39,7 @@ REASON_OF_CODE: dict[int, str] = {
     mk.F_FACE: "face",
     mk.F_RISE: "step",
     mk.F_ACTIVE_MODE: "mode",
+    mk.F_HUB: "hub",
 }
 
 

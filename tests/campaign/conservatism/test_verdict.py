@@ -25,7 +25,7 @@ def step_checkers():  # type: ignore[no-untyped-def]
 
 def test_every_kernel_code_has_a_reason() -> None:
     codes = [int(r) for r in SettleReason if r != SettleReason.OK]
-    codes += [mk.F_ACTIVE_MODE, mk.F_RISE, mk.F_OVERHANG, mk.F_FACE]
+    codes += [mk.F_ACTIVE_MODE, mk.F_RISE, mk.F_OVERHANG, mk.F_FACE, mk.F_HUB]
     assert {reason_of(c) for c in codes} == set(REASONS)
     with pytest.raises(KeyError, match="code 999"):
         reason_of(999)
