@@ -28,11 +28,14 @@ KERNEL_SOURCES: Final[tuple[str, ...]] = (
     "keep_out_grid.py",
     "settle_kernel.py",
     "planner/motion_kernel.py",
+    "mapping/map_kernels.py",
+    "mapping/voxels.py",
 )
 """Paths under ``server/autonomy`` of every file whose code or constants a kernel compiles in."""
 
 KERNEL_MODULES: Final[frozenset[str]] = frozenset(
-    {"server.autonomy.settle_kernel", "server.autonomy.planner.motion_kernel"}
+    {"server.autonomy.settle_kernel", "server.autonomy.planner.motion_kernel",
+     "server.autonomy.mapping.map_kernels"}
 )
 """Modules whose ``@numba.njit(**JIT)`` functions get the dependency-aware cache key."""
 

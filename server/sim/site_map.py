@@ -32,6 +32,9 @@ from server.sim.survey import DEFAULT_STATION_SPACING_M, simulate_survey
 MAP_CACHE_VERSION = 2  # 2: survey tripods keep clear of the mission points
 MESH_FILE = "terrain_mesh.ply"
 SITE_IDS = (1, 2, 3)
+_STAGE_PREFIX = {"store": "integrate", "carve": "integrate", "surface_points": "esdf",
+                 "inside_mask": "esdf", "edt": "esdf", "normals": "esdf"}
+"""The build stage (``integrate_s`` or ``esdf_s``) each integrator timer stage belongs to."""
 
 
 def default_cache_root() -> Path:
@@ -120,6 +123,12 @@ def build_site_map(
         "integrate_cpu_s": c2 - c1,
         "esdf_cpu_s": c3 - c2,
         "map_cpu_s": c3 - c0,
+        # Parts of the three (wall and CPU s): the survey's ray casting, then the
+        # integrator's stages (its ``timer``).
+        "survey_cast_s": scan.cast_s,
+        "survey_cast_cpu_s": scan.cast_cpu_s,
+        **{f"{part}_{name}{unit}": integ.timer.times.get(f"{name}{unit}", 0.0)
+           for name, part in _STAGE_PREFIX.items() for unit in ("_s", "_cpu_s")},
     }
     tmap.metadata["timings_s"] = timings
     tmap.metadata["rays_cast"] = scan.rays_cast

@@ -32,6 +32,7 @@ class SurveyScan:
         station_index: (N,) int32 station of each return, non-decreasing.
         rays_cast: Rays cast in total (hits and misses).
         cast_s: Wall time spent ray casting (s).
+        cast_cpu_s: CPU time of this process (all threads) while ray casting (s).
     """
 
     station_origins: np.ndarray
@@ -39,10 +40,14 @@ class SurveyScan:
     station_index: np.ndarray
     rays_cast: int
     cast_s: float
+    cast_cpu_s: float = 0.0
 
     def station_points(self, s: int) -> np.ndarray:
         """(M, 3) returns of station ``s`` (a view: returns are stored station by station)."""
-        lo, hi = np.searchsorted(self.station_index, [s, s + 1])
+        # Search with the index's own dtype: a Python int list would make numpy convert the
+        # whole (N,) index to int64 at every call (0.26 s per station at 100 m).
+        key = np.array([s, s + 1], dtype=self.station_index.dtype)
+        lo, hi = np.searchsorted(self.station_index, key)
         return self.points[lo:hi]
 
 
@@ -153,14 +158,15 @@ def simulate_survey(
     dirs = scan_directions(spec)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))
     pts, idx = [], []
-    cast_s = 0.0
+    cast_s = cast_cpu_s = 0.0
     rays = np.empty((len(dirs), 6), dtype=np.float32)
     rays[:, 3:] = dirs
     for s, o in enumerate(stations):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         rays[:, :3] = o
         t = rc.cast_unit_rays(rays)
         cast_s += time.perf_counter() - t0
+        cast_cpu_s += time.process_time() - c0
         hit = t <= spec.max_range_m
         r = t[hit] + rng.normal(0.0, spec.range_noise_m, int(hit.sum()))
         p = (o + dirs[hit].astype(np.float64) * r[:, None]).astype(np.float32)
@@ -172,4 +178,5 @@ def simulate_survey(
         station_index=np.concatenate(idx),
         rays_cast=len(dirs) * len(stations),
         cast_s=cast_s,
+        cast_cpu_s=cast_cpu_s,
     )

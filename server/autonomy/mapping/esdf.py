@@ -1,7 +1,7 @@
 """Signed distance field of an inside/outside voxel grid, computed near the surface.
 
 Uses the ``edt`` package (exact anisotropic Euclidean distance transform, float32,
-multi-threaded) on x-y tiles, each cropped in z to the band that holds its surface, so no
+multi-threaded, multi-label) on x-y tiles, each cropped in z to the band that holds its surface, so no
 whole-height grid of distances is ever allocated. Distances are exact Euclidean distances
 between voxel centres, shifted by half a voxel so the zero level lies on the faces between
 inside and outside voxels, and truncated to ``truncation_m``.
@@ -26,14 +26,14 @@ def _change_layers(tile: np.ndarray) -> tuple[int, int] | None:
     return int(layers[0]), int(layers[-1])
 
 
-def _edt_band(
-    tile: np.ndarray, lo: int, hi: int, outside: bool, resolution_m: float, threads: int
-) -> np.ndarray:
-    """EDT over z in [lo, hi) of the outside (or inside) voxels of a tile."""
-    sub = np.logical_not(tile[:, :, lo:hi]) if outside else np.ascontiguousarray(tile[:, :, lo:hi])
+def _edt_band(tile: np.ndarray, lo: int, hi: int, resolution_m: float, threads: int) -> np.ndarray:
+    """Distance from each voxel of z in [lo, hi) of a tile to the nearest voxel centre of the
+    other label (outside -> inside, inside -> outside): one two-label EDT, exactly the two
+    binary EDTs' distances."""
+    labels = tile[:, :, lo:hi].view(np.uint8) + np.uint8(1)  # 1 outside, 2 inside
     aniso = (resolution_m, resolution_m, resolution_m)
-    # edt converts bool input to uint8 itself; handing it a uint8 view skips that copy.
-    return edt.edt(sub.view(np.uint8), anisotropy=aniso, parallel=threads).astype(np.float32, copy=False)
+    out = edt.edt(labels, anisotropy=aniso, black_border=False, parallel=threads)
+    return out.astype(np.float32, copy=False)
 
 
 def signed_distance(
@@ -46,11 +46,13 @@ def signed_distance(
 ) -> np.ndarray:
     """Truncated signed distance of a boolean inside mask (exact within the truncation).
 
-    Each x-y tile (plus a halo of the truncation) runs two EDTs: distances from outside
-    voxels to the nearest inside voxel centre over the band from the lowest surface up to the
-    highest surface plus the truncation, and distances from inside voxels to the nearest
-    outside voxel over the band from the lowest surface minus the truncation to the highest.
-    The nearest opposite voxel is always a boundary voxel, so both are exact.
+    Each x-y tile (plus a halo of the truncation) runs one two-label EDT over the band from
+    the lowest surface minus the truncation to the highest surface plus the truncation: the
+    distance from each outside voxel to the nearest inside voxel centre and from each inside
+    voxel to the nearest outside one. The nearest opposite voxel is always a boundary voxel,
+    so both are exact. (Until session 10 this was two binary EDTs, one per side, over bands
+    that together cover the same voxels; the distances are the same numbers.) A compiled pass
+    (``map_kernels.signed_from_edt``) then shifts, clips and signs them into the output.
 
     Args:
         inside: (nx, ny, nz) bool, True for voxels inside the terrain (solid).
@@ -69,6 +71,9 @@ def signed_distance(
         raise InvalidInput(f"inside must be a 3-D bool array, got {inside.dtype} {inside.shape}")
     if not (resolution_m > 0 and truncation_m > 0):
         raise InvalidInput("resolution_m and truncation_m must be positive")
+    # the compiled pass (numba): loaded when a map is built, not with terrain_map
+    from server.autonomy.mapping.map_kernels import signed_from_edt
+
     nx, ny, nz = inside.shape
     halo = int(math.ceil(truncation_m / resolution_m)) + 1
     trunc = np.float32(truncation_m)
@@ -82,30 +87,16 @@ def signed_distance(
             ax0, ax1 = max(0, x0 - halo), min(nx, x1 + halo)
             ay0, ay1 = max(0, y0 - halo), min(ny, y1 + halo)
             tile = inside[ax0:ax1, ay0:ay1, :]
-            core = (slice(x0 - ax0, x1 - ax0), slice(y0 - ay0, y1 - ay0))
-            dst = out[x0:x1, y0:y1, :]
             layers = _change_layers(tile)
             if layers is None:
-                dst[...] = np.where(tile[core], -trunc, trunc)
-                continue
-            first, last = layers
-            # Everything above the outside band is outside, everything below the inside band
-            # inside (no label change within the truncation there).
-            dst[...] = np.where(tile[core], -trunc, trunc)
-            # Terrain-like tiles (solid below, open above) need the outside band only above
-            # the lowest surface and the inside band only below the highest one.
-            terrain = bool(tile[:, :, first].all()) and not tile[:, :, last + 1].any()
-            lo = max(0, first - 1) if terrain else max(0, first - halo)
-            hi = min(nz, last + 2 + halo)
-            d = _edt_band(tile, lo, hi, True, resolution_m, threads)[core]
-            d -= off_out
-            np.minimum(d, trunc, out=d)
-            np.copyto(dst[:, :, lo:hi], d, where=~tile[core][:, :, lo:hi])
-            lo = max(0, first - halo)
-            hi = min(nz, last + 2) if terrain else min(nz, last + 2 + halo)
-            d = _edt_band(tile, lo, hi, False, resolution_m, threads)[core]
-            d -= off_in
-            np.minimum(d, trunc, out=d)
-            np.negative(d, out=d)
-            np.copyto(dst[:, :, lo:hi], d, where=tile[core][:, :, lo:hi])
+                lo = hi = 0  # no surface in the tile: +-trunc everywhere
+                dist = np.zeros((ax1 - ax0, ay1 - ay0, 0), dtype=np.float32)
+            else:
+                first, last = layers
+                # Above the band everything is outside, below it inside (no label change
+                # within the truncation there).
+                lo, hi = max(0, first - halo), min(nz, last + 2 + halo)
+                dist = _edt_band(tile, lo, hi, resolution_m, threads)
+            signed_from_edt(dist, tile, x0 - ax0, x1 - ax0, y0 - ay0, y1 - ay0, lo,
+                            out[x0:x1, y0:y1, :], trunc, off_out, off_in)
     return out

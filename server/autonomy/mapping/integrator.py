@@ -16,6 +16,7 @@ UNOBSERVED state either way.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -25,10 +26,11 @@ from scipy import ndimage
 from server.autonomy.errors import InvalidInput, MapBuildError
 from server.autonomy.mapping.esdf import signed_distance
 from server.autonomy.mapping.grid import GridSpec
-from server.autonomy.terrain_map import FREE, OCCUPIED, UNOBSERVED, TerrainMap
+from server.autonomy.mapping.stage_timer import StageTimer
+from server.autonomy.terrain_map import FREE, OCCUPIED, TerrainMap
 
-_RAY_CHUNK = 32768
 _SLAB = 64
+_THREADED_MIN_RAYS = 65536
 
 
 @dataclass(frozen=True)
@@ -94,78 +96,59 @@ def carve_free(
 ) -> None:
     """Mark the last ``carve_m`` of each beam FREE in ``flat_state`` (raveled, in place).
 
+    Samples every ``carve_step_voxels`` from the return back towards the origin, in float32
+    voxel units (compiled: ``map_kernels.carve_rays``), over ``params.threads`` threads.
+
     Args:
         flat_state: Raveled (nx ny nz,) uint8 state grid.
         grid: Its placement.
-        origins: (R, 3) scanner origins in G (m).
+        origins: (R, 3) scanner origins in G (m), or (3,) / (1, 3) for one scanner position.
         hits: (R, 3) returns in G (m).
         params: Carving length and step.
     """
-    nx, ny, nz = grid.shape
+    # the compiled loop (numba): loaded when rays are first integrated
+    from server.autonomy.mapping.map_kernels import carve_rays
+
     res = grid.resolution_m
     step = params.carve_step_voxels
     n_samples = int(np.ceil(params.carve_m / (res * step)))
     if n_samples == 0 or len(hits) == 0:
         return
-    org = np.asarray(grid.origin)
-    dims = np.array([nx, ny, nz], dtype=np.float32)
-    mult = (ny * nz, nz, 1)
-    itype = np.int32 if grid.voxels < 2**31 - 1 else np.int64
+    hits = np.ascontiguousarray(hits, dtype=np.float64).reshape(-1, 3)
+    origins = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
+    org = np.asarray(grid.origin, dtype=np.float64)
+    shape = np.asarray(grid.shape, dtype=np.int64)
     # Voxel units with +0.5, so that truncation of a non-negative value is the nearest centre.
-    steps = (np.float32(0.5) + np.float32(step) * np.arange(n_samples, dtype=np.float32))[None]
+    steps = np.float32(0.5) + np.float32(step) * np.arange(n_samples, dtype=np.float32)
+    bounds = np.linspace(0, len(hits), max(1, params.threads) + 1).astype(np.int64)
+    parts = [(int(lo), int(hi)) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True) if hi > lo]
 
-    def carve_chunk(s: int) -> None:
-        h = ((hits[s : s + _RAY_CHUNK] - org) / res + 0.5).astype(np.float32)
-        o = ((origins[s : s + _RAY_CHUNK] - org) / res + 0.5).astype(np.float32)
-        d = o - h
-        length = np.linalg.norm(d, axis=1)
-        d /= np.maximum(length, np.float32(1e-6))[:, None]
-        t = np.minimum(steps, length[:, None])  # (R, n) voxels back from the hit
-        # The segment is convex: an axis needs a per-sample check only if an end leaves the grid.
-        lo_ok = (h >= 0).all(axis=0) & (o >= 0).all(axis=0)
-        hi_ok = (h < dims).all(axis=0) & (o < dims).all(axis=0)
-        lin = np.zeros(t.shape, dtype=itype)
-        ok: np.ndarray | None = None
-        for a in range(3):
-            c = t * d[:, a : a + 1]
-            c += h[:, a : a + 1]
-            if not (lo_ok[a] and hi_ok[a]):
-                inb = (c >= 0) & (c < dims[a])
-                ok = inb if ok is None else ok & inb
-                np.clip(c, 0, dims[a] - 1, out=c)
-            ci = c.astype(itype)
-            if mult[a] != 1:
-                ci *= itype(mult[a])
-            lin += ci
-        flat_state[lin if ok is None else lin[ok]] = FREE
+    def carve(part: tuple[int, int]) -> None:
+        carve_rays(flat_state, hits, origins, org, res, steps, shape, part[0], part[1])
 
-    starts = range(0, len(hits), _RAY_CHUNK)
-    if len(starts) > 1 and params.threads > 1:
-        # numpy releases the GIL in these loops; every writer stores the same value (FREE).
-        with ThreadPoolExecutor(max_workers=params.threads) as ex:
-            list(ex.map(carve_chunk, starts))
+    if len(parts) > 1 and len(hits) >= _THREADED_MIN_RAYS:
+        # The kernel releases the GIL; every writer stores the same value (FREE).
+        with ThreadPoolExecutor(max_workers=len(parts)) as ex:
+            list(ex.map(carve, parts))
     else:
-        for s in starts:
-            carve_chunk(s)
+        carve((0, len(hits)))
 
 
-def _column_extent(state: np.ndarray, fill_window: int) -> tuple[np.ndarray, np.ndarray]:
+def _column_extent(
+    state: np.ndarray, fill_window: int, threads: int = 2
+) -> tuple[np.ndarray, np.ndarray]:
     """(kbot, ktop) of OCCUPIED voxels per column. A column without any takes the nearest
     such column's top, capped below its own lowest FREE voxel (so a scan shadow takes the
     ground of its surroundings but never rises into space that was seen to be empty)."""
+    # the compiled column scan (numba): loaded when a map is first finished
+    from server.autonomy.mapping.map_kernels import column_stats
+
     nx, ny, nz = state.shape
     ktop = np.empty((nx, ny), dtype=np.int32)
     kbot = np.empty((nx, ny), dtype=np.int32)
     kfree = np.empty((nx, ny), dtype=np.int32)  # lowest FREE voxel (nz if none)
     has = np.empty((nx, ny), dtype=bool)
-    for x0 in range(0, nx, _SLAB):
-        st = state[x0 : x0 + _SLAB]
-        occ = st == OCCUPIED
-        has[x0 : x0 + _SLAB] = occ.any(axis=2)
-        ktop[x0 : x0 + _SLAB] = nz - 1 - np.argmax(occ[:, :, ::-1], axis=2)
-        kbot[x0 : x0 + _SLAB] = np.argmax(occ, axis=2)
-        free = st == FREE
-        kfree[x0 : x0 + _SLAB] = np.where(free.any(axis=2), np.argmax(free, axis=2), nz)
+    _over_slabs(nx, threads, lambda x0, x1: column_stats(state, x0, x1, has, ktop, kbot, kfree))
     if not has.any():
         raise MapBuildError("no returns fell inside the map; check the cloud and the bounds")
     if not has.all():
@@ -181,7 +164,19 @@ def _column_extent(state: np.ndarray, fill_window: int) -> tuple[np.ndarray, np.
     return kbot, ktop
 
 
-def inside_mask(state: np.ndarray, fill_window: int = 41) -> np.ndarray:
+def _over_slabs(nx: int, threads: int, fn: Callable[[int, int], None]) -> None:
+    """Run ``fn(x0, x1)`` over x-slabs of ``_SLAB`` columns, on ``threads`` threads (the
+    compiled column scans release the GIL and write disjoint slabs)."""
+    slabs = [(x0, min(nx, x0 + _SLAB)) for x0 in range(0, nx, _SLAB)]
+    if threads > 1 and len(slabs) > 1:
+        with ThreadPoolExecutor(max_workers=threads) as ex:
+            list(ex.map(lambda s: fn(*s), slabs))
+    else:
+        for x0, x1 in slabs:
+            fn(x0, x1)
+
+
+def inside_mask(state: np.ndarray, fill_window: int = 41, threads: int = 2) -> np.ndarray:
     """Solid voxels (bool, same shape as ``state``), decided column by column.
 
     A voxel is solid unless it is FREE, and: it is below the column's lowest return, or the
@@ -190,21 +185,14 @@ def inside_mask(state: np.ndarray, fill_window: int = 41) -> np.ndarray:
     the columns with returns within ``fill_window`` columns (the nearest one if none), capped
     below their own lowest FREE voxel.
     """
-    nx, ny, nz = state.shape
-    kbot, _ = _column_extent(state, fill_window)
+    # the compiled column scan (numba): loaded when a map is first finished
+    from server.autonomy.mapping.map_kernels import inside_columns
+
+    state = np.ascontiguousarray(state)
+    kbot, _ = _column_extent(state, fill_window, threads)
+    kbot = np.ascontiguousarray(kbot, dtype=np.int32)
     inside = np.empty(state.shape, dtype=bool)
-    k_rev = np.arange(nz, dtype=np.int16)
-    kk = np.arange(nz, dtype=np.int32)[None, None, :]
-    for x0 in range(0, nx, _SLAB):
-        st_r = state[x0 : x0 + _SLAB, :, ::-1]  # top of the column first
-        idx = np.where(st_r != UNOBSERVED, k_rev, np.int16(-1))
-        np.maximum.accumulate(idx, axis=2, out=idx)  # nearest observed voxel at or above
-        above_occ = np.take_along_axis(st_r, np.maximum(idx, 0), axis=2) == OCCUPIED
-        above_occ &= idx >= 0
-        slab = above_occ[:, :, ::-1]
-        slab |= kk < kbot[x0 : x0 + _SLAB, :, None]
-        slab &= state[x0 : x0 + _SLAB] != FREE
-        inside[x0 : x0 + _SLAB] = slab
+    _over_slabs(state.shape[0], threads, lambda x0, x1: inside_columns(state, kbot, x0, x1, inside))
     return inside
 
 
@@ -228,6 +216,8 @@ class VoxelIntegrator:
         self._hit_n: list[np.ndarray] = []
         self.rays_integrated = 0
         self.rays_carved = 0
+        self.timer = StageTimer()
+        """Wall / CPU s of the build's stages: store, carve, then those of :meth:`finish`."""
 
     def add_rays(self, origins: np.ndarray, hits: np.ndarray) -> None:
         """Integrate rays from one scanner position (3,) or with per-ray origins (R, 3).
@@ -244,20 +234,23 @@ class VoxelIntegrator:
             raise InvalidInput(f"origins must be (3,) or {hits.shape}, got {org.shape}")
         if not (np.all(np.isfinite(hits)) and np.all(np.isfinite(org))):
             raise InvalidInput("ray origins or returns contain NaN or inf")
-        lin, ok = _linear_index(self.grid, self.grid.index_of(hits))
-        lin, hits = lin[ok], hits[ok]
-        self.rays_integrated += len(lin)
-        first = self._store_returns(lin, hits)
-        if org.ndim == 1:
-            carve_o = np.broadcast_to(org, (len(first), 3))
-        else:
-            first = np.arange(len(lin))
-            carve_o = org[ok]
-        self.rays_carved += len(first)
-        carve_free(self.state.reshape(-1), self.grid, carve_o, hits[first], self.params)
+        with self.timer.stage("store"):
+            lin, ok = _linear_index(self.grid, self.grid.index_of(hits))
+            lin, hits = lin[ok], hits[ok]
+            self.rays_integrated += len(lin)
+            first = self._store_returns(lin, hits)
+            if org.ndim == 1:
+                carve_o, carve_h = org[None], hits[first]  # one origin, one ray per voxel
+            else:
+                carve_o, carve_h = org[ok], hits
+            self.rays_carved += len(carve_h)
+        with self.timer.stage("carve"):
+            carve_free(self.state.reshape(-1), self.grid, carve_o, carve_h, self.params)
 
     def _store_returns(self, lin: np.ndarray, hits: np.ndarray) -> np.ndarray:
         """Keep per-voxel sums of the returns; returns the index of one return per voxel."""
+        if self.grid.voxels < 2**31 - 1:
+            lin = lin.astype(np.int32)  # the same unique voxels, sorted faster
         u, first, inv, n = np.unique(lin, return_index=True, return_inverse=True, return_counts=True)
         sums = np.stack([np.bincount(inv, hits[:, a], len(u)) for a in range(3)], axis=1)
         self._hit_lin.append(u)
@@ -313,20 +306,24 @@ class VoxelIntegrator:
         """
         t0 = time.perf_counter()
         flat = self.state.reshape(-1)
-        surf = self.surface_points(flat)
-        if column_free_m is not None:
-            self.carve_columns(column_free_m)
-        self._hit_lin, self._hit_sum, self._hit_n = [], [], []
+        timer = self.timer
+        with timer.stage("surface_points"):
+            surf = self.surface_points(flat)
+            if column_free_m is not None:
+                self.carve_columns(column_free_m)
+            self._hit_lin, self._hit_sum, self._hit_n = [], [], []
         window = 2 * int(round(self.params.truncation_m / self.grid.resolution_m)) + 1
-        inside = inside_mask(self.state, window)
-        sdf = signed_distance(
-            inside,
-            self.grid.resolution_m,
-            self.params.truncation_m,
-            threads=self.params.threads,
-            zero_offset_voxels=0.0,
-        )
-        del inside
+        with timer.stage("inside_mask"):
+            inside = inside_mask(self.state, window, self.params.threads)
+        with timer.stage("edt"):
+            sdf = signed_distance(
+                inside,
+                self.grid.resolution_m,
+                self.params.truncation_m,
+                threads=self.params.threads,
+                zero_offset_voxels=0.0,
+            )
+            del inside
         tmap = TerrainMap(
             resolution_m=self.grid.resolution_m,
             origin=np.asarray(self.grid.origin),
@@ -337,10 +334,11 @@ class VoxelIntegrator:
             surface_normals=np.zeros_like(surf),
             metadata=dict(metadata or {}),
         )
-        g = tmap.gradient(surf)
-        norm = np.linalg.norm(g, axis=1)
-        g[norm < 1e-9] = (0.0, 0.0, 1.0)
-        tmap.surface_normals = g / np.linalg.norm(g, axis=1, keepdims=True)
+        with timer.stage("normals"):
+            g = tmap.gradient(surf)
+            norm = np.linalg.norm(g, axis=1)
+            g[norm < 1e-9] = (0.0, 0.0, 1.0)
+            tmap.surface_normals = g / np.linalg.norm(g, axis=1, keepdims=True)
         counts = tmap.counts()
         tmap.metadata.update(
             {
