@@ -63,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
             cpu = out.get(key.removesuffix("_s") + "_cpu_s")
             print(f"{key:34s} {out[key]:8.2f} s wall" + ("" if cpu is None else f"  {cpu:8.2f} s CPU"))
         print(f"peak RSS {out['peak_rss_mb']:.0f} MB, {out['rays_cast']:,} rays, {out['returns']:,} returns")
+        print("peak RSS so far at the end of each stage (MB): " + ", ".join(
+            f"{k.removesuffix('_peak_rss_mb')} {v:.0f}" for k, v in out.items() if k.endswith("_peak_rss_mb")))
     if prof is not None:
         pstats.Stats(prof, stream=sys.stderr if args.json else sys.stdout).sort_stats("tottime").print_stats(args.top)
     sys.stdout.flush()

@@ -259,8 +259,11 @@ class TerrainMap:
 
     def counts(self) -> dict[str, int]:
         """Voxel counts per state."""
-        free = int(np.count_nonzero(self.state == FREE))
-        occ = int(np.count_nonzero(self.state == OCCUPIED))
+        free = occ = 0
+        for x0 in range(0, self.state.shape[0], 64):  # slabs: no grid-sized temporaries
+            slab = self.state[x0 : x0 + 64]
+            free += int(np.count_nonzero(slab == FREE))
+            occ += int(np.count_nonzero(slab == OCCUPIED))
         return {"unobserved": int(self.state.size) - free - occ, "free": free, "occupied": occ}
 
     # ----------------------------------------------------------------- DEMs

@@ -20,6 +20,7 @@ import numpy as np
 from server.autonomy.errors import InvalidInput, MapBuildError
 from server.autonomy.mapping.integrator import IntegratorParams, VoxelIntegrator, grid_for_points
 from server.autonomy.mapping.map_files import check_writable
+from server.autonomy.mapping.stage_timer import peak_rss_mb
 from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.terrain_map import TerrainMap
 from server.sim.raycast import MeshRaycaster
@@ -94,13 +95,15 @@ def build_site_map(
         site.vertices, site.triangles, site.size_m, spec.survey, spacing_m=spacing_m, seed=s,
         raycaster=rc, keep_clear_xy=mission_xy,
     )
+    del rc  # the mesh's BVH (about 0.4 GB at 100 m) is not needed past the survey
     t1, c1 = time.perf_counter(), time.process_time()
-    grid = grid_for_points(scan.points, params, (0.0, 0.0, site.size_m, site.size_m))
+    survey_rss = peak_rss_mb()
+    grid = grid_for_points(scan.bounds(), params, (0.0, 0.0, site.size_m, site.size_m))
     integ = VoxelIntegrator(grid, params)
+    n_returns = scan.n_returns
     for k, origin in enumerate(scan.station_origins):
-        integ.add_rays(origin, scan.station_points(k))
-    n_returns = len(scan.points)
-    scan.points = np.zeros((0, 3), np.float32)  # free the returns before the ESDF
+        integ.add_rays(origin, scan.station_returns[k])
+        scan.station_returns[k] = np.zeros((0, 3), np.float32)  # freed before the ESDF
     t2, c2 = time.perf_counter(), time.process_time()
     meta = {
         "source": "survey",
@@ -128,7 +131,8 @@ def build_site_map(
         "survey_cast_s": scan.cast_s,
         "survey_cast_cpu_s": scan.cast_cpu_s,
         **{f"{part}_{name}{unit}": integ.timer.times.get(f"{name}{unit}", 0.0)
-           for name, part in _STAGE_PREFIX.items() for unit in ("_s", "_cpu_s")},
+           for name, part in _STAGE_PREFIX.items() for unit in ("_s", "_cpu_s", "_peak_rss_mb")},
+        "survey_peak_rss_mb": survey_rss,
     }
     tmap.metadata["timings_s"] = timings
     tmap.metadata["rays_cast"] = scan.rays_cast

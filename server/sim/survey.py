@@ -24,31 +24,49 @@ DEFAULT_STATION_SPACING_M = 12.0
 
 @dataclass
 class SurveyScan:
-    """Returns of a survey.
+    """Returns of a survey, kept station by station (a map build frees each station's
+    returns once they are integrated, and no (N, 3) array of all of them is ever made).
 
     Attributes:
         station_origins: (S, 3) scanner centres in G (m).
-        points: (N, 3) float32 returns in G (m).
-        station_index: (N,) int32 station of each return, non-decreasing.
+        station_returns: S arrays (M_s, 3) float32, the returns of each station in G (m).
         rays_cast: Rays cast in total (hits and misses).
         cast_s: Wall time spent ray casting (s).
         cast_cpu_s: CPU time of this process (all threads) while ray casting (s).
     """
 
     station_origins: np.ndarray
-    points: np.ndarray
-    station_index: np.ndarray
+    station_returns: list[np.ndarray]
     rays_cast: int
     cast_s: float
     cast_cpu_s: float = 0.0
 
+    @property
+    def points(self) -> np.ndarray:
+        """(N, 3) float32 returns of all stations, station by station (a new array)."""
+        return np.concatenate([np.zeros((0, 3), np.float32), *self.station_returns])
+
+    @property
+    def station_index(self) -> np.ndarray:
+        """(N,) int32 station of each return of :attr:`points`, non-decreasing."""
+        return np.repeat(np.arange(len(self.station_returns), dtype=np.int32),
+                         [len(p) for p in self.station_returns])
+
+    @property
+    def n_returns(self) -> int:
+        return sum(len(p) for p in self.station_returns)
+
     def station_points(self, s: int) -> np.ndarray:
-        """(M, 3) returns of station ``s`` (a view: returns are stored station by station)."""
-        # Search with the index's own dtype: a Python int list would make numpy convert the
-        # whole (N,) index to int64 at every call (0.26 s per station at 100 m).
-        key = np.array([s, s + 1], dtype=self.station_index.dtype)
-        lo, hi = np.searchsorted(self.station_index, key)
-        return self.points[lo:hi]
+        """(M, 3) returns of station ``s``."""
+        return self.station_returns[s]
+
+    def bounds(self) -> np.ndarray:
+        """(2, 3) lowest and highest coordinates over all returns (G, m)."""
+        kept = [p for p in self.station_returns if len(p)]
+        if not kept:
+            raise InvalidInput("the survey has no returns; check the site and the stations")
+        return np.stack([np.min([p.min(axis=0) for p in kept], axis=0),
+                         np.max([p.max(axis=0) for p in kept], axis=0)])
 
 
 def scan_directions(spec: SurveyScannerSpec) -> np.ndarray:
@@ -157,11 +175,11 @@ def simulate_survey(
         raise InvalidInput("no survey station stands on the mesh; check the site bounds")
     dirs = scan_directions(spec)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5EED]))
-    pts, idx = [], []
+    pts = []
     cast_s = cast_cpu_s = 0.0
     rays = np.empty((len(dirs), 6), dtype=np.float32)
     rays[:, 3:] = dirs
-    for s, o in enumerate(stations):
+    for o in stations:
         t0, c0 = time.perf_counter(), time.process_time()
         rays[:, :3] = o
         t = rc.cast_unit_rays(rays)
@@ -171,11 +189,9 @@ def simulate_survey(
         r = t[hit] + rng.normal(0.0, spec.range_noise_m, int(hit.sum()))
         p = (o + dirs[hit].astype(np.float64) * r[:, None]).astype(np.float32)
         pts.append(p)
-        idx.append(np.full(len(p), s, dtype=np.int32))
     return SurveyScan(
         station_origins=stations,
-        points=np.concatenate(pts),
-        station_index=np.concatenate(idx),
+        station_returns=pts,
         rays_cast=len(dirs) * len(stations),
         cast_s=cast_s,
         cast_cpu_s=cast_cpu_s,

@@ -10,6 +10,7 @@ inside and outside voxels, and truncated to ``truncation_m``.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import edt
 import numpy as np
@@ -80,23 +81,30 @@ def signed_distance(
     off_out = np.float32(zero_offset_voxels * resolution_m)
     off_in = np.float32((1.0 - zero_offset_voxels) * resolution_m)
     out = np.empty(inside.shape, dtype=np.float32)
-    for x0 in range(0, nx, tile_voxels):
-        x1 = min(nx, x0 + tile_voxels)
-        for y0 in range(0, ny, tile_voxels):
-            y1 = min(ny, y0 + tile_voxels)
-            ax0, ax1 = max(0, x0 - halo), min(nx, x1 + halo)
-            ay0, ay1 = max(0, y0 - halo), min(ny, y1 + halo)
-            tile = inside[ax0:ax1, ay0:ay1, :]
-            layers = _change_layers(tile)
-            if layers is None:
-                lo = hi = 0  # no surface in the tile: +-trunc everywhere
-                dist = np.zeros((ax1 - ax0, ay1 - ay0, 0), dtype=np.float32)
-            else:
-                first, last = layers
-                # Above the band everything is outside, below it inside (no label change
-                # within the truncation there).
-                lo, hi = max(0, first - halo), min(nz, last + 2 + halo)
-                dist = _edt_band(tile, lo, hi, resolution_m, threads)
+    tiles = [(x0, min(nx, x0 + tile_voxels), y0, min(ny, y0 + tile_voxels))
+             for x0 in range(0, nx, tile_voxels) for y0 in range(0, ny, tile_voxels)]
+
+    def distances(t: tuple[int, int, int, int]) -> tuple[np.ndarray, int, np.ndarray]:
+        """The tile with its halo, the band's first layer and the band's EDT."""
+        x0, x1, y0, y1 = t
+        tile = inside[max(0, x0 - halo) : min(nx, x1 + halo), max(0, y0 - halo) : min(ny, y1 + halo), :]
+        layers = _change_layers(tile)
+        if layers is None:  # no surface in the tile: +-trunc everywhere
+            return tile, 0, np.zeros(tile.shape[:2] + (0,), dtype=np.float32)
+        # Above the band everything is outside, below it inside (no label change within the
+        # truncation there).
+        lo, hi = max(0, layers[0] - halo), min(nz, layers[1] + 2 + halo)
+        return tile, lo, _edt_band(tile, lo, hi, resolution_m, threads)
+
+    # The EDT holds the GIL, the compiled pass does not: a worker runs the next tile's EDT
+    # while this thread signs the current one.
+    with ThreadPoolExecutor(max_workers=1) as ex:
+        pending = ex.submit(distances, tiles[0])
+        for n, (x0, x1, y0, y1) in enumerate(tiles):
+            tile, lo, dist = pending.result()
+            if n + 1 < len(tiles):
+                pending = ex.submit(distances, tiles[n + 1])
+            ax0, ay0 = max(0, x0 - halo), max(0, y0 - halo)
             signed_from_edt(dist, tile, x0 - ax0, x1 - ax0, y0 - ay0, y1 - ay0, lo,
                             out[x0:x1, y0:y1, :], trunc, off_out, off_in)
     return out

@@ -249,13 +249,16 @@ class VoxelIntegrator:
 
     def _store_returns(self, lin: np.ndarray, hits: np.ndarray) -> np.ndarray:
         """Keep per-voxel sums of the returns; returns the index of one return per voxel."""
+        # the compiled hash pass (numba): loaded when rays are first integrated
+        from server.autonomy.mapping.map_kernels import voxel_sums
+
         if self.grid.voxels < 2**31 - 1:
-            lin = lin.astype(np.int32)  # the same unique voxels, sorted faster
-        u, first, inv, n = np.unique(lin, return_index=True, return_inverse=True, return_counts=True)
-        sums = np.stack([np.bincount(inv, hits[:, a], len(u)) for a in range(3)], axis=1)
+            lin = lin.astype(np.int32)  # sorts faster; 32 instead of 40 bytes per voxel kept
+        order = np.argsort(lin, kind="stable")
+        u, first, n, sums = voxel_sums(lin, np.ascontiguousarray(hits, dtype=np.float64), order)
         self._hit_lin.append(u)
         self._hit_sum.append(sums)
-        self._hit_n.append(n)
+        self._hit_n.append(n.astype(np.int32))
         return first
 
     def add_returns(self, hits: np.ndarray) -> None:

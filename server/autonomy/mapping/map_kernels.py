@@ -125,3 +125,31 @@ def signed_from_edt(
                 if lo <= k < hi:
                     v = min(dist[i, j, k - lo] - (fi if ins else fo), t)
                 dst[i - cx0, j - cy0, k] = -v if ins else v
+
+
+@numba.njit(**JIT)
+def voxel_sums(
+    lin: np.ndarray, hits: np.ndarray, order: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """The distinct voxel ids of ``lin`` (R,) in increasing order, the index of the first
+    return in each, the number of returns in each and the sums (float64, in return order,
+    from 0.0) of their ``hits`` (R, 3): what ``np.unique(..., return_index=True,
+    return_counts=True)`` and ``np.bincount`` gave. ``order`` is a stable argsort of ``lin``."""
+    n = lin.shape[0]
+    ids = np.empty(n, dtype=lin.dtype)
+    first = np.empty(n, dtype=np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    sums = np.zeros((n, 3), dtype=np.float64)
+    m = -1
+    for k in range(n):
+        i = order[k]
+        if m < 0 or lin[i] != ids[m]:
+            m += 1
+            ids[m] = lin[i]
+            first[m] = i  # the stable sort puts the lowest index of a voxel first
+        count[m] += 1
+        sums[m, 0] += hits[i, 0]
+        sums[m, 1] += hits[i, 1]
+        sums[m, 2] += hits[i, 2]
+    m += 1
+    return ids[:m], first[:m], count[:m], sums[:m]

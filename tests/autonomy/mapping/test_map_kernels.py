@@ -79,3 +79,20 @@ def test_signed_distance_is_the_two_edt_distance(offset: float, tile: int) -> No
     old = legacy.signed_distance(inside, 0.05, 0.5, tile_voxels=tile, zero_offset_voxels=offset)
     assert np.count_nonzero(np.abs(old) < 0.5) > 100_000
     np.testing.assert_array_equal(new, old)
+
+
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 5000), span=st.integers(1, 10**9))
+@settings(max_examples=30, deadline=None)
+def test_voxel_sums_are_numpys_unique_and_bincount(seed: int, n: int, span: int) -> None:
+    from server.autonomy.mapping.map_kernels import voxel_sums
+
+    rng = np.random.default_rng(seed)
+    lin = rng.integers(0, span, n).astype(np.int64 if seed % 2 else np.int32)
+    hits = rng.normal(0.0, 30.0, (n, 3))
+    u, first, count, sums = voxel_sums(lin, hits, np.argsort(lin, kind="stable"))
+    ru, rfirst, rinv, rcount = np.unique(lin, return_index=True, return_inverse=True, return_counts=True)
+    rsums = np.stack([np.bincount(rinv, hits[:, a], len(ru)) for a in range(3)], axis=1)
+    np.testing.assert_array_equal(u, ru)
+    np.testing.assert_array_equal(first, rfirst)
+    np.testing.assert_array_equal(count, rcount)
+    np.testing.assert_array_equal(sums, rsums)  # the same additions in the same order
