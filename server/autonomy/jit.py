@@ -28,6 +28,7 @@ KERNEL_SOURCES: Final[tuple[str, ...]] = (
     "keep_out_grid.py",
     "settle_kernel.py",
     "planner/motion_kernel.py",
+    "hub_clearance.py",
     "mapping/map_kernels.py",
     "mapping/voxels.py",
 )
