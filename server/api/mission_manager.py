@@ -27,6 +27,7 @@ from server.api.store import Store, wire
 from server.autonomy.errors import InvalidInput
 from server.autonomy.navigator_types import PlanReason
 from server.autonomy.path import PlannedPath
+from server.autonomy.recovery import KeepOut
 from server.mission.config import MissionConfig
 from server.mission.messages import LiveMessage, NewPlan, PlanEvent, PlanProgress, Telemetry
 from server.mission.plan_options import PlanOptions
@@ -109,11 +110,14 @@ class MissionManager:
         return site_id
 
     def _check_goals(self, site_id: int, goals: list[Goal], modes: int,
-                     single_mode: str = MissionConfig.single_mode) -> None:
+                     single_mode: str = MissionConfig.single_mode,
+                     start: tuple[float, float, float] | None = None,
+                     keep_outs: tuple[KeepOut, ...] = ()) -> None:
         if len(goals) > self.settings.max_goals:
             raise InvalidInput(f"{len(goals)} goals given; at most {self.settings.max_goals} "
                                "are allowed (ROVER_MAX_GOALS)")
-        self.site_maps.check_goals(site_id, goals, modes=modes, single_mode=single_mode)
+        self.site_maps.check_goals(site_id, goals, modes=modes, single_mode=single_mode,
+                                   start=start, keep_outs=keep_outs)
 
     def _check_plan_time(self, plan_time_s: float) -> None:
         lo, hi = self.settings.plan_time_min_s, self.settings.plan_time_max_s
@@ -167,8 +171,9 @@ class MissionManager:
         start: tuple[float, float, float] | None = None,
         options: PlanOptions | None = None,
         seed: int = 0,
+        keep_outs: tuple[KeepOut, ...] = (),
     ) -> tuple[int, PlannedPath]:
-        """Plan start -> goals in the worker (blocking: call off the event loop).
+        """Plan start -> goals around ``keep_outs`` in the worker (blocking: call off the event loop).
 
         Returns:
             (stored plan id, the path); the path becomes the current plan.
@@ -182,15 +187,16 @@ class MissionManager:
         if not goals:
             raise InvalidInput("no goals to plan to: add at least one goal")
         self._check_plan_time(options.plan_time_s)
-        self._check_goals(site_id, goals, options.modes, options.single_mode)
         if start is None:
             start = self.site_maps.suggested_start(site_id)
         self.site_maps.check_goals(site_id, [Goal(*start)], what="start", modes=options.modes,
-                                   single_mode=options.single_mode)
+                                   single_mode=options.single_mode, keep_outs=keep_outs)
+        # After the start: a refused goal's message names the nearest point reachable from it.
+        self._check_goals(site_id, goals, options.modes, options.single_mode, start, keep_outs)
         job = PlanJob(
             site_id=site_id, seed=self.settings.seed, size_m=self.settings.site_size_m,
             start=start, goals=tuple(g.as_tuple() for g in goals), options=options,
-            plan_seed=seed,
+            plan_seed=seed, keep_outs=keep_outs,
         )
         with self._lock:
             self._progress, self._planning = [], True
@@ -204,7 +210,7 @@ class MissionManager:
         request = {"site_id": site_id, "map_seed": self.settings.seed,
                    "size_m": self.settings.site_size_m, "start": list(start),
                    "goals": [list(g.as_tuple()) for g in goals], **options.to_dict(),
-                   "seed": seed}
+                   "seed": seed, **({"keep_outs": [k.to_dict() for k in keep_outs]} if keep_outs else {})}
         plan_id = self.store.save_plan(request, wire(path))
         with self._lock:
             self._plan = path

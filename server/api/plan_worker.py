@@ -18,6 +18,7 @@ from typing import Any
 from server.api.errors import Unavailable
 from server.autonomy.errors import EuropaNavError
 from server.autonomy.path import PlannedPath
+from server.autonomy.recovery import KeepOut
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.childproc import Channel, Child, ChildCrashed, ChildTimeout, describe_exit, serve
 from server.mission.messages import PlanProgress
@@ -42,6 +43,7 @@ class PlanJob:
         options: How to plan (planner, budget, modes); the budget means what it means in a
             mission (``PlanOptions.budget``).
         plan_seed: The planner's seed.
+        keep_outs: Keep-out pillars the plan avoids (``Planner.plan(keep_outs=...)``).
     """
 
     site_id: int
@@ -51,6 +53,7 @@ class PlanJob:
     goals: tuple[tuple[float, ...], ...]
     options: PlanOptions
     plan_seed: int
+    keep_outs: tuple[KeepOut, ...] = ()
 
     @property
     def time_s(self) -> float:
@@ -63,18 +66,26 @@ def _serve_plans(channel: Channel) -> None:
     # ompl, open3d and the simulator's map builder load in the worker only, never in the
     # web process (which imports this module): heavy optional dependencies.
     from server.autonomy.planner import Planner
+    from server.autonomy.planner.map_layers import hold_map_graph
     from server.sim.site_map import load_or_build_site_map
 
     # One map and its Planner (settle lookup, stand layer, lattice graphs) kept: a later
     # plan on the site reuses what the first one built.
     planners: dict[tuple[int, int, float], Any] = {}
+    held: set[tuple[Any, ...]] = set()  # (map, mode options) whose stored lattice graph a Planner holds
 
     def plan(job: PlanJob) -> dict[str, Any]:
         key = (job.site_id, job.seed, job.size_m)
         if key not in planners:
             planners.clear()  # keep one map in memory
+            held.clear()
             planners[key] = Planner(load_or_build_site_map(job.site_id, job.seed, job.size_m), DEFAULT_SPEC)
         o = job.options
+        if (key, o.modes, o.single_mode, o.mode_cost) not in held:
+            # The map's lattice graph for these options: stored with the map (the site worker
+            # built the default options' one when it loaded the map), read once per Planner.
+            hold_map_graph(planners[key], o.modes, o.single_mode, mode_costs_for(o.mode_cost))
+            held.add((key, o.modes, o.single_mode, o.mode_cost))
         time_s, max_motions = o.budget()
         planner = planners[key]
         t0 = time.perf_counter()
@@ -84,7 +95,7 @@ def _serve_plans(channel: Channel) -> None:
             start=job.start, goals=list(job.goals), planner=o.planner, time_s=time_s,
             modes=o.modes, stop_at_first=o.stop_at_first, seed=job.plan_seed,
             single_mode=o.single_mode, lattice_fallback=True, max_motions=max_motions,
-            mode_costs=mode_costs_for(o.mode_cost),
+            mode_costs=mode_costs_for(o.mode_cost), keep_outs=job.keep_outs,
         )
         return path.to_dict()
 

@@ -72,6 +72,17 @@ class GoalModel(_Strict):
     yaw_rad: Angle | None = None
 
 
+class KeepOutRequest(_Strict):
+    """A keep-out a plan avoids: a vertical pillar in G (e.g. one the navigator placed, as a
+    mission's telemetry shows it); a goal inside it is refused with the nearest reachable point."""
+
+    x: Coordinate
+    y: Coordinate
+    radius_m: float = Field(..., gt=0.0, le=10.0, description="pillar radius (m)")
+    z_top_m: float = Field(..., ge=-1000.0, le=1000.0, description="top of the pillar in G (m)")
+    kind: str = Field("", max_length=64, description="what placed it (e.g. hub_snag)")
+
+
 class PlanOptionsModel(_Strict):
     """How a plan is made; the same options, defaults and meaning in Plan and Execute."""
 
@@ -104,6 +115,9 @@ class PlanRequest(PlanOptionsModel):
     start: StartModel | None = Field(default=None, description="default: the site's suggested start")
     goals: list[GoalModel] = Field(..., min_length=1)
     seed: Seed = 0
+    keep_outs: list[KeepOutRequest] = Field(
+        default_factory=list, max_length=64,
+        description="keep-out pillars the plan avoids (a local patch of the map, not a copy)")
 
 
 class PathPoseModel(BaseModel):

@@ -142,12 +142,16 @@ class SiteMaps:
     # ---- validation -----------------------------------------------------------------------
     def check_goals(self, site_id: int, goals: list[Goal], what: str = "goal",
                     modes: int = PlanOptions.modes,
-                    single_mode: str = PlanOptions.single_mode) -> None:
+                    single_mode: str = PlanOptions.single_mode,
+                    start: tuple[float, float, float] | None = None,
+                    keep_outs: tuple[Any, ...] = ()) -> None:
         """Raise a 422-class error if a goal is off the site, off the map or cannot settle.
 
-        The settle check is the planner's own (``settle_endpoint``, in the site worker), so a
-        goal accepted here is one the planner accepts; its message gives the reason and the
-        nearest settleable pose within 1 m.
+        The settle check is the planner's own (``settle_endpoint``, in the site worker, with
+        the keep-outs as the plan sees them), so a goal accepted here is one the planner
+        accepts; its message gives the reason and, given the plan's ``start`` and the default
+        mode options, the nearest point reachable from the start on the map's lattice graph
+        (``planner.goal_reach``), else the nearest settleable pose within 1 m.
 
         Raises:
             OutsideMap: a goal lies outside [0, size_m]^2 or the map's bounds.
@@ -161,7 +165,8 @@ class SiteMaps:
         self.ensure_map(site_id)
         self.worker.ask(SiteRequest("goals", self._key(site_id),
                                     goals=tuple((g.x, g.y, g.yaw_rad) for g in goals),
-                                    what=what, modes=modes, single_mode=single_mode))
+                                    what=what, modes=modes, single_mode=single_mode,
+                                    start=start, keep_outs=tuple(keep_outs)))
 
     def close(self) -> None:
         """Stop the site worker."""

@@ -5,7 +5,9 @@ site): it asks this worker, a :class:`server.childproc.Child`, and gets small an
 (:class:`SiteInfo`, :class:`MapInfo`, an ``Elevation``, a terrain mesh) or the engine's typed
 error (``OutsideMap``, ``GoalNotTraversable``, ...) with its message. The worker keeps the maps
 it loaded (``server.sim.site_map.load_or_build_site_map``, the cache the mission and planning
-processes read) and one Settler per map. This module is imported by the web process and by the
+processes read) and one Settler per map; when it loads a map it also makes the planner's
+layers ready for the default plan options (``planner.map_layers``: the stand layer and the
+lattice graph, stored with the map), so no plan request builds them. This module is imported by the web process and by the
 spawned child: it stays light at import time.
 Frames: the world frame G, z up; a site spans x, y in [0, size_m] (m).
 """
@@ -21,6 +23,7 @@ from server.autonomy.errors import EuropaNavError
 from server.autonomy.mapping.dem_map import observed_dem_mesh
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.childproc import Channel, Child, ChildCrashed, ChildTimeout, describe_exit, serve
+from server.mission.plan_options import PlanOptions
 
 STOP_GRACE_S = 5.0
 """Seconds the worker may take to end once told to stop, before it is killed."""
@@ -83,6 +86,9 @@ class SiteRequest:
         what: "goals": what the poses are called in errors ("goal", "start").
         modes, single_mode: "goals": the planner's mode options (``PlanOptions``).
         resolution_m: "elevation": grid spacing (m).
+        start: "goals": the plan's start (x, y, yaw); a refused goal's message then names the
+            nearest point reachable from it (default mode options only: the stored graph's).
+        keep_outs: "goals": keep-out pillars (``recovery.KeepOut``) the plan avoids.
     """
 
     kind: str
@@ -92,6 +98,8 @@ class SiteRequest:
     modes: int = 2
     single_mode: str = "active"
     resolution_m: float = TERRAIN_RESOLUTION_M
+    start: tuple[float, float, float] | None = None
+    keep_outs: tuple[Any, ...] = ()
 
 
 KINDS = ("site", "map", "goals", "elevation", "terrain")
@@ -102,21 +110,48 @@ def _serve_sites(channel: Channel) -> None:
     # open3d, trimesh, numba and ompl (the map builder, the site generator and the planner's
     # endpoint checks) load in the worker only, never in the web process: heavy dependencies.
     from server.autonomy.planner.endpoints import settle_endpoint
+    from server.autonomy.planner.goal_reach import nearest_reachable
+    from server.autonomy.planner.map_layers import prepare_map_layers
+    from server.autonomy.planner.motion import MotionChecker
     from server.autonomy.planner.sampler import StateValidity
+    from server.autonomy.planner.traversability import patch_for_keep_outs
     from server.autonomy.settle import Settler
     from server.sim.site_map import load_or_build_site_map
     from server.sim.sites import generate_site
 
     maps: dict[SiteKey, Any] = {}
     settlers: dict[SiteKey, Any] = {}
+    graphs: dict[SiteKey, Any] = {}  # the map's lattice graph for the default plan options
     sites: dict[SiteKey, SiteInfo] = {}
 
     def terrain_map(key: SiteKey) -> Any:
         if key not in maps:
             maps.clear()  # keep one map in memory
             settlers.clear()
+            graphs.clear()
             maps[key] = load_or_build_site_map(key.site_id, key.seed, key.size_m)
+            settlers[key] = Settler(maps[key], DEFAULT_SPEC)
+            # The planner's layers for the default plan options (the stand layer and the
+            # lattice graph), stored with the map once: no plan builds them.
+            _, graphs[key] = prepare_map_layers(settlers[key], PlanOptions.modes, PlanOptions.single_mode)
         return maps[key]
+
+    def reach(key: SiteKey, req: SiteRequest, settler: Any, validity: Any) -> Any:
+        """(x, y) -> the nearest point reachable from the request's start, or None."""
+        graph = graphs.get(key)
+        default = (req.modes, req.single_mode) == (PlanOptions.modes, PlanOptions.single_mode)
+        start = req.start
+        if start is None or graph is None or not default:
+            return None
+        checker = MotionChecker(settler, req.modes, single_mode=req.single_mode)
+        held: list[Any] = []
+
+        def nearest(x: float, y: float) -> Any:
+            if not held:
+                held.append(patch_for_keep_outs(graph, validity, checker) if settler.keep_outs else graph)
+            return nearest_reachable(held[0], checker, start, x, y)
+
+        return nearest
 
     def answer(req: SiteRequest) -> Any:
         key = req.key
@@ -140,11 +175,12 @@ def _serve_sites(channel: Channel) -> None:
         if req.kind == "terrain":
             e = tmap.elevation(max(TERRAIN_RESOLUTION_M, tmap.resolution_m))
             return TerrainMesh(*observed_dem_mesh(e.heights, e.resolution_m, (e.x0, e.y0)))
-        if key not in settlers:
-            settlers[key] = Settler(tmap, DEFAULT_SPEC)
-        validity = StateValidity(settlers[key], req.modes, single_mode=req.single_mode)
+        settler = settlers[key].with_keep_outs(req.keep_outs) if req.keep_outs else settlers[key]
+        validity = StateValidity(settler, req.modes, single_mode=req.single_mode)
+        near = reach(key, req, settler, validity)
         for i, (x, y, yaw) in enumerate(req.goals):
-            settle_endpoint(validity, f"{req.what} {i}", x, y, yaw, 0.0 if yaw is None else yaw)
+            settle_endpoint(validity, f"{req.what} {i}", x, y, yaw, 0.0 if yaw is None else yaw,
+                            reach=near)
         return None
 
     serve(channel, answer)

@@ -1,4 +1,8 @@
-"""``rover bench map``: survey + ESDF wall time and peak RSS, the stand layer, query rates.
+"""``rover bench map``: survey + ESDF wall time and peak RSS, the planner's layers, query rates.
+
+The planner's per-map layers (the stand layer, ``stand_layer_*``; the lattice graph for the
+default plan options, ``lattice_graph_*``) are built after the map in the same process; the
+``planner_layers_*_over_map`` ratios are their CPU time and peak RSS against the map build's.
 
 The map is built in a fresh (spawned) child process that reads the site mesh, so its peak RSS
 (``ru_maxrss``) covers the survey and the ESDF only, not the site generator. JSON on stdout.
@@ -17,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from server.autonomy.errors import EuropaNavError
+from server.autonomy.mode_policy import DEFAULT_MODES, DEFAULT_SINGLE_MODE
 from server.autonomy.rover_spec import DEFAULT_SPEC
 from server.campaign.provenance import provenance
 from server.childproc import Channel, run_in_child
@@ -83,6 +88,7 @@ def _child(channel: Channel, mesh_path: str, args: dict[str, Any]) -> dict[str, 
         **site_map_summary(build.tmap),
     }
     result.update(_stand_layer_cost(build.tmap))
+    result.update(_lattice_graph_cost(build.tmap, result))
     result.update(_query_rates(build.tmap, args["queries"], args["seed"]))
     return result  # the child then ends with os._exit: open3d can crash at interpreter exit
 
@@ -108,6 +114,40 @@ def _stand_layer_cost(tmap: Any) -> dict[str, Any]:
         "stand_layer_bytes": layer.nbytes,
         "stand_layer_standable_fraction": float(layer.stand_mask().mean()),
         "peak_rss_with_layer_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    }
+
+
+def _lattice_graph_cost(tmap: Any, result: dict[str, Any]) -> dict[str, Any]:
+    """Time, size and memory of the map's lattice graph for the default plan options (built
+    once per map and stored with it, ``planner.map_layers``), and the planner layers' share
+    of the map build (stand layer + graph CPU over the map's CPU; peak RSS over the map's)."""
+    # the planner and the compiled motion check (numba, ompl): in the measured child only
+    from server.autonomy.planner.lattice_seed import LatticeConfig
+    from server.autonomy.planner.map_layers import map_bounds
+    from server.autonomy.planner.motion import MotionChecker
+    from server.autonomy.planner.sampler import StateValidity
+    from server.autonomy.planner.traversability import build_traversability_graph
+    from server.autonomy.settle import Settler
+
+    settler = Settler(tmap, DEFAULT_SPEC)
+    validity = StateValidity(settler, DEFAULT_MODES, single_mode=DEFAULT_SINGLE_MODE)
+    checker = MotionChecker(settler, DEFAULT_MODES, single_mode=DEFAULT_SINGLE_MODE)
+    checker.check_batch(np.zeros((1, 3)), np.zeros((1, 3)))  # load (or compile) the motion kernel
+    checker.motions_checked = 0
+    t0, c0 = time.perf_counter(), time.process_time()
+    graph = build_traversability_graph(validity, checker, map_bounds(settler), LatticeConfig().graph)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    adj = graph.adjacency
+    nbytes = int(graph.poses.nbytes + adj.data.nbytes + adj.indices.nbytes + adj.indptr.nbytes
+                 + (0 if graph.active is None else graph.active.nbytes))
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return {
+        "lattice_graph_s": wall, "lattice_graph_cpu_s": cpu, "lattice_graph_nodes": graph.node_count,
+        "lattice_graph_edges": graph.edge_count, "lattice_graph_motions_checked": checker.motions_checked,
+        "lattice_graph_bytes": nbytes, "peak_rss_with_graph_mb": rss,
+        "lattice_graph_cpu_over_map_cpu": cpu / result["map_cpu_s"],
+        "planner_layers_cpu_over_map_cpu": (cpu + result["stand_layer_cpu_s"]) / result["map_cpu_s"],
+        "planner_layers_peak_rss_over_map": rss / result["peak_rss_mb"],
     }
 
 

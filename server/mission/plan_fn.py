@@ -37,6 +37,7 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
     # The planner loads ompl: only a process that plans pays for it.
     from server.autonomy.planner import Planner
     from server.autonomy.planner.endpoints import nearest_settleable
+    from server.autonomy.planner.map_layers import hold_map_graph
     from server.autonomy.planner.sampler import StateValidity
 
     cache: dict[str, Any] = {"key": None, "planner": None, "n": 0}
@@ -55,6 +56,8 @@ def make_plan_fn(spec: RoverSpec, cfg: MissionConfig) -> Callable[..., PlannedPa
             cache["planner"] = None
             cache["planner"] = Planner(tmap, spec)
             cache["key"] = id(tmap)
+            if cfg.map_kind == "global":  # the map's stored lattice graph (none is built here)
+                hold_map_graph(cache["planner"], cfg.modes, cfg.single_mode, mode_costs, build=False)
         keep_outs = tuple(keep_outs)
         key = (id(tmap), keep_outs)
         cache["n"] += 1

@@ -63,3 +63,25 @@ def test_query_rates_are_measured() -> None:
     r = _query_rates(m, 20000, seed=0)
     assert set(r) >= {"distance_uniform_mqps", "distance_near_surface_mqps", "gradient_uniform_mqps"}
     assert all(v > 0 for v in r.values())
+
+
+def test_bench_map_reports_the_lattice_graph_under_new_keys() -> None:
+    from server.autonomy.planner.lattice_seed import LatticeConfig
+    from server.autonomy.planner.map_layers import prepare_map_layers
+    from server.autonomy.rover_spec import DEFAULT_SPEC
+    from server.autonomy.settle import Settler
+    from server.cli.bench_map_cmd import _lattice_graph_cost
+    from tests.autonomy.planner.test_lattice_seed import _wall_map
+
+    tmap = _wall_map()
+    keys = _lattice_graph_cost(tmap, {"map_cpu_s": 2.0, "stand_layer_cpu_s": 0.5, "peak_rss_mb": 100.0})
+    _, graph = prepare_map_layers(Settler(tmap, DEFAULT_SPEC))
+    assert graph is None  # a map without a cache folder: nothing stored (the bench builds it apart)
+    assert keys["lattice_graph_nodes"] > 0 and keys["lattice_graph_edges"] > 0
+    # Every node's drive and two turns were checked (minus the drives off the grid).
+    assert keys["lattice_graph_nodes"] * 2 < keys["lattice_graph_motions_checked"] <= keys["lattice_graph_nodes"] * 3
+    assert keys["lattice_graph_bytes"] >= keys["lattice_graph_nodes"] * 3 * 8
+    assert keys["lattice_graph_cpu_over_map_cpu"] == keys["lattice_graph_cpu_s"] / 2.0
+    assert keys["planner_layers_cpu_over_map_cpu"] == (keys["lattice_graph_cpu_s"] + 0.5) / 2.0
+    assert keys["planner_layers_peak_rss_over_map"] == keys["peak_rss_with_graph_mb"] / 100.0
+    assert LatticeConfig().graph.spacing_m == 0.5  # the graph the lattice fallback searches

@@ -41,3 +41,29 @@ def test_bad_pose_and_outside_goal_exit_with_code_2(map_dir: Path, capsys: pytes
     assert "x,y,yaw" in capsys.readouterr().err
     assert run(["plan", "--map", str(map_dir), "--start", "1.2,3.5,0", "--goal", "50,5", "--time", "0.5"]) == 2
     assert "outside the map" in capsys.readouterr().err
+
+
+def test_a_goal_inside_a_keep_out_exits_2_with_the_nearest_reachable_point(
+        map_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import re
+
+    # --lattice-fallback builds the map's lattice graph once and stores it with the map files.
+    assert run(["plan", "--map", str(map_dir), "--start", "1.2,3.5,0", "--goal", "5.8,3.5",
+                "--time", "1", "--lattice-fallback", "--stop-at-first", "--json"]) == 0
+    capsys.readouterr()
+    assert list(map_dir.glob("lattice_graph_*.npz"))
+    code = run(["plan", "--map", str(map_dir), "--start", "1.2,3.5,0", "--goal", "5.8,3.5",
+                "--keep-out", "5.8,3.5,0.4", "--time", "1"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "inside the keep-out at (5.80, 3.50), radius 0.40 m" in err, err
+    m = re.search(r"nearest reachable point is \((-?[\d.]+), (-?[\d.]+), yaw", err)
+    assert m is not None, err
+    point = f"{m.group(1)},{m.group(2)}"
+    assert run(["plan", "--map", str(map_dir), "--start", "1.2,3.5,0", "--goal", point,
+                "--keep-out", "5.8,3.5,0.4", "--time", "1", "--stop-at-first", "--lattice-fallback",
+                "--json"]) == 0
+    assert PlannedPath.from_dict(json.loads(capsys.readouterr().out)).status == "exact"
+    assert run(["plan", "--map", str(map_dir), "--start", "1.2,3.5,0", "--goal", "5,5",
+                "--keep-out", "5,5"]) == 2
+    assert "x,y,radius" in capsys.readouterr().err

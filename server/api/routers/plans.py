@@ -12,6 +12,7 @@ from server.api.errors import NotFound
 from server.api.goal_list import Goal
 from server.api.schemas import ErrorModel, PlannedPathModel, PlanRequest
 from server.api.store import wire
+from server.autonomy.recovery import KeepOut
 
 router = APIRouter(prefix="/plans", tags=["plans"])
 _ERRORS: dict[int | str, dict[str, Any]] = {422: {"model": ErrorModel, "description": "bad start, goals or options"},
@@ -20,11 +21,14 @@ _ERRORS: dict[int | str, dict[str, Any]] = {422: {"model": ErrorModel, "descript
 
 @router.post("", response_model=PlannedPathModel, dependencies=[AuthDep], responses=_ERRORS)
 async def create_plan(req: PlanRequest, manager: ManagerDep) -> PlannedPathModel:
-    """Plan from ``start`` through ``goals`` in order; planning runs in a worker process."""
+    """Plan from ``start`` through ``goals`` in order, around ``keep_outs``; planning runs in a
+    worker process. A goal the rover cannot stand on (unobserved or non-traversable ground, or
+    in a keep-out) is a 422 naming the reason and the nearest reachable point."""
     goals = [Goal(g.x, g.y, g.yaw_rad) for g in req.goals]
     start = None if req.start is None else (req.start.x, req.start.y, req.start.yaw_rad)
+    keep_outs = tuple(KeepOut(k.x, k.y, k.radius_m, k.z_top_m, k.kind) for k in req.keep_outs)
     plan_id, path = await run_in_threadpool(
-        manager.plan, goals, req.site_id, start, req.plan_options(), req.seed)
+        manager.plan, goals, req.site_id, start, req.plan_options(), req.seed, keep_outs)
     return PlannedPathModel.model_validate({**wire(path), "id": plan_id})
 
 

@@ -4,18 +4,22 @@ A start or goal outside the map raises ``OutsideMap``. One that cannot settle ra
 ``GoalNotTraversable`` naming the reason and the nearest settleable point within
 ``search_radius_m`` (1 m) if there is one, else the nearest point where the rover stands in
 the map's stand layer (``stand_layer``), on ground connected to the start when one is given.
-A goal without a yaw gets the settleable yaw closest to the direction of arrival. With
-keep-outs (``Settler.with_keep_outs``) the message also names the keep-out a point lies in
-or next to.
+When the plan's Planner holds the map's lattice graph, a goal's message names the nearest
+point reachable from the start instead (``goal_reach``). A goal without a yaw gets the
+settleable yaw closest to the direction of arrival. With keep-outs (``Settler.with_keep_outs``)
+the message also names the keep-out a point lies in or next to.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
 from server.autonomy.errors import GoalNotTraversable, OutsideMap
 from server.autonomy.keep_out_grid import settle_reach_m
 from server.autonomy.mode_policy import ModePolicy
+from server.autonomy.planner.goal_reach import Reachable
 from server.autonomy.planner.sampler import StateValidity
 from server.autonomy.planner.stand_layer import stand_layer_for
 from server.autonomy.settle_types import MODE_ACTIVE, SettleReason
@@ -88,11 +92,14 @@ def settle_endpoint(
     yaw: float | None,
     heading_hint: float,
     start_xy: tuple[float, float] | None = None,
+    reach: Callable[[float, float], Reachable | None] | None = None,
 ) -> float:
     """Check an endpoint and return its yaw (the given one, or the best settleable one).
 
     ``start_xy``: where the rover starts; the hint for a goal that cannot settle then names
-    standable ground connected to it.
+    standable ground connected to it. ``reach``: (x, y) -> the nearest point reachable from
+    the start (``goal_reach.nearest_reachable`` on the map's lattice graph); when given, the
+    hint names that point instead (a chain of valid motions joins it to the start).
 
     Raises:
         OutsideMap: (x, y) is outside the map.
@@ -111,8 +118,14 @@ def settle_endpoint(
     if ok.any():
         return float(cands[int(np.flatnonzero(ok)[0])])
     why = _why(validity, xs, ys, cands)
-    near = nearest_settleable(validity, x, y)
     at = "at that yaw" if yaw is not None else "at any yaw"
+    why += _keep_out_note(validity, x, y)
+    if reach is not None:
+        point = reach(x, y)
+        hint = ("; " + point.describe()) if point is not None else \
+            "; no point of the lattice grid is reachable from the start: the start is boxed in"
+        raise GoalNotTraversable(f"{label} ({x:.2f}, {y:.2f}) cannot be settled {at}: {why}{hint}")
+    near = nearest_settleable(validity, x, y)
     if near is not None and (start_xy is None or _connected(validity, near[:2], start_xy)):
         hint = f"; the nearest settleable pose within 1 m is ({near[0]:.2f}, {near[1]:.2f}, yaw {near[2]:.2f})"
     elif near is not None:
@@ -120,7 +133,6 @@ def settle_endpoint(
                 f"not connected to the start" + _layer_hint(validity, x, y, start_xy))
     else:
         hint = "; no pose within 1 m settles either" + _layer_hint(validity, x, y, start_xy)
-    why += _keep_out_note(validity, x, y)
     raise GoalNotTraversable(f"{label} ({x:.2f}, {y:.2f}) cannot be settled {at}: {why}{hint}")
 
 

@@ -223,6 +223,13 @@ def _join(graph: TraversabilityGraph, checker: MotionChecker, state: State,
     return out
 
 
+def join_start(graph: TraversabilityGraph, checker: MotionChecker, start: State,
+               config: LatticeConfig) -> np.ndarray:
+    """Nodes a valid motion joins ``start`` to: direct motions, else through the fan."""
+    nodes = _join(graph, checker, start, config, to_graph=True, how="direct")[0]
+    return nodes if nodes.size else _join(graph, checker, start, config, to_graph=True, how="fan")[0]
+
+
 def search(graph: TraversabilityGraph, validity: StateValidity, checker: MotionChecker,
            start: State, goal: State, config: LatticeConfig, active: np.ndarray,
            goal_yaws: Sequence[float] = ()) -> list[State] | None:
@@ -374,6 +381,21 @@ class LatticeGraphs:
         self._active = {i: a for i, a in self._active.items() if i in kept}
         return graph
 
+    def whole(self, checker: MotionChecker) -> TraversabilityGraph | None:
+        """The kept graph over the whole map for ``checker``'s options (on its base map), if any."""
+        key = graph_memory_key(checker)
+        for k, b, g in self._graphs:
+            if k == key and self.bounds_xy is not None and _holds(b, self.bounds_xy):
+                return g
+        return None
+
+    def hold(self, checker: MotionChecker, box: Bounds, graph: TraversabilityGraph) -> None:
+        """Keep ``graph`` (built over ``box`` on the base map under ``checker``'s options,
+        e.g. the map's stored graph, ``map_layers.hold_map_graph``) for later seeds."""
+        self._graphs.append((graph_memory_key(checker), box, graph))
+        del self._graphs[:-self.max_graphs]
+        self.loaded += 1
+
     def patched(self, graph: TraversabilityGraph, validity: StateValidity,
                 checker: MotionChecker) -> TraversabilityGraph:
         """A kept graph patched for the keep-outs of ``checker``'s Settler
@@ -386,13 +408,24 @@ class LatticeGraphs:
         return held[2]
 
     def active(self, graph: TraversabilityGraph, validity: StateValidity) -> np.ndarray:
-        """(N,) bool, each node of a kept graph driven in active suspension (settled once)."""
+        """(N,) bool, each node of a kept graph driven in active suspension: the graph's own
+        (its builder, the store and the keep-out patch set it), else settled once."""
+        if graph.active is not None:
+            return graph.active
         hit = self._active.get(id(graph))
         if hit is None:
             p = graph.poses
             _, hit = validity.verdicts_and_modes(p[:, 0].copy(), p[:, 1].copy(), p[:, 2].copy())
             self._active[id(graph)] = hit
         return hit
+
+
+def graph_memory_key(checker: MotionChecker) -> object:
+    """What a kept graph was checked under: the base map (its Settler), the mode policy, the
+    motion resolutions and the mode weights (learned costs change the driven modes)."""
+    grid = checker.cost_grid  # a learned grid is built once per Planner and model: its identity
+    costs = grid.weights.tobytes() if grid.classes is None else id(grid)
+    return (id(checker.settler.base), checker.policy, checker.config, costs)
 
 
 def _on_base(validity: StateValidity, checker: MotionChecker) -> tuple[StateValidity, MotionChecker]:
@@ -446,8 +479,9 @@ def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, 
     boxes = [query_box(start, goal, cfg.box_margin_m, bounds_xy), bounds_xy]
     # Graphs are built on the map without keep-outs and patched for them (never rebuilt).
     settler = checker.settler
-    key = (id(settler.base), checker.policy, checker.config)
+    key = graph_memory_key(checker)
     on_base = (validity, checker) if not settler.keep_outs else _on_base(validity, checker)
+    searched: list[TraversabilityGraph] = []
     for box in boxes:
         (x0, y0), (x1, y1) = box
         if min(x1 - x0, y1 - y0) < 2 * cfg.graph.margin_m + 2 * cfg.graph.spacing_m:
@@ -455,6 +489,9 @@ def lattice_seed(validity: StateValidity, checker: MotionChecker, start: State, 
         graph = graphs.get(key, box, *on_base, cfg.graph)
         if settler.keep_outs:
             graph = graphs.patched(graph, validity, checker)
+        if any(g is graph for g in searched):
+            break  # the box's graph was the whole map's (stored with the map): searched already
+        searched.append(graph)
         chain = search(graph, validity, checker, start, goal, cfg, graphs.active(graph, validity),
                        goal_yaws)
         if chain is not None:

@@ -32,7 +32,7 @@ from server.autonomy.planner.traversability import (
     build_traversability_graph,
 )
 
-GRAPH_VERSION = 1
+GRAPH_VERSION = 2  # 2: the nodes' modes are stored with the graph
 
 
 def graph_key(validity: StateValidity, checker: MotionChecker, config: GraphConfig) -> str:
@@ -58,8 +58,9 @@ def save_graph(graph: TraversabilityGraph, key: str, path: Path) -> None:
     adj = graph.adjacency.tocsr()
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     with open(tmp, "wb") as fh:
+        extra: dict[str, Any] = {} if graph.active is None else {"active": np.packbits(graph.active)}
         np.savez_compressed(fh, poses=graph.poses, indptr=adj.indptr.astype(np.int64),
-                            indices=adj.indices.astype(np.int32), key=np.array(key))
+                            indices=adj.indices.astype(np.int32), key=np.array(key), **extra)
     os.replace(tmp, path)
 
 
@@ -71,11 +72,12 @@ def load_graph(path: Path, key: str, config: GraphConfig) -> TraversabilityGraph
                 return None
             poses = np.asarray(f["poses"], dtype=float)
             indptr, indices = np.asarray(f["indptr"]), np.asarray(f["indices"])
+            active = np.unpackbits(f["active"], count=poses.shape[0]).astype(bool) if "active" in f else None
     except (OSError, ValueError, KeyError):
         return None
     n = poses.shape[0]
     adj = sparse.csr_matrix((np.ones(indices.size, dtype=np.int8), indices, indptr), shape=(n, n))
-    return TraversabilityGraph(poses, adj, config)
+    return TraversabilityGraph(poses, adj, config, active)
 
 
 def map_graph(validity: StateValidity, checker: MotionChecker, bounds_xy: Any,

@@ -24,6 +24,7 @@ from server.autonomy.errors import InvalidInput
 from server.autonomy.mode_policy import DEFAULT_MODES, DEFAULT_SINGLE_MODE, ModePolicy
 from server.autonomy.path import PathPose, PlannedPath, polyline_length_m
 from server.autonomy.planner.endpoints import settle_endpoint
+from server.autonomy.planner.goal_reach import reach_for
 from server.autonomy.planner.lattice_seed import LatticeGraphs, lattice_seed
 from server.autonomy.planner.motion import MotionChecker, MotionConfig
 from server.autonomy.planner.ompl_problem import build_leg_problem
@@ -35,6 +36,14 @@ from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
 from server.autonomy.settle import SettleConfig, Settler
 from server.autonomy.settle_types import MODE_BY_CODE
 from server.autonomy.transforms import Pose, wrap_angle
+
+SAMPLES_PER_BUDGET_MOTION = 10
+"""With a motion budget (``max_motions``), a leg also ends once it has drawn this many
+candidate states per budgeted motion check. ABIT* draws 2-7 per motion it checks on the site-2
+and site-3 legs it solves or exhausts (docs/benchmarks.md, issue 16 session 10); a search whose
+tree cannot grow (a replan start boxed in after a keep-out: every edge out of it fails, so few
+motions are checked) keeps adding batches instead: 50,000 samples and 210 motion checks in 8 s,
+and the replan ran to the 50 s wall cap. The cap keeps that budget deterministic too."""
 
 
 @dataclass
@@ -49,6 +58,8 @@ class LegOutcome:
     motions_to_first: int | None = None
     motions: int = 0
     lattice: str = ""  # what the lattice fallback did ("" when not tried)
+    samples: int = 0  # candidate states drawn
+    sample_cap: int | None = None  # the leg's cap on them (``SAMPLES_PER_BUDGET_MOTION``)
 
 
 class Planner:
@@ -207,13 +218,14 @@ class Planner:
         sx, sy, syaw = (float(v) for v in start)
         syaw = float(wrap_angle(syaw))  # OMPL's SO(2) holds [-pi, pi): a start at yaw +pi fails at once
         endpoints = [(sx, sy, settle_endpoint(validity, "start", sx, sy, syaw, syaw))]
+        reach = reach_for(self.lattice_graphs, validity, checker, endpoints[0])  # a refused goal's hint
         for i, g in enumerate(goals):
             gx, gy = float(g[0]), float(g[1])
             px, py, _ = endpoints[-1]
             hint = float(np.arctan2(gy - py, gx - px))
             gyaw = float(wrap_angle(float(g[2]))) if len(g) == 3 else None
             endpoints.append((gx, gy, settle_endpoint(validity, f"goal {i + 1}", gx, gy, gyaw, hint,
-                                                      start_xy=(sx, sy))))
+                                                      start_xy=(sx, sy), reach=reach)))
 
         legs: list[LegOutcome] = []
         for i in range(len(goals)):
@@ -336,10 +348,13 @@ class Planner:
         deadline = [0.0]
 
         budget = math.inf if max_motions is None else int(max_motions)
+        sample_cap = None if max_motions is None else SAMPLES_PER_BUDGET_MOTION * int(max_motions)
+        samples0 = sampler.states_sampled
 
         def should_stop() -> bool:
             return time.perf_counter() >= deadline[0] or (stop_at_first and bool(history)) or \
-                checker.motions_checked - motions0 >= budget
+                checker.motions_checked - motions0 >= budget or \
+                (sample_cap is not None and sampler.states_sampled - samples0 >= sample_cap)
 
         stop_fn = ob.PlannerTerminationConditionFn(should_stop)
         ptc = ob.PlannerTerminationCondition(stop_fn)
@@ -362,7 +377,8 @@ class Planner:
         problem.pdef.clearSolutionPaths()
         return LegOutcome(states, exact, first, elapsed, history,
                           motions_first[0] if (exact and motions_first) else None,
-                          checker.motions_checked - motions0)
+                          checker.motions_checked - motions0, samples=sampler.states_sampled - samples0,
+                          sample_cap=sample_cap)
 
     def _assemble(
         self, legs: list[LegOutcome], n_legs: int, planner: str, checker: MotionChecker,
@@ -440,6 +456,10 @@ def _failure_reason(leg: LegOutcome, index: int, n_goals: int, planner: str, tim
     """Why a plan is not exact: the leg that stopped short, its budget, what else was tried."""
     if max_motions is not None and leg.motions >= max_motions:
         budget = f"its budget of {max_motions} motion checks ({leg.plan_time_s:.1f} s)"
+    elif leg.sample_cap is not None and leg.samples >= leg.sample_cap:
+        budget = (f"its budget of {max_motions} motion checks: its search stopped growing after "
+                  f"{leg.motions} motion checks and {leg.samples} sampled states (the cap, "
+                  f"{SAMPLES_PER_BUDGET_MOTION} per budgeted motion; {leg.plan_time_s:.1f} s)")
     else:
         budget = f"its time limit of {time_s:g} s ({leg.motions} motion checks)"
     text = f"{planner} found no path to goal {index} of {n_goals} within {budget}"

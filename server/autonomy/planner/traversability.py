@@ -55,11 +55,14 @@ class TraversabilityGraph:
         adjacency: (N, N) sparse directed graph; entry (a, b) is set when the motion
             a -> b is valid.
         config: The grid it was built on.
+        active: (N,) bool, each node driven in active suspension under the mode policy it
+            was checked under (set by the builders; None: not known, settle the nodes).
     """
 
     poses: np.ndarray
     adjacency: sparse.csr_matrix
     config: GraphConfig
+    active: np.ndarray | None = None
 
     @property
     def node_count(self) -> int:
@@ -127,10 +130,11 @@ def build_traversability_graph(
     yaw_values = np.asarray(wrap_angle(yaw_values), dtype=float)  # [-pi, pi), as OMPL holds SO(2)
     gi, gj, gk = (a.ravel() for a in np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nk), indexing="ij"))
     ok = np.zeros(gi.size, dtype=bool)
+    act = np.zeros(gi.size, dtype=bool)
     chunk = 20_000
     for s in range(0, gi.size, chunk):
         sl = slice(s, s + chunk)
-        ok[sl] = validity.verdicts(xs[gi[sl]], ys[gj[sl]], yaw_values[gk[sl]])
+        ok[sl], act[sl] = validity.verdicts_and_modes(xs[gi[sl]], ys[gj[sl]], yaw_values[gk[sl]])
     node_of = np.full(gi.size, -1, dtype=np.int64)
     node_of[ok] = np.arange(int(ok.sum()))
     flat = np.flatnonzero(ok)
@@ -159,15 +163,15 @@ def build_traversability_graph(
     src_v, dst_v = np.concatenate(src_all), np.concatenate(dst_all)
     n = poses.shape[0]
     adjacency = sparse.csr_matrix((np.ones(src_v.size, dtype=np.int8), (src_v, dst_v)), shape=(n, n))
-    return TraversabilityGraph(poses, adjacency, cfg)
+    return TraversabilityGraph(poses, adjacency, cfg, act[flat])
 
 
 def patch_for_keep_outs(graph: TraversabilityGraph, validity: StateValidity,
                         checker: MotionChecker) -> TraversabilityGraph:
     """A graph built on the base map, checked again near the keep-outs of ``checker``'s
     Settler (``Settler.with_keep_outs``): the nodes in their zone (``keep_out_zone``) are
-    settled again and the edges with an end within reach of it re-checked; a node that no
-    longer settles loses its edges. Nothing is added (a pillar only blocks here), so the
+    settled again (their modes updated) and the edges with an end within reach of it
+    re-checked; a node that no longer settles loses its edges. Nothing is added (a pillar only blocks here), so the
     result is the base graph minus what the keep-outs block, at the cost of the zone only.
 
     Args:
@@ -181,15 +185,18 @@ def patch_for_keep_outs(graph: TraversabilityGraph, validity: StateValidity,
     reach = settler.spec.wheel_radius_m + 1.5 * graph.config.spacing_m  # overhang probes, edge length
     near = keep_out_zone(settler, p[:, 0], p[:, 1], extra_m=reach)
     if not near.any():
-        return graph
+        return graph  # its nodes' modes too: no node settles differently
     idx = np.flatnonzero(keep_out_zone(settler, p[:, 0], p[:, 1]))
     alive = np.ones(graph.node_count, dtype=bool)
+    active = None if graph.active is None else graph.active.copy()
     if idx.size:
-        alive[idx] = validity.verdicts(p[idx, 0].copy(), p[idx, 1].copy(), p[idx, 2].copy())
+        alive[idx], act = validity.verdicts_and_modes(p[idx, 0].copy(), p[idx, 1].copy(), p[idx, 2].copy())
+        if active is not None:
+            active[idx] = act  # outside the zone a node settles as on the base map
     a = graph.adjacency.tocoo()
     keep = alive[a.row] & alive[a.col]
     todo = np.flatnonzero(keep & (near[a.row] | near[a.col]))
     if todo.size:
         keep[todo] = checker.check_batch(p[a.row[todo]], p[a.col[todo]])
     adjacency = sparse.csr_matrix((a.data[keep], (a.row[keep], a.col[keep])), shape=a.shape)
-    return TraversabilityGraph(p, adjacency, graph.config)
+    return TraversabilityGraph(p, adjacency, graph.config, active)
