@@ -302,8 +302,7 @@ class Navigator:
             cmd.body_z_window
         tick.waypoint_index, tick.nearest_index = cmd.waypoint_index, cmd.nearest_index
         if self._goal_reached(tick.pose) or cmd.done:
-            if self._goal_reached(tick.pose) or (p.map_kind == "global" and
-                                                 self.plans[-1].status == "exact"):
+            if self._goal_reached(tick.pose) or self._path_ends_at_goal(p):
                 # The approved path's end is the last goal (checked in _start_on).
                 self.goal_index = len(self.goals) if self._on_approved and cmd.done \
                     else self.goal_index + 1
@@ -442,8 +441,19 @@ class Navigator:
         return planned_contact_z(path, self.tracker.path_xy, pose)
 
     def _goal_reached(self, pose: Pose) -> bool:
+        """The estimate is within ``arrival_radius_m`` of the current goal."""
         g = self.goals[self.goal_index]
-        return math.hypot(pose.x - g[0], pose.y - g[1]) <= self.params.goal_tolerance_m
+        return math.hypot(pose.x - g[0], pose.y - g[1]) <= self.params.arrival_radius_m
+
+    def _path_ends_at_goal(self, p: NavigatorParams) -> bool:
+        """The path just driven to its end leads to the current goal: an exact plan on the
+        global map, or one whose last pose is within ``goal_tolerance_m`` of the goal (the
+        planner may end at the nearest pose that settles, short of ``arrival_radius_m``)."""
+        path = self.plans[-1]
+        if p.map_kind == "global" and path.status == "exact":
+            return True
+        g, end = self.goals[self.goal_index], path.poses[-1].pose
+        return math.hypot(end.x - g[0], end.y - g[1]) <= p.goal_tolerance_m
 
     def _off_path(self, pose: Pose) -> bool:
         """R strayed ``off_path_replan_m`` from the path (``ReplanWatch.off_path``)."""

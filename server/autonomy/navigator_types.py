@@ -106,7 +106,14 @@ class NavigatorParams:
     Attributes:
         map_kind: "global" (plan on the prior map) or "local" (plan on the SLAM local map).
         control_dt_s: Control period (s).
-        goal_tolerance_m: R within this xy distance of a goal reaches it (m).
+        goal_tolerance_m: The mission's goal tolerance: a goal is reached when the rover
+            comes within this xy distance of it (m). Missions judge it on the true pose.
+        arrival_radius_m: The navigator counts a goal reached (and stops for the last one)
+            when its estimate comes within this xy distance (m). It sits below
+            ``goal_tolerance_m`` by a margin for the localization error and the stopping
+            distance: with both equal, the rover stopped at the tolerance's edge and whether
+            the true pose was inside came down to a centimetre (table1 at 8e11738: 31 of 76
+            trials ended 0.35-0.36 m from the goal with 0.01-0.04 m of estimate error).
         replan_every_m: Local-only: replan after driving this far on one plan (m).
         off_path_replan_m: Replan when R is this far (xy) from the planned path (m).
         plan_retry_wait_s: Wait (standing still) after a failed plan before the next (s).
@@ -122,6 +129,7 @@ class NavigatorParams:
     map_kind: str = "global"
     control_dt_s: float = 0.05
     goal_tolerance_m: float = 0.35
+    arrival_radius_m: float = 0.20
     replan_every_m: float = 2.0
     off_path_replan_m: float = 1.0
     max_plan_failures: int = 3
@@ -135,11 +143,15 @@ class NavigatorParams:
     def validate(self) -> None:
         if self.map_kind not in ("global", "local"):
             raise InvalidInput(f"map_kind must be 'global' or 'local', got {self.map_kind!r}")
-        for name in ("control_dt_s", "goal_tolerance_m", "replan_every_m",
+        for name in ("control_dt_s", "goal_tolerance_m", "arrival_radius_m", "replan_every_m",
                      "off_path_replan_m", "lost_timeout_s", "map_wait_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise InvalidInput(f"NavigatorParams.{name} must be finite and > 0, got {v}")
+        if self.arrival_radius_m > self.goal_tolerance_m:
+            raise InvalidInput(f"NavigatorParams.arrival_radius_m ({self.arrival_radius_m:g} m) "
+                               f"must not exceed goal_tolerance_m ({self.goal_tolerance_m:g} m): "
+                               "the rover would stop outside the goal tolerance")
         self.tracker.validate()
         self.recovery.validate()
 

@@ -277,6 +277,21 @@ def test_bad_configuration() -> None:
         Navigator(DEFAULT_SPEC, rover, Truth(rover), plan, TwistMobility(), [(1.0, 1.0)])
     with pytest.raises(InvalidInput, match="map_kind"):
         make(rover, plan, goals=[(1.0, 1.0)], map_kind="both")
+    with pytest.raises(InvalidInput, match="arrival_radius_m .* must not exceed goal_tolerance_m"):
+        make(rover, plan, goals=[(1.0, 1.0)], arrival_radius_m=0.5)
+    with pytest.raises(InvalidInput, match="arrival_radius_m must be finite"):
+        make(rover, plan, goals=[(1.0, 1.0)], arrival_radius_m=0.0)
+
+
+def test_the_last_goal_is_driven_to_the_arrival_radius_not_the_tolerance_edge() -> None:
+    # Arriving at the tolerance's edge (0.35 m) left the true pose's verdict to a centimetre
+    # of localization error; the navigator stops at arrival_radius_m (0.20 m) instead.
+    rover = UnicycleRover()
+    plan, _ = straight_plan()
+    nav = make(rover, plan, goals=[(3.0, 0.0)])
+    run(nav)
+    assert nav.status == "completed"
+    assert 0.15 <= math.hypot(rover.x - 3.0, rover.y) <= 0.2001
 
 
 class FlakyTruth(Truth):

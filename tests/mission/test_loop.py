@@ -42,7 +42,7 @@ def test_short_mission_completes_with_metrics(mission) -> None:
     cfg, res, tele, plans = mission
     assert res.status == "completed", res.message
     m = res.metrics
-    assert 1.5 <= m["distance_m"] <= 3.0  # 2 m goal within the 0.35 m tolerance
+    assert 1.5 <= m["distance_m"] <= 3.0  # 2 m goal, stopped 0.20 m short (the arrival radius)
     assert m["failures"] == 0 and m["raw_events"] == 0 and res.failure_class is None
     assert m["rmse_wheel_contact_m"] is not None and m["rmse_wheel_contact_m"] <= 0.11
     assert m["energy_kj_per_m"] > 0 and m["hotel_kj"] > 0
