@@ -132,7 +132,7 @@ class RoverSpec:
     # hub's axis); negative lets a probe overlap the map's surface by that much, -inf turns
     # the test off (the code before its calibration). Fitted on tuning seeds by
     # ``rover bench conservatism-calibrate``: provenance in ``CALIBRATION_PROVENANCE``.
-    hub_clearance_m: float = -math.inf
+    hub_clearance_m: float = 0.0
     # Nominal footprint: wheel contacts in R (x, y), limbs 1..4
     footprint_m: tuple[tuple[float, float], ...] = (
         (0.55, 0.45),
@@ -150,14 +150,18 @@ class RoverSpec:
     # the simulator (tests/sim/test_step_climb.py): with locked limbs the rear wheels stall
     # at 0.125 m, with active suspension at 0.175 m. Far below the conformable feature height:
     # the suspension conforms to features, the wheels still have to roll up their faces.
+    # The active figure is the planner's, calibrated down from 0.15 m on the conservatism
+    # report's tuning runs (``CALIBRATION_PROVENANCE``).
     step_climb_passive_m: float = 0.10
-    step_climb_active_m: float = 0.15
+    step_climb_active_m: float = 0.125
     # A wheel's climb steeper than this on average over one wheel radius (plus a pose step)
     # is a face, which it rolls up only to the step heights above; a gentler climb is a
     # slope. In the simulator
     # active suspension rolls up 0.3 m at 60 deg and 0.2 m at 70 deg but stalls at 0.3 m at
     # 70 deg (docs/benchmarks.md); the planner's map smooths faces, so the margin is wide.
-    face_slope_deg: float = 35.0
+    # Calibrated down from 35 deg on the conservatism report's tuning runs
+    # (``CALIBRATION_PROVENANCE``).
+    face_slope_deg: float = 25.0
     # Drive
     drive_speed_nominal_mps: float = 0.10
     drive_speed_max_mps: float = 0.20
@@ -229,3 +233,29 @@ class RoverSpec:
 
 DEFAULT_SPEC = RoverSpec()
 """The default rover. Frozen, so safe to share."""
+
+_TUNING_RUNS: tuple[dict[str, object], ...] = (
+    {"command": "rover bench conservatism --site 1 --samples 24 --seeds tuning --index 0 "
+                "--workers 1 --chunk 3 --no-figures", "site": 1, "index": 0, "site_seed": 1156978567,
+     "samples": 24, "code": "8e11738"},
+    {"command": "rover bench conservatism --site 2 --samples 24 --seeds tuning --index 0 "
+                "--workers 1 --chunk 3 --no-figures", "site": 2, "index": 0, "site_seed": 477065658,
+     "samples": 24, "code": "8e11738"},
+)
+"""The tuning runs the calibration read (2026-12-25 11:40-11:59 UTC, load 2.7-7.1): seed
+``index`` of the stream ``bench conservatism/site<N>``, tuning kind."""
+_FIT: dict[str, object] = {
+    "command": "rover bench conservatism-calibrate --runs <site1 tuning0> <site2 tuning0> --purpose fit",
+    "fit_commit": "52aee39", "date_utc": "2026-12-25", "rule": "docs/conservatism.md, Calibration",
+    "tuning_runs": _TUNING_RUNS,
+    "tuning_result": {"before": {"FA": 28, "FR": 3, "fr_rate": 0.0938},
+                      "after": {"FA": 18, "FR": 4, "fr_rate": 0.125}},
+}
+CALIBRATION_PROVENANCE: dict[str, dict[str, object]] = {
+    "hub_clearance_m": {"value": 0.0, "before": -math.inf, **_FIT},
+    "face_slope_deg": {"value": 25.0, "before": 35.0, **_FIT},
+    "step_climb_active_m": {"value": 0.125, "before": 0.15, **_FIT},
+}
+"""Where each calibrated ``RoverSpec`` default comes from: its value and the one before, the
+tuning runs it was fitted on, the fit's command, commit, date and rule, and the tuning
+numbers (false accepts / rejects before and after, all 96 drives of both runs)."""

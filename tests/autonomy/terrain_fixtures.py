@@ -58,14 +58,16 @@ KERB_Y_M = 2.0
 """The kerb map's motion line: a rover driving along x at this y (yaw 0)."""
 
 
-def kerb_map(height_m: float = 0.08, inset_m: float = 0.10, resolution_m: float = 0.05) -> TerrainMap:
+def kerb_map(height_m: float = 0.15, inset_m: float = 0.15, resolution_m: float = 0.05) -> TerrainMap:
     """4 m x 4 m flat ground with a kerb ``height_m`` tall for x in [1.5, 2.5], running along x
-    just inboard of the left wheels of a rover driving along y = ``KERB_Y_M`` at yaw 0: it
-    covers y from the chassis centre line (+0.10 m) to ``inset_m`` inboard of the left wheels'
-    mid-plane (y = KERB_Y_M + 0.45 - inset_m), where the inner wheel hubs (0.05-0.11 m
-    inboard, 0.055 m above the ground) run."""
+    inboard of the left wheels of a rover driving along y = ``KERB_Y_M`` at yaw 0: it covers y
+    from the chassis centre line (+0.10 m) to ``inset_m`` inboard of the left wheels'
+    mid-plane (y = KERB_Y_M + 0.45 - inset_m; the DEM's face then slopes over one cell). The
+    inner hubs run 0.05-0.11 m inboard, 0.055 m above the ground: with the default 0.15 m the
+    sphere wheels settle level beside the kerb while its face stands within a few centimetres
+    of the hubs' inner ends."""
     n = int(round(4.0 / resolution_m)) + 1
     x = np.arange(n) * resolution_m
     xx, yy = np.meshgrid(x, x, indexing="ij")
-    kerb = (xx >= 1.5) & (xx <= 2.5) & (yy >= KERB_Y_M + 0.10) & (yy <= KERB_Y_M + 0.45 - inset_m)
+    kerb = (xx >= 1.5) & (xx <= 2.5) & (yy >= KERB_Y_M + 0.10) & (yy <= KERB_Y_M + 0.45 - inset_m + 1e-9)
     return TerrainMap.from_heightfield(np.where(kerb, height_m, 0.0), resolution_m)

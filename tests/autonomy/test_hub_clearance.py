@@ -15,16 +15,16 @@ from server.autonomy.hub_clearance import axle_directions, hub_clearances, hub_o
 from server.autonomy.planner import motion_kernel as mk
 from server.autonomy.planner.motion import MotionChecker
 from server.autonomy.planner.motion_equivalence import compare, random_motions
-from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.autonomy.rover_spec import CALIBRATION_PROVENANCE, DEFAULT_SPEC
 from server.autonomy.settle import Settler
 from server.autonomy.terrain_map import TerrainMap
 from tests.autonomy.planner.maps import RES, bumpy_heights
 from tests.autonomy.terrain_fixtures import KERB_Y_M, kerb_map
 
-OFF = dataclasses.replace(DEFAULT_SPEC, hub_clearance_m=-math.inf)
-"""The checker before the hub test (the code before the calibration)."""
-ON = dataclasses.replace(DEFAULT_SPEC, hub_clearance_m=0.03)
-"""The checker with the hub test on (step 1: before the calibrated value is in RoverSpec)."""
+OFF = dataclasses.replace(DEFAULT_SPEC, **{k: v["before"] for k, v in CALIBRATION_PROVENANCE.items()})  # type: ignore[arg-type]
+"""The checker before the calibration (no hub test, the old face and step numbers)."""
+ON = DEFAULT_SPEC
+"""The checker with the calibrated hub test (``RoverSpec.hub_clearance_m``)."""
 ALONG_KERB = ((0.9, KERB_Y_M, 0.0), (2.4, KERB_Y_M, 0.0))
 BESIDE_KERB = ((0.9, 1.0, 0.0), (2.4, 1.0, 0.0))
 
@@ -53,19 +53,22 @@ def test_a_hub_on_a_kerb_is_rejected_where_the_old_checker_accepted(kerb: Terrai
     # the same motion 1 m away on flat ground is still accepted, at the old cost
     assert new.verdict(*BESIDE_KERB)[:2] == old.verdict(*BESIDE_KERB)[:2]
     assert new.verdict(*BESIDE_KERB)[0]
+    # a kerb 0.20 m inboard (0.09 m clear of the hubs' inner ends) is no hazard
+    far = MotionChecker(Settler(kerb_map(inset_m=0.20), ON), 1, single_mode=mode)
+    assert far.verdict(*ALONG_KERB)[0]
 
 
-def test_the_kerb_leaves_the_left_hubs_almost_no_clearance(kerb: TerrainMap) -> None:
+def test_the_kerb_leaves_the_left_hubs_no_clearance(kerb: TerrainMap) -> None:
     settler = Settler(kerb, DEFAULT_SPEC)
     xs = np.array([1.0, 2.0, 3.2])  # front-left wheel before, on and past the kerb's x range
     res = settler.settle(xs, np.full(3, KERB_Y_M), np.zeros(3))
     c = hub_clearances(settler.lookup, res.wheel_centres_world, res.world_from_rover[:, :3, :3],
                        np.zeros(3), np.zeros(3, dtype=np.int8), DEFAULT_SPEC)
     flat = DEFAULT_SPEC.wheel_radius_m - DEFAULT_SPEC.hub_radius_m  # 0.055 m on level ground
-    assert c[1, [0, 3]].min() < 0.01  # both left hubs over the kerb
+    assert (c[1, [0, 3]].min(axis=1) < 0.0).all()  # both left hubs: the kerb within a hub radius
     assert c[1, [1, 2]].min() == pytest.approx(flat, abs=0.003)  # right wheels on flat ground
     assert c[2].min() == pytest.approx(flat, abs=0.003)  # past the kerb
-    assert ON.hub_clearance_m > 0.01  # so the test rejects the kerb
+    assert c[1, [0, 3]].min() < ON.hub_clearance_m  # so the calibrated test rejects the kerb
 
 
 def test_probe_offsets_are_inboard_along_the_axle() -> None:

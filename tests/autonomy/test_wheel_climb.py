@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -9,12 +12,18 @@ from hypothesis import strategies as st
 
 from server.autonomy.errors import InvalidInput
 from server.autonomy.planner.motion import MotionChecker
-from server.autonomy.rover_spec import DEFAULT_SPEC
+from server.autonomy.rover_spec import CALIBRATION_PROVENANCE
+from server.autonomy.rover_spec import DEFAULT_SPEC as CALIBRATED
 from server.autonomy.settle import Settler
 from server.autonomy.settle_types import MODE_ACTIVE, MODE_PASSIVE
 from server.autonomy.terrain_map import TerrainMap
 from server.autonomy.wheel_climb import steep_climbs, step_limits_m
 
+DEFAULT_SPEC = dataclasses.replace(CALIBRATED, face_slope_deg=35.0, step_climb_active_m=0.15,
+                                   hub_clearance_m=-math.inf)
+"""The face rule's numbers these cases are drawn for (the 35 deg, 0.15 m of the simulator
+measurements, before the conservatism calibration lowered the planner's), hub test off:
+the rule is tested on its own; the calibrated numbers in the last test."""
 H = DEFAULT_SPEC.step_climb_active_m
 RUN = 2 * DEFAULT_SPEC.wheel_diameter_m  # the tall window
 STEEP_RUN = DEFAULT_SPEC.wheel_radius_m + 0.05  # MotionChecker.steep_run_m at 5 cm pose spacing
@@ -115,3 +124,17 @@ def test_motion_across_a_wall_is_refused_only_above_the_step_a_wheel_climbs(heig
     else:
         assert res.result.mode.max() == (MODE_ACTIVE if height > DEFAULT_SPEC.step_climb_passive_m
                                          else MODE_PASSIVE)
+
+
+@pytest.mark.parametrize(("height", "valid"), [(0.08, True), (0.12, True), (0.14, False)])
+def test_the_calibrated_step_refuses_a_wall_the_old_one_drove(height: float, valid: bool) -> None:
+    """With the calibrated ``step_climb_active_m`` (0.125 m) a 0.14 m wall is refused."""
+    assert CALIBRATION_PROVENANCE["step_climb_active_m"]["value"] == CALIBRATED.step_climb_active_m == 0.125
+    n = 161
+    hf = np.zeros((n, n))
+    hf[np.arange(n) * 0.05 > 4.0, :] = height
+    checker = MotionChecker(Settler(TerrainMap.from_heightfield(hf, 0.05), CALIBRATED), 2)
+    ok, _, why = checker.verdict((2.0, 4.0, 0.0), (5.5, 4.0, 0.0))
+    assert ok == valid, why
+    if not valid:
+        assert "taller than the step" in why

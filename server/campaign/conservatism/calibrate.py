@@ -11,7 +11,8 @@ seen): a candidate's false-reject rate is FR / (TA + FR) pooled over the runs' s
 both modes; candidates within ``FR_RATE_BOUND`` and at most ``FR_RATE_MAX_RISE`` above the
 baseline's rate qualify, and the one with the fewest false accepts is chosen (ties: fewer
 false rejects, then the earlier in grid order, which lists each parameter's current value
-first). ``BASELINE`` is the code before the calibration (no hub test). Rows with outcome
+first). ``BASELINE`` is the code before the calibration (no hub test, the old face and
+step numbers; ``RoverSpec``'s ``CALIBRATION_PROVENANCE``). Rows with outcome
 "error" are counted apart.
 """
 
@@ -28,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from server.autonomy.errors import InvalidInput
-from server.autonomy.rover_spec import DEFAULT_SPEC, RoverSpec
+from server.autonomy.rover_spec import CALIBRATION_PROVENANCE, DEFAULT_SPEC, RoverSpec
 from server.autonomy.seeds import seeds_kind
 from server.autonomy.settle import Settler
 from server.campaign.conservatism.report import cell_of
@@ -39,14 +40,15 @@ FR_RATE_BOUND = 0.20
 """Largest pooled false-reject rate FR / (TA + FR) a chosen candidate may have."""
 FR_RATE_MAX_RISE = 0.15
 """Largest rise of the false-reject rate over the baseline's a chosen candidate may have."""
-BASELINE: dict[str, float] = {"hub_clearance_m": -math.inf}
-"""The planner's parameters before the calibration (no hub test), over ``DEFAULT_SPEC``."""
+BASELINE: dict[str, float] = {k: float(v["before"]) for k, v in CALIBRATION_PROVENANCE.items()}  # type: ignore[arg-type]
+"""The planner's parameters before the calibration (no hub test, the old face and step
+numbers), written over ``DEFAULT_SPEC``: what every candidate starts from."""
 DEFAULT_GRID: dict[str, tuple[float, ...]] = {
     "hub_clearance_m": (-math.inf, 0.0, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045),
     "face_slope_deg": (35.0, 30.0, 25.0),
     "step_climb_active_m": (0.15, 0.125, 0.10),
 }
-"""Candidate values per RoverSpec field, the current code's first."""
+"""Candidate values per RoverSpec field, the value before the calibration first."""
 PURPOSES = ("fit", "validate")
 """``fit`` reads tuning runs only, ``validate`` evaluation runs only (the seed protocol)."""
 

@@ -10,7 +10,7 @@ Classes, with the rule that marks a node (``HazardRules`` holds the numbers):
 
 - ``overhang``: under or within ``overhang_margin_m`` of an overhang slab's polygon;
 - ``fragile``: within a fragile crust patch (its radius plus a wheel radius);
-- ``face``: the ground rises more than tan(``RoverSpec.face_slope_deg``) times ``face_run_m``
+- ``face``: the ground rises more than tan(``HazardRules.face_slope_deg``) times ``face_run_m``
   over ``face_run_m`` (the planner's face slope over its judging run);
 - ``step``: a height jump of at least ``step_jump_m`` between neighbouring nodes (a vertical
   edge the 5 cm mesh holds: crust rims, plate edges, nodule flanks);
@@ -44,6 +44,9 @@ class HazardRules:
 
     Attributes:
         face_run_m: Run over which a face's slope is measured (m).
+        face_slope_deg: A face is steeper than this (deg): the planner's
+            ``RoverSpec.face_slope_deg`` before its calibration, kept fixed here so the
+            classes of runs at different commits (and planner parameters) compare.
         face_min_rise_m: A face rises at least this over ``face_run_m`` as well (m).
         step_jump_m: Neighbour height jump that marks a step (m).
         nodule_relief_m: Height above the opened terrain that marks a nodule (m).
@@ -53,6 +56,7 @@ class HazardRules:
     """
 
     face_run_m: float = 0.15
+    face_slope_deg: float = 35.0
     face_min_rise_m: float = 0.08
     step_jump_m: float = 0.05
     nodule_relief_m: float = 0.06
@@ -136,7 +140,7 @@ def hazard_map(site: Site, spec: RoverSpec, rules: HazardRules | None = None) ->
         jump[tuple(sl_lo)] = np.maximum(jump[tuple(sl_lo)], d)
         jump[tuple(sl_hi)] = np.maximum(jump[tuple(sl_hi)], d)
     run = max(1, int(round(rules.face_run_m / res)))
-    rise_cap = max(rules.face_min_rise_m, math.tan(math.radians(spec.face_slope_deg)) * run * res)
+    rise_cap = max(rules.face_min_rise_m, math.tan(math.radians(rules.face_slope_deg)) * run * res)
     # Largest height range within a (run+1)-node window: a rise over the run, either way.
     size = run + 1
     rise = ndimage.maximum_filter(h, size=size) - ndimage.minimum_filter(h, size=size)
