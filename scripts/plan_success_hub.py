@@ -2,7 +2,8 @@
 
 Run from the repository root (issue 21's "planning success drops by at most 5 points"):
 
-    python scripts/plan_success_hub.py --sites 1,2,3 --goals 10 --index 1 [--after 0.04]
+    python scripts/plan_success_hub.py --sites 1,2 --goals 8 --index 1 \
+        --set hub_clearance_m=0.0 [--set face_slope_deg=25 --set step_climb_active_m=0.125]
 
 Per site: the site of evaluation seed ``--index`` of the stream ``bench conservatism/site<S>``
 (its survey map from the map cache), the site's suggested start, and ``--goals`` goals 8-15 m
@@ -10,9 +11,10 @@ away, goal k drawn like ``rover bench api-plan`` draws them (``pick_goals`` from
 generator, seed ``protocol_seed("evaluation", "bench plan-success/site<S>", k)``). Each goal
 is planned with the mission's own plan function (``make_plan_fn``, ``MissionConfig``
 defaults, ``plan_budget="motions"``: the same seed plans the same path on any machine) twice:
-with the rover before the calibration (``hub_clearance_m`` off) and after it (``--after``, by
-default ``RoverSpec``'s value). A plan succeeds when its path is "exact"; a failed plan
-(an error or a partial path) counts, never dropped.
+with the rover before the calibration (each ``CALIBRATION_PROVENANCE`` field at its "before"
+value: no hub test, the old face and step numbers) and after it (``RoverSpec``'s defaults,
+with ``--set field=value`` written over them to try a backed-off value). A plan succeeds
+when its path is "exact"; a failed plan (an error or a partial path) counts, never dropped.
 
 Then the motion checker's speed: ``--motions`` random motions on the site's map
 (``motion_equivalence.random_motions``), ``check_batch`` with each spec in turn, ``--repeat``
@@ -43,7 +45,7 @@ STREAM = "bench plan-success/site{site}"
 def main() -> None:
     from server.autonomy.planner.motion import MotionChecker
     from server.autonomy.planner.motion_equivalence import random_motions
-    from server.autonomy.rover_spec import DEFAULT_SPEC
+    from server.autonomy.rover_spec import CALIBRATION_PROVENANCE, DEFAULT_SPEC
     from server.autonomy.seeds import protocol_seed
     from server.autonomy.settle import Settler
     from server.campaign.provenance import provenance
@@ -58,16 +60,20 @@ def main() -> None:
     ap.add_argument("--goals", type=int, default=10)
     ap.add_argument("--index", type=int, default=1, help="evaluation seed index of the sites")
     ap.add_argument("--size", type=float, default=40.0)
-    ap.add_argument("--after", type=float, default=DEFAULT_SPEC.hub_clearance_m,
-                    help="hub_clearance_m after the calibration (default: RoverSpec's)")
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                    help="a RoverSpec float written over the calibrated defaults (repeatable)")
     ap.add_argument("--motions", type=int, default=2000, help="motions per speed measurement")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--out", default=None, help="also write the JSON here")
     args = ap.parse_args()
 
-    specs = {"before": dataclasses.replace(DEFAULT_SPEC, hub_clearance_m=-math.inf),
-             "after": dataclasses.replace(DEFAULT_SPEC, hub_clearance_m=args.after)}
-    doc: dict = {"script": "scripts/plan_success_hub.py", "after_hub_clearance_m": args.after,
+    before = {k: float(v["before"]) for k, v in CALIBRATION_PROVENANCE.items()}  # type: ignore[arg-type]
+    after = {k: getattr(DEFAULT_SPEC, k) for k in CALIBRATION_PROVENANCE}
+    after.update({k: float(v) for k, v in (item.split("=", 1) for item in args.set)})
+    specs = {"before": dataclasses.replace(DEFAULT_SPEC, **before), "after": dataclasses.replace(DEFAULT_SPEC, **after)}
+    doc: dict = {"script": "scripts/plan_success_hub.py",
+                 "before": {k: v if math.isfinite(v) else "off" for k, v in before.items()},
+                 "after": {k: v if math.isfinite(v) else "off" for k, v in after.items()},
                  "provenance": provenance(" ".join(["python", *sys.argv])), "sites": {}}
     totals = {k: [0, 0] for k in specs}
     for site_id in [int(s) for s in args.sites.split(",")]:

@@ -131,8 +131,9 @@ class RoverSpec:
     # motion (``server/autonomy/hub_clearance.py``: probe spheres of the hub radius on the
     # hub's axis); negative lets a probe overlap the map's surface by that much, -inf turns
     # the test off (the code before its calibration). Fitted on tuning seeds by
-    # ``rover bench conservatism-calibrate``: provenance in ``CALIBRATION_PROVENANCE``.
-    hub_clearance_m: float = 0.0
+    # ``rover bench conservatism-calibrate`` (0.0 m), then backed off to off: it cut planning
+    # success on evaluation seeds by 12.5 points (``CALIBRATION_PROVENANCE``).
+    hub_clearance_m: float = -math.inf
     # Nominal footprint: wheel contacts in R (x, y), limbs 1..4
     footprint_m: tuple[tuple[float, float], ...] = (
         (0.55, 0.45),
@@ -150,18 +151,18 @@ class RoverSpec:
     # the simulator (tests/sim/test_step_climb.py): with locked limbs the rear wheels stall
     # at 0.125 m, with active suspension at 0.175 m. Far below the conformable feature height:
     # the suspension conforms to features, the wheels still have to roll up their faces.
-    # The active figure is the planner's, calibrated down from 0.15 m on the conservatism
-    # report's tuning runs (``CALIBRATION_PROVENANCE``).
+    # The conservatism calibration fitted 0.125 m for the active figure and was backed off
+    # (planning success, ``CALIBRATION_PROVENANCE``).
     step_climb_passive_m: float = 0.10
-    step_climb_active_m: float = 0.125
+    step_climb_active_m: float = 0.15
     # A wheel's climb steeper than this on average over one wheel radius (plus a pose step)
     # is a face, which it rolls up only to the step heights above; a gentler climb is a
     # slope. In the simulator
     # active suspension rolls up 0.3 m at 60 deg and 0.2 m at 70 deg but stalls at 0.3 m at
     # 70 deg (docs/benchmarks.md); the planner's map smooths faces, so the margin is wide.
-    # Calibrated down from 35 deg on the conservatism report's tuning runs
-    # (``CALIBRATION_PROVENANCE``).
-    face_slope_deg: float = 25.0
+    # The conservatism calibration fitted 25 deg and was backed off (planning success,
+    # ``CALIBRATION_PROVENANCE``).
+    face_slope_deg: float = 35.0
     # Drive
     drive_speed_nominal_mps: float = 0.10
     drive_speed_max_mps: float = 0.20
@@ -250,12 +251,19 @@ _FIT: dict[str, object] = {
     "tuning_runs": _TUNING_RUNS,
     "tuning_result": {"before": {"FA": 28, "FR": 3, "fr_rate": 0.0938},
                       "after": {"FA": 18, "FR": 4, "fr_rate": 0.125}},
+    "evaluation_result": {"runs": "bench conservatism/site{1,2} evaluation index 1, 60 drives",
+                          "before": {"FA": 17, "FR": 1}, "after": {"FA": 13, "FR": 1},
+                          "after_hub_only": {"FA": 16, "FR": 1}},
 }
+_BACKED_OFF = ("planning success on evaluation seeds (scripts/plan_success_hub.py --sites 1,2 --goals 8 "
+               "--index 1, plan_budget motions, 2026-12-25): 16/16 before, 10/16 with all three fitted "
+               "values, 14/16 with the hub test alone: more than the 5 points allowed, so every value "
+               "went back to the one before (docs/conservatism.md, Calibration)")
 CALIBRATION_PROVENANCE: dict[str, dict[str, object]] = {
-    "hub_clearance_m": {"value": 0.0, "before": -math.inf, **_FIT},
-    "face_slope_deg": {"value": 25.0, "before": 35.0, **_FIT},
-    "step_climb_active_m": {"value": 0.125, "before": 0.15, **_FIT},
+    "hub_clearance_m": {"value": -math.inf, "before": -math.inf, "fitted": 0.0, "backed_off": _BACKED_OFF, **_FIT},
+    "face_slope_deg": {"value": 35.0, "before": 35.0, "fitted": 25.0, "backed_off": _BACKED_OFF, **_FIT},
+    "step_climb_active_m": {"value": 0.15, "before": 0.15, "fitted": 0.125, "backed_off": _BACKED_OFF, **_FIT},
 }
-"""Where each calibrated ``RoverSpec`` default comes from: its value and the one before, the
-tuning runs it was fitted on, the fit's command, commit, date and rule, and the tuning
-numbers (false accepts / rejects before and after, all 96 drives of both runs)."""
+"""Where each calibrated ``RoverSpec`` default comes from: its value, the one before, the one
+fitted (and why it was backed off, if it was), the tuning runs, the fit's command, commit,
+date and rule, and the tuning and evaluation numbers (false accepts / rejects)."""

@@ -15,8 +15,10 @@ def test_each_calibrated_default_is_the_recorded_value_with_its_runs_commit_and_
     assert set(CALIBRATION_PROVENANCE) == {"hub_clearance_m", "face_slope_deg", "step_climb_active_m"}
     for name, prov in CALIBRATION_PROVENANCE.items():
         assert name in fields
-        assert getattr(DEFAULT_SPEC, name) == prov["value"], name  # the default is what was fitted
-        assert prov["value"] != prov["before"]
+        assert getattr(DEFAULT_SPEC, name) == prov["value"], name  # the default is the recorded one
+        assert prov["fitted"] != prov["before"]
+        # a default is the fitted value, or the one before with the reason it was backed off
+        assert prov["value"] == prov["fitted"] or (prov["value"] == prov["before"] and prov["backed_off"])
         assert re.fullmatch(r"[0-9a-f]{7,40}", str(prov["fit_commit"]))
         assert re.fullmatch(r"\d{4}-\d{2}-\d{2}", str(prov["date_utc"]))
         assert "conservatism-calibrate" in str(prov["command"]) and "--purpose fit" in str(prov["command"])
@@ -30,6 +32,7 @@ def test_each_calibrated_default_is_the_recorded_value_with_its_runs_commit_and_
             assert "--seeds tuning" in str(run["command"]) and re.fullmatch(r"[0-9a-f]{7,40}", str(run["code"]))
 
 
-def test_the_hub_test_was_off_before_the_calibration() -> None:
-    assert CALIBRATION_PROVENANCE["hub_clearance_m"]["before"] == -math.inf
-    assert math.isfinite(DEFAULT_SPEC.hub_clearance_m)
+def test_the_hub_test_was_fitted_and_backed_off_to_off() -> None:
+    hub = CALIBRATION_PROVENANCE["hub_clearance_m"]
+    assert hub["before"] == -math.inf == DEFAULT_SPEC.hub_clearance_m
+    assert hub["fitted"] == 0.0 and "planning success" in str(hub["backed_off"])

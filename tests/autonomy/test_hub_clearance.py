@@ -21,10 +21,11 @@ from server.autonomy.terrain_map import TerrainMap
 from tests.autonomy.planner.maps import RES, bumpy_heights
 from tests.autonomy.terrain_fixtures import KERB_Y_M, kerb_map
 
-OFF = dataclasses.replace(DEFAULT_SPEC, **{k: v["before"] for k, v in CALIBRATION_PROVENANCE.items()})  # type: ignore[arg-type]
-"""The checker before the calibration (no hub test, the old face and step numbers)."""
-ON = DEFAULT_SPEC
-"""The checker with the calibrated hub test (``RoverSpec.hub_clearance_m``)."""
+OFF = dataclasses.replace(DEFAULT_SPEC, hub_clearance_m=-math.inf)
+"""The checker without the hub test (the code before it)."""
+ON = dataclasses.replace(DEFAULT_SPEC, hub_clearance_m=CALIBRATION_PROVENANCE["hub_clearance_m"]["fitted"])  # type: ignore[arg-type]
+"""The checker with the hub test at its fitted margin (0.0 m; the default is off, backed off
+for planning success: ``CALIBRATION_PROVENANCE``)."""
 ALONG_KERB = ((0.9, KERB_Y_M, 0.0), (2.4, KERB_Y_M, 0.0))
 BESIDE_KERB = ((0.9, 1.0, 0.0), (2.4, 1.0, 0.0))
 
@@ -68,7 +69,7 @@ def test_the_kerb_leaves_the_left_hubs_no_clearance(kerb: TerrainMap) -> None:
     assert (c[1, [0, 3]].min(axis=1) < 0.0).all()  # both left hubs: the kerb within a hub radius
     assert c[1, [1, 2]].min() == pytest.approx(flat, abs=0.003)  # right wheels on flat ground
     assert c[2].min() == pytest.approx(flat, abs=0.003)  # past the kerb
-    assert c[1, [0, 3]].min() < ON.hub_clearance_m  # so the calibrated test rejects the kerb
+    assert c[1, [0, 3]].min() < ON.hub_clearance_m  # so the fitted test rejects the kerb
 
 
 def test_probe_offsets_are_inboard_along_the_axle() -> None:

@@ -22,8 +22,8 @@ from server.autonomy.wheel_climb import steep_climbs, step_limits_m
 DEFAULT_SPEC = dataclasses.replace(CALIBRATED, face_slope_deg=35.0, step_climb_active_m=0.15,
                                    hub_clearance_m=-math.inf)
 """The face rule's numbers these cases are drawn for (the 35 deg, 0.15 m of the simulator
-measurements, before the conservatism calibration lowered the planner's), hub test off:
-the rule is tested on its own; the calibrated numbers in the last test."""
+measurements), hub test off: the rule is tested on its own; the calibration's fitted (and
+backed-off) numbers in the last test."""
 H = DEFAULT_SPEC.step_climb_active_m
 RUN = 2 * DEFAULT_SPEC.wheel_diameter_m  # the tall window
 STEEP_RUN = DEFAULT_SPEC.wheel_radius_m + 0.05  # MotionChecker.steep_run_m at 5 cm pose spacing
@@ -127,13 +127,16 @@ def test_motion_across_a_wall_is_refused_only_above_the_step_a_wheel_climbs(heig
 
 
 @pytest.mark.parametrize(("height", "valid"), [(0.08, True), (0.12, True), (0.14, False)])
-def test_the_calibrated_step_refuses_a_wall_the_old_one_drove(height: float, valid: bool) -> None:
-    """With the calibrated ``step_climb_active_m`` (0.125 m) a 0.14 m wall is refused."""
-    assert CALIBRATION_PROVENANCE["step_climb_active_m"]["value"] == CALIBRATED.step_climb_active_m == 0.125
+def test_the_fitted_step_refuses_a_wall_the_default_drives(height: float, valid: bool) -> None:
+    """With the fitted ``step_climb_active_m`` (0.125 m, backed off: the default stays 0.15 m)
+    a 0.14 m wall is refused."""
+    fitted = CALIBRATION_PROVENANCE["step_climb_active_m"]["fitted"]
+    assert fitted == 0.125 and CALIBRATED.step_climb_active_m == 0.15
+    spec = dataclasses.replace(CALIBRATED, step_climb_active_m=0.125, face_slope_deg=25.0)
     n = 161
     hf = np.zeros((n, n))
     hf[np.arange(n) * 0.05 > 4.0, :] = height
-    checker = MotionChecker(Settler(TerrainMap.from_heightfield(hf, 0.05), CALIBRATED), 2)
+    checker = MotionChecker(Settler(TerrainMap.from_heightfield(hf, 0.05), spec), 2)
     ok, _, why = checker.verdict((2.0, 4.0, 0.0), (5.5, 4.0, 0.0))
     assert ok == valid, why
     if not valid:
