@@ -1,0 +1,19 @@
+# Session 10: table1's site-3 single-goal cell, recovery OFF, at the arrival-radius fix (same seeds as table1)
+name: table1
+seed: 2021
+seeds: evaluation
+description: "table1 site 3 single 1-mode, recovery off, re-run at the arrival-radius fix"
+defaults:
+  size_m: 40.0
+  localizer: slam
+  planner: abitstar
+  plan_time_s: 5.0
+  max_sim_s: 600.0
+  wall_timeout_s: 900.0
+  recovery: true
+sites:
+  - {name: site1, site_id: 1, leg_m: [6.0, 12.0]}
+  - {name: site2, site_id: 2, leg_m: [6.0, 12.0]}
+  - {name: site3, site_id: 3, leg_m: [6.0, 12.0]}
+cells:
+  - {site: site3, map: global, goals: single, modes: 1, trials: 13, recovery: [false]}
