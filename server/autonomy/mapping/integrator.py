@@ -235,7 +235,11 @@ class VoxelIntegrator:
         if not (np.all(np.isfinite(hits)) and np.all(np.isfinite(org))):
             raise InvalidInput("ray origins or returns contain NaN or inf")
         with self.timer.stage("store"):
-            lin, ok = _linear_index(self.grid, self.grid.index_of(hits))
+            # the compiled voxel-id pass (numba): loaded when rays are first integrated
+            from server.autonomy.mapping.map_kernels import voxel_ids
+
+            lin, ok = voxel_ids(hits, np.asarray(self.grid.origin, dtype=np.float64),
+                                self.grid.resolution_m, np.asarray(self.grid.shape, dtype=np.int64))
             lin, hits = lin[ok], hits[ok]
             self.rays_integrated += len(lin)
             first = self._store_returns(lin, hits)

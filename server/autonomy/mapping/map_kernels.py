@@ -153,3 +153,22 @@ def voxel_sums(
         sums[m, 2] += hits[i, 2]
     m += 1
     return ids[:m], first[:m], count[:m], sums[:m]
+
+
+@numba.njit(**JIT)
+def voxel_ids(
+    points: np.ndarray, org: np.ndarray, res: float, shape: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Linear voxel id (nearest centre, ``GridSpec.index_of``) of each (N, 3) float64 point and
+    whether it lies in the grid, as ``integrator._linear_index`` computed them over arrays."""
+    n = points.shape[0]
+    nx, ny, nz = shape[0], shape[1], shape[2]
+    lin = np.empty(n, dtype=np.int64)
+    ok = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        vx = np.int64(np.floor((points[i, 0] - org[0]) / res + 0.5))
+        vy = np.int64(np.floor((points[i, 1] - org[1]) / res + 0.5))
+        vz = np.int64(np.floor((points[i, 2] - org[2]) / res + 0.5))
+        ok[i] = 0 <= vx < nx and 0 <= vy < ny and 0 <= vz < nz
+        lin[i] = (vx * ny + vy) * nz + vz
+    return lin, ok

@@ -96,3 +96,20 @@ def test_voxel_sums_are_numpys_unique_and_bincount(seed: int, n: int, span: int)
     np.testing.assert_array_equal(first, rfirst)
     np.testing.assert_array_equal(count, rcount)
     np.testing.assert_array_equal(sums, rsums)  # the same additions in the same order
+
+
+@given(seed=st.integers(0, 2**31 - 1), n=st.integers(1, 3000))
+@settings(max_examples=20, deadline=None)
+def test_voxel_ids_are_the_grids_linear_index(seed: int, n: int) -> None:
+    from server.autonomy.mapping.integrator import _linear_index
+    from server.autonomy.mapping.map_kernels import voxel_ids
+
+    rng = np.random.default_rng(seed)
+    grid = GridSpec((0.3, -1.2, 4.05), (37, 52, 29), 0.05)
+    pts = rng.uniform(-0.5, 3.2, (n, 3)) + [0.0, -1.2, 4.0]
+    pts[: n // 3] = np.round(pts[: n // 3] / 0.025) * 0.025  # on voxel faces: ties at +0.5
+    lin, ok = voxel_ids(pts, np.asarray(grid.origin), grid.resolution_m, np.asarray(grid.shape))
+    ref_lin, ref_ok = _linear_index(grid, grid.index_of(pts))
+    assert n < 300 or 0 < ok.sum() < n  # points inside and outside the grid
+    np.testing.assert_array_equal(ok, ref_ok)
+    np.testing.assert_array_equal(lin, ref_lin)
