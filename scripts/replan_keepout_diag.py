@@ -26,12 +26,11 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import numpy as np  # noqa: E402
 
 from server.autonomy.errors import EuropaNavError  # noqa: E402
-from server.autonomy.recovery import RecoveryParams, clear_of_rover, keep_out_at_wheel  # noqa: E402
+from server.autonomy.recovery import RecoveryParams  # noqa: E402
 from server.autonomy.rover_spec import DEFAULT_SPEC  # noqa: E402
-from server.cli.bench_api_plan_cmd import draw_goals  # noqa: E402
+from server.cli.bench_api_plan_cmd import draw_goals, keep_out_case  # noqa: E402
 from server.mission.config import MissionConfig  # noqa: E402
 from server.mission.plan_fn import make_plan_fn  # noqa: E402
 
@@ -125,14 +124,7 @@ def replay(site_id: int, site_seed: int, size_m: float, picks: list[int], count:
         if first.status != "exact" or len(first.poses) < 4:
             out.append(row)
             continue
-        xy = np.array([[p.pose.x, p.pose.y] for p in first.poses])
-        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
-        i_event = int(np.searchsorted(along, 0.5 * along[-1]))
-        i_back = int(np.searchsorted(along, max(0.0, along[i_event] - params.backoff_m)))
-        event, back = first.poses[i_event].pose, first.poses[i_back].pose
-        ko = keep_out_at_wheel(spec, params, event, 0, 0.2, 0.0, event.z + params.keep_out_height_m,
-                               "hub_snag", [])
-        shrunk = clear_of_rover(spec, ko, back, params.clear_margin_m, params.min_keep_out_radius_m)
+        back, shrunk = keep_out_case(spec, params, first)
         kos = () if shrunk is None else (shrunk,)
         row["keep_out"] = None if shrunk is None else shrunk.to_dict()
         row["replan_start"] = [round(back.x, 3), round(back.y, 3), round(back.yaw, 3)]

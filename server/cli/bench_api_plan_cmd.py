@@ -35,6 +35,7 @@ import numpy as np
 
 from server.autonomy.errors import EuropaNavError
 from server.autonomy.recovery import (
+    KeepOut,
     RecoveryParams,
     apply_keep_outs,
     clear_of_rover,
@@ -118,6 +119,20 @@ def _api_part(site_id: int, args: argparse.Namespace, goals: list[tuple[float, f
             **_summary(lat, [r["http"] == 200 and r.get("status") == "exact" for r in rows])}
 
 
+def keep_out_case(spec: Any, params: RecoveryParams, path: Any) -> tuple[Any, KeepOut | None]:
+    """The replan case of a simulated hub snag halfway along ``path`` (a PlannedPath, G):
+    the back-off pose ``params.backoff_m`` of path length before the snag, and the keep-out
+    at wheel 0 there, shrunk clear of the rover at the back-off pose (None when dropped)."""
+    xy = np.array([[p.pose.x, p.pose.y] for p in path.poses])
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    i_event = int(np.searchsorted(along, 0.5 * along[-1]))
+    i_back = int(np.searchsorted(along, max(0.0, along[i_event] - params.backoff_m)))
+    event, back = path.poses[i_event].pose, path.poses[i_back].pose
+    ko = keep_out_at_wheel(spec, params, event, 0, 0.2, 0.0, event.z + params.keep_out_height_m,
+                           "hub_snag", [])
+    return back, clear_of_rover(spec, ko, back, params.clear_margin_m, params.min_keep_out_radius_m)
+
+
 def _rss_mb() -> float:
     with open("/proc/self/statm") as fh:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
@@ -147,14 +162,7 @@ def _replan_part(site_id: int, args: argparse.Namespace, start: tuple[float, flo
         if first.status != "exact" or len(first.poses) < 4:
             rows.append(row)
             continue
-        xyz = np.array([[p.pose.x, p.pose.y] for p in first.poses])
-        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xyz, axis=0).T))])
-        i_event = int(np.searchsorted(along, 0.5 * along[-1]))
-        i_back = int(np.searchsorted(along, max(0.0, along[i_event] - params.backoff_m)))
-        event, back = first.poses[i_event].pose, first.poses[i_back].pose
-        ko = keep_out_at_wheel(spec, params, event, 0, 0.2, 0.0, event.z + params.keep_out_height_m,
-                               "hub_snag", [])
-        shrunk = clear_of_rover(spec, ko, back, params.clear_margin_m, params.min_keep_out_radius_m)
+        back, shrunk = keep_out_case(spec, params, first)
         kos = () if shrunk is None else (shrunk,)
         s_back = (back.x, back.y, back.yaw)
         rss0 = _rss_mb()
